@@ -1,0 +1,207 @@
+"""Compile a :class:`~robokin.chain.Chain` into straight-line Python for FK and the Jacobian.
+
+The chain's constant transforms are folded in at compile time: multiplications by 0 and 1 vanish,
+products of constants become one constant, and what is left is a short list of assignments on the
+cosines and sines of the joint angles. The same generated function runs on Python floats (one
+configuration, no NumPy overhead) and on NumPy arrays of any shape (a batch), so there is one code
+path for one call and a million. This is what makes robokin's generic FK as fast as an FK written
+by hand for one arm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robokin.chain import Chain
+
+Expr = float | str  # a folded constant, or the name of a generated variable
+
+_Frame = tuple[list[list[Expr]], list[Expr]]  # (R 3x3, p 3)
+
+
+class _Builder:
+    """Emits assignments, folding constants and reusing identical expressions."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self._seen: dict[str, str] = {}
+
+    def emit(self, code: str) -> str:
+        name = self._seen.get(code)
+        if name is None:
+            name = f"t{len(self._seen)}"
+            self._seen[code] = name
+            self.lines.append(f"    {name} = {code}")
+        return name
+
+    def dot(self, pairs: Sequence[tuple[Expr, Expr]]) -> Expr:
+        """The folded expression for ``sum(a * b for a, b in pairs)``."""
+        const = 0.0
+        terms: list[str] = []
+        for a, b in pairs:
+            if isinstance(a, float) and isinstance(b, float):
+                const += a * b
+                continue
+            if isinstance(b, float):  # keep constants on the left
+                a, b = b, a
+            if a == 0.0:
+                continue
+            if a == 1.0:
+                terms.append(str(b))
+            elif a == -1.0:
+                terms.append(f"-{b}")
+            elif isinstance(a, float):
+                terms.append(f"{a!r} * {b}")
+            else:
+                terms.append(f"{a} * {b}")
+        if not terms:
+            return const
+        if const != 0.0:
+            terms.append(repr(const))
+        if len(terms) == 1 and not terms[0].startswith("-") and " " not in terms[0]:
+            return terms[0]
+        return self.emit(" + ".join(terms))
+
+
+def _const_frame(T: np.ndarray) -> _Frame:
+    return [[float(T[i, j]) for j in range(3)] for i in range(3)], [float(T[i, 3]) for i in range(3)]
+
+
+def _compose(b: _Builder, A: _Frame, B: _Frame) -> _Frame:
+    (Ra, pa), (Rb, pb) = A, B
+    R = [[b.dot([(Ra[i][k], Rb[k][j]) for k in range(3)]) for j in range(3)] for i in range(3)]
+    p = [b.dot([(Ra[i][k], pb[k]) for k in range(3)] + [(pa[i], 1.0)]) for i in range(3)]
+    return R, p
+
+
+def _motion(b: _Builder, kind: str, axis: np.ndarray, i: int) -> _Frame:
+    """The joint's own motion ``M_i(q_i)`` as a frame of expressions."""
+    u = [float(x) for x in axis]
+    if kind == "prismatic":
+        eye: list[list[Expr]] = [[1.0 if r == c else 0.0 for c in range(3)] for r in range(3)]
+        return eye, [b.dot([(u[k], f"q{i}")]) for k in range(3)]
+    # Rodrigues: R = u u^T + c (I - u u^T) + s [u]x
+    K = [[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]]
+    R = [
+        [
+            b.dot(
+                [
+                    (u[r] * u[col], 1.0),
+                    ((1.0 if r == col else 0.0) - u[r] * u[col], f"c{i}"),
+                    (K[r][col], f"s{i}"),
+                ]
+            )
+            for col in range(3)
+        ]
+        for r in range(3)
+    ]
+    return R, [0.0, 0.0, 0.0]
+
+
+def _flat(F: _Frame) -> list[Expr]:
+    """The 16 entries of the 4x4 matrix, row-major."""
+    R, p = F
+    return [*R[0], p[0], *R[1], p[1], *R[2], p[2], 0.0, 0.0, 0.0, 1.0]
+
+
+def _cross(b: _Builder, u: Sequence[Expr], v: Sequence[Expr]) -> list[Expr]:
+    return [
+        b.dot([(u[1], v[2]), (b.dot([(-1.0, u[2])]), v[1])]),
+        b.dot([(u[2], v[0]), (b.dot([(-1.0, u[0])]), v[2])]),
+        b.dot([(u[0], v[1]), (b.dot([(-1.0, u[1])]), v[0])]),
+    ]
+
+
+def _function(name: str, chain: Chain, body: _Builder, outputs: list[Expr]) -> Callable[..., tuple[Any, ...]]:
+    n = chain.dof
+    head = [f"def {name}(q, cos, sin):"]
+    for i, j in enumerate(chain.joints):
+        head.append(f"    q{i} = q[{i}]" if j.kind == "prismatic" else f"    c{i} = cos(q[{i}])\n    s{i} = sin(q[{i}])")
+    ret = "    return (" + ", ".join(repr(e) if isinstance(e, float) else e for e in outputs) + ",)"
+    source = "\n".join(head + body.lines + [ret]) + "\n"
+    namespace: dict[str, Any] = {}
+    exec(compile(source, f"<robokin {name}>", "exec"), namespace)  # noqa: S102 - our own generated code
+    fn: Callable[..., tuple[Any, ...]] = namespace[name]
+    fn.__doc__ = source
+    return fn
+
+
+@dataclass(frozen=True)
+class CompiledChain:
+    """Generated kernels. Each takes ``(q, cos, sin)``: a sequence of the n joint values (floats,
+    or arrays of one shape) and the cosine and sine functions to use on them (``math``'s or
+    NumPy's).
+
+    ``fk`` returns the 16 entries of ``T_world_tool`` (row-major); ``frames`` returns 16 entries
+    per frame for the base, each joint's child frame and the tool; ``fk_jacobian`` returns
+    ``fk``'s 16 entries then the 6 x n geometric Jacobian, row-major, rows (vx, vy, vz, wx, wy, wz)
+    in the world frame at the tool point.
+    """
+
+    fk: Callable[..., tuple[Any, ...]]
+    frames: Callable[..., tuple[Any, ...]]
+    fk_jacobian: Callable[..., tuple[Any, ...]]
+
+
+def compile_chain(chain: Chain) -> CompiledChain:
+    n = chain.dof
+
+    def walk(b: _Builder) -> tuple[list[_Frame], list[tuple[list[Expr], list[Expr]]]]:
+        """Frames after each joint, and each joint's (world axis, world position)."""
+        F = _const_frame(chain.base)
+        frames = [F]
+        axes = []
+        for i, j in enumerate(chain.joints):
+            F = _compose(b, F, _const_frame(j.origin))
+            R, p = F
+            axes.append(([b.dot([(R[r][k], float(j.axis[k])) for k in range(3)]) for r in range(3)], p))
+            F = _compose(b, F, _motion(b, j.kind, j.axis, i))
+            frames.append(F)
+        frames.append(_compose(b, F, _const_frame(chain.tool)))
+        return frames, axes
+
+    b = _Builder()
+    frames, _ = walk(b)
+    fk = _function("fk", chain, b, _flat(frames[-1]))
+
+    b = _Builder()
+    frames, _ = walk(b)
+    frames_fn = _function("frames", chain, b, [e for F in frames for e in _flat(F)])
+
+    b = _Builder()
+    frames, axes = walk(b)
+    p_tool = frames[-1][1]
+    cols: list[list[Expr]] = []
+    for (z, p), j in zip(axes, chain.joints, strict=True):
+        if j.kind == "prismatic":
+            cols.append(list(z) + [0.0, 0.0, 0.0])
+        else:
+            lever = [b.dot([(p_tool[k], 1.0), (-1.0, p[k])]) for k in range(3)]
+            cols.append(_cross(b, z, lever) + list(z))
+    jac = [cols[c][r] for r in range(6) for c in range(n)]
+    fkj = _function("fk_jacobian", chain, b, _flat(frames[-1]) + jac)
+    return CompiledChain(fk, frames_fn, fkj)
+
+
+#: rows per chunk when a kernel runs on a batch: small enough that temporaries stay in cache
+CHUNK = 8192
+
+
+def evaluate(kernel: Callable[..., tuple[Any, ...]], q: np.ndarray, width: int, skip: int = 0) -> np.ndarray:
+    """Run ``kernel`` on the rows of ``q (N, n)``; return its outputs from ``skip`` on, ``(N, width)``.
+
+    The batch is cut into chunks so that the temporaries of the straight-line code stay small.
+    """
+    N = q.shape[0]
+    out = np.empty((N, width))
+    for start in range(0, N, CHUNK):
+        qT = q[start : start + CHUNK].T
+        e = kernel(qT, np.cos, np.sin)
+        o = out[start : start + CHUNK]
+        for k in range(width):
+            o[:, k] = e[skip + k]
+    return out

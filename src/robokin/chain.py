@@ -1,0 +1,141 @@
+"""A serial kinematic chain: a base pose, a list of 1-DOF joints and a fixed tool frame.
+
+Every robot description robokin reads (its TOML robot files, URDF, a DH table) becomes one
+:class:`Chain`. Joint ``i`` moves its child frame by ``T_parent_child = origin_i @ M_i(q_i)``, where
+``M_i`` is a rotation about (revolute) or a translation along (prismatic) the unit ``axis_i``,
+expressed in the joint frame, exactly as in URDF.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from robokin.geometry import Array
+
+JointKind = Literal["revolute", "prismatic"]
+
+
+@dataclass(frozen=True, eq=False)
+class Joint:
+    """One actuated joint.
+
+    Attributes
+    ----------
+    name : str
+    kind : "revolute" or "prismatic"
+    origin : (4, 4) array
+        Pose of the joint frame in its parent's frame at q = 0 (URDF ``<origin>``).
+    axis : (3,) array
+        Unit axis in the joint frame.
+    lower, upper : float
+        Position limits (rad or m).
+    velocity : float
+        Speed limit (rad/s or m/s).
+    acceleration : float
+        Acceleration limit used for planning (rad/s^2 or m/s^2).
+    """
+
+    name: str
+    kind: JointKind
+    origin: Array
+    axis: Array
+    lower: float
+    upper: float
+    velocity: float
+    acceleration: float
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A serial chain ``T_world_tool(q) = base @ prod_i(origin_i @ M_i(q_i)) @ tool``."""
+
+    joints: tuple[Joint, ...]
+    base: Array = field(default_factory=lambda: np.eye(4))
+    tool: Array = field(default_factory=lambda: np.eye(4))
+    tool_name: str = "tool"
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def lower(self) -> Array:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper(self) -> Array:
+        return np.array([j.upper for j in self.joints])
+
+    def with_base(self, base: Array) -> Chain:
+        """The same chain on another base pose ``T_world_base``."""
+        return Chain(self.joints, np.asarray(base, dtype=float), self.tool, self.tool_name)
+
+
+def dh_transform(theta: float, d: float, a: float, alpha: float) -> Array:
+    """Standard (distal) DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``."""
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class DHRow:
+    """One row of a standard DH table: ``theta = q + theta_offset`` for a revolute joint."""
+
+    joint: str
+    theta_offset: float
+    d: float
+    a: float
+    alpha: float
+
+
+@dataclass(frozen=True, eq=False)
+class DHTable:
+    """A standard DH table, the pose of its frame 0 relative to the robot's base (``base``), and
+    the tool pose in the last row's frame (``tool``)."""
+
+    rows: tuple[DHRow, ...]
+    base: Array = field(default_factory=lambda: np.eye(4))
+    tool: Array = field(default_factory=lambda: np.eye(4))
+
+    def to_chain(self, template: tuple[Joint, ...], robot_base: Array, tool_name: str = "tool") -> Chain:
+        """The chain this table describes on ``robot_base`` (``T_world_base``), with joint limits
+        taken from ``template`` (same joint order).
+
+        ``Rz(off + q) Tz(d) Tx(a) Rx(alpha) = [Rz(off) Tz(d)] Rz(q) [Tx(a) Rx(alpha)]`` (Rz and Tz
+        commute), so each row's constant tail becomes the origin of the next joint.
+        """
+        if len(template) != len(self.rows):
+            raise ValueError("DH table and joint list differ in length")
+        joints = []
+        before = self.base  # then the previous row's Tx(a) Rx(alpha)
+        for row, j in zip(self.rows, template, strict=True):
+            head = dh_transform(row.theta_offset, row.d, 0.0, 0.0)
+            joints.append(
+                Joint(
+                    j.name,
+                    "revolute",
+                    before @ head,
+                    np.array([0.0, 0.0, 1.0]),
+                    j.lower,
+                    j.upper,
+                    j.velocity,
+                    j.acceleration,
+                )
+            )
+            before = dh_transform(0.0, 0.0, row.a, row.alpha)
+        return Chain(tuple(joints), np.asarray(robot_base, dtype=float), before @ self.tool, tool_name)

@@ -1,0 +1,48 @@
+"""The exceptions robokin raises.
+
+Every error a user can cause derives from :class:`RobokinError`. Its message is one sentence that
+says what was wrong, the value received where there is one, and what would be valid. The CLI turns
+each class into one line on stderr and the exit code in :attr:`RobokinError.exit_code`.
+"""
+
+from __future__ import annotations
+
+
+class RobokinError(Exception):
+    """Base class of every error robokin raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(RobokinError, ValueError):
+    """A value given to robokin is malformed: not a number, not finite, the wrong count or shape."""
+
+    exit_code = 2
+
+
+class RobotFileError(RobokinError):
+    """A robot file (robokin TOML or URDF) is missing, unreadable or describes no valid robot."""
+
+    exit_code = 5
+
+
+class UnknownRobotError(RobotFileError):
+    """A robot name is neither built in nor a path to a robot file."""
+
+
+class UnreachableError(RobokinError):
+    """The target lies outside the arm's workspace; the message says by how much."""
+
+    exit_code = 3
+
+
+class JointLimitError(RobokinError):
+    """Every way to reach the target, or the requested joint values, break a joint limit."""
+
+    exit_code = 4
+
+
+class BackendError(RobokinError):
+    """A backend (simulator, servos, ROS) failed or refused a command."""
+
+    exit_code = 6

@@ -1,0 +1,302 @@
+"""Closed-form IK for arms made of one yaw joint followed by three parallel pitch joints.
+
+That is the OpenMANIPULATOR-X family. Given the tool position and its pitch (the downward tilt of
+the tool about the pitch axes), there are up to four solutions: the arm faces the target
+(``front``, ``q1 = atan2(y, x)``) or reaches back over its base (``back``, ``q1 = atan2(y, x) + pi``,
+the case the seed paper misses), each with the elbow up or down.
+
+The geometry is read from the chain at q = 0 (see :meth:`PlanarArm.from_chain`), so the solver
+serves any arm of the family, with any link lengths, offsets and axis signs; nothing here knows the
+OMX's numbers.
+
+In the arm's plane, with ``r`` along the arm and ``z`` up, a vector at elevation ``psi`` turns to
+``psi - t`` when a pitch joint turns by ``t`` about the "down" axis ``u``. With ``a_k`` the elevation
+of link ``k`` at q = 0, ``sigma_k = +-1`` the sign of joint ``k``'s axis along ``u``:
+
+* wrist point ``W = target - L4 (cos, sin)(a4 - beta)``, ``beta = pitch - pitch0``
+* ``delta = atan2(W - P2)``, ``D = |W - P2|``, ``g2 = acos((D^2 + L2^2 - L3^2) / (2 L2 D))`` (the
+  angle at joint 2), ``g3`` the angle at the wrist between ``W - P2`` and link 3; elbow ``e = +-1``:
+  link 2 at ``psi2 = delta + e g2``, link 3 at ``psi3 = delta - e g3``
+* ``q2 = a2 - psi2``, ``q3 = sigma3 (a3 - (a2 - psi2) - psi3)``,
+  ``q4 = sigma4 (beta - sigma2 q2 - sigma3 q3)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robokin.chain import Chain
+from robokin.geometry import Array, wrap_angle
+from robokin.ik.result import IKBatch, IKResult
+
+#: targets closer than this to joint 1's axis (m) leave q1 free: it keeps the ``near`` value
+ON_AXIS = 1e-12
+#: out-of-reach distances below this (m) are rounding, not a miss: the arm is stretched exactly
+REACH_TOLERANCE = 1e-10
+#: joint values beyond a limit by less than this (rad or m) count as within it
+LIMIT_TOLERANCE = 1e-9
+
+BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
+
+def _wrap(a: float) -> float:
+    return math.pi - (math.pi - a) % (2.0 * math.pi) if a <= -math.pi or a > math.pi else a
+
+
+def _shift_into(v: float, lower: float, upper: float) -> float:
+    """``v`` moved by a whole turn when that brings it within [lower, upper] (for joints whose
+    range is wider than (-pi, pi])."""
+    tau = 2.0 * math.pi
+    if v < lower and v + tau <= upper:
+        return v + tau
+    if v > upper and v - tau >= lower:
+        return v - tau
+    return v
+
+
+_Bounds = tuple[tuple[tuple[float, float], ...], bool]
+_BOUNDS: dict[int, tuple[Chain, _Bounds]] = {}
+
+
+def _bounds(chain: Chain) -> _Bounds:
+    """Each joint's (lower, upper) widened by LIMIT_TOLERANCE, and whether any range passes
+    +-pi (so that a wrapped angle may need a whole turn); computed once per chain."""
+    hit = _BOUNDS.get(id(chain))
+    if hit is None or hit[0] is not chain:
+        b = tuple((j.lower - LIMIT_TOLERANCE, j.upper + LIMIT_TOLERANCE) for j in chain.joints)
+        wide = any(j.lower < -math.pi - 1e-6 or j.upper > math.pi + 1e-6 for j in chain.joints)
+        hit = _BOUNDS[id(chain)] = (chain, (b, wide))
+    return hit[1]
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """The planar geometry of a yaw + three-pitch arm, measured from its chain at q = 0.
+
+    Lengths in metres, angles in radians; ``(r2, z2)`` is joint 2's axis in the arm plane relative
+    to joint 1's axis; ``a2, a3, a4`` are the elevations of the links joint2->joint3,
+    joint3->joint4 and joint4->tool point.
+    """
+
+    x1: float
+    y1: float
+    psi0: float
+    sigma: tuple[float, float, float, float]
+    r2: float
+    z2: float
+    L2: float
+    a2: float
+    L3: float
+    a3: float
+    L4: float
+    a4: float
+    pitch0: float
+
+    @classmethod
+    def from_chain(cls, chain: Chain) -> tuple[PlanarArm | None, str]:
+        """The geometry, or None and the reason the chain is not of this family."""
+        if chain.dof != 4 or any(j.kind != "revolute" for j in chain.joints):
+            return None, "the closed form needs exactly 4 revolute joints"
+        T = chain.base
+        points, axes = [], []
+        for j in chain.joints:
+            T = T @ j.origin
+            points.append(T[:3, 3].copy())
+            axes.append(T[:3, :3] @ j.axis)
+        tool = T @ chain.tool
+        up = np.array([0.0, 0.0, 1.0])
+        if abs(abs(axes[0] @ up) - 1.0) > 1e-9:
+            return None, "joint 1 is not a vertical (yaw) axis"
+        u = axes[1]
+        if abs(u @ up) > 1e-9:
+            return None, "joint 2 is not horizontal"
+        if any(abs(abs(a @ u) - 1.0) > 1e-9 for a in axes[2:]):
+            return None, "joints 2, 3 and 4 are not parallel"
+        fwd = np.cross(u, up)  # the arm's forward direction at q = 0
+        p1 = points[0]
+        if abs((tool[:3, 3] - p1) @ u) > 1e-9:
+            return None, "the tool point is offset sideways from the arm's plane"
+
+        def planar(p: Array) -> tuple[float, float]:
+            return float((p - p1) @ fwd), float(p[2])
+
+        P2, P3, P4, Pt = (planar(p) for p in (points[1], points[2], points[3], tool[:3, 3]))
+
+        def link(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+            return math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0])
+
+        L2, a2 = link(P2, P3)
+        L3, a3 = link(P3, P4)
+        L4, a4 = link(P4, Pt)
+        if min(L2, L3) < 1e-9:
+            return None, "a link between the pitch joints has zero length"
+        x_tool = tool[:3, 0]
+        pitch0 = 0.0 if abs(x_tool @ u) > 1e-9 else -math.atan2(float(x_tool @ up), float(x_tool @ fwd))
+        sigma = (float(np.sign(axes[0] @ up)), 1.0, float(np.sign(axes[2] @ u)), float(np.sign(axes[3] @ u)))
+        psi0 = math.atan2(float(fwd[1]), float(fwd[0]))
+        return cls(float(p1[0]), float(p1[1]), psi0, sigma, *P2, L2, a2, L3, a3, L4, a4, pitch0), ""
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Smallest and largest distance from joint 2 to the wrist (joint 4)."""
+        return abs(self.L2 - self.L3), self.L2 + self.L3
+
+    def pitch(self, q: Any) -> Any:
+        """The tool pitch of configurations ``(..., 4)``: ``pitch0 + sum(sigma_k q_k)``, wrapped."""
+        qa = np.asarray(q, dtype=float)
+        s = self.sigma
+        return wrap_angle(self.pitch0 + s[1] * qa[..., 1] + s[2] * qa[..., 2] + s[3] * qa[..., 3])
+
+    def _solve(
+        self, x: Array, y: Array, z: Array, pitch: Array, q1_near: Array
+    ) -> tuple[list[tuple[Array, ...]], list[Array], list[Array]]:
+        """Vectorised candidates ``[(q1, q2, q3, q4, reachable)] * 4`` in BRANCHES order (not yet
+        wrapped); per side (front, back), the miss (m) and the distance from joint 2 to the wrist.
+
+        :meth:`_solve_one` is the same computation on floats, written out for speed; a test checks
+        that the two agree.
+        """
+        s1, _, s3, s4 = self.sigma
+        L2, L3 = self.L2, self.L3
+        lo, hi = self.reach
+        dx, dy = x - self.x1, y - self.y1
+        rho = np.sqrt(dx * dx + dy * dy)
+        theta = np.where(rho < ON_AXIS, self.psi0 + s1 * q1_near, np.arctan2(dy, dx))
+        beta = pitch - self.pitch0
+        a4 = self.a4 - beta
+        rt = self.L4 * np.cos(a4) + self.r2
+        dz = z - self.L4 * np.sin(a4) - self.z2
+        out = []
+        misses, dists = [], []
+        for side, r in ((0.0, rho), (math.pi, -rho)):
+            q1 = s1 * (theta + side - self.psi0)
+            dr = r - rt
+            D2 = dr * dr + dz * dz
+            D = np.maximum(np.sqrt(D2), 1e-300)
+            miss = np.maximum(np.maximum(D - hi, lo - D), 0.0)
+            misses.append(miss)
+            dists.append(D)
+            ok = miss <= REACH_TOLERANCE
+            cg = np.clip((D2 + L2 * L2 - L3 * L3) / (2.0 * L2 * D), -1.0, 1.0)
+            sg = np.sqrt(1.0 - cg * cg)
+            g2 = np.arctan2(sg, cg)  # angle at joint 2 between link 2 and the line to the wrist
+            g3 = np.arctan2(L2 * sg, D - L2 * cg)  # that line's angle with link 3, at the wrist
+            delta = np.arctan2(dz, dr)
+            up = np.where(dr >= 0.0, 1.0, -1.0)  # "elbow up": the elbow above the joint2-wrist line
+            for e in (up, -up):
+                tilt2 = self.a2 - delta - e * g2  # = sigma2 q2 (sigma2 = +1)
+                tilt3 = self.a3 - tilt2 - delta + e * g3  # = sigma3 q3
+                out.append((q1, tilt2, s3 * tilt3, s4 * (beta - tilt2 - tilt3), ok))
+        return out, misses, dists
+
+    def _solve_one(
+        self, x: float, y: float, z: float, pitch: float, q1_near: float
+    ) -> tuple[list[tuple[float, float, float, float, str]], float, float]:
+        """:meth:`_solve` for one target, on floats: the reachable candidates ``(q1..q4, branch)``
+        (not yet wrapped), the smallest miss (m) and the joint-2-to-wrist distance on that side."""
+        s1, _, s3, s4 = self.sigma
+        L2, a2, a3 = self.L2, self.a2, self.a3
+        lo, hi = abs(L2 - self.L3), L2 + self.L3
+        k = L2 * L2 - self.L3 * self.L3
+        dx, dy = x - self.x1, y - self.y1
+        rho = math.sqrt(dx * dx + dy * dy)
+        theta = self.psi0 + s1 * q1_near if rho < ON_AXIS else math.atan2(dy, dx)
+        beta = pitch - self.pitch0
+        a4 = self.a4 - beta
+        rt = self.L4 * math.cos(a4) + self.r2
+        dz = z - self.L4 * math.sin(a4) - self.z2
+        out = []
+        best_miss, best_D = math.inf, 0.0
+        for side, r, names in ((0.0, rho, BRANCHES[:2]), (math.pi, -rho, BRANCHES[2:])):
+            dr = r - rt
+            D2 = dr * dr + dz * dz
+            D = max(math.sqrt(D2), 1e-300)
+            miss = max(D - hi, lo - D, 0.0)
+            if miss < best_miss:
+                best_miss, best_D = miss, D
+            if miss > REACH_TOLERANCE:
+                continue
+            q1 = s1 * (theta + side - self.psi0)
+            cg = min(max((D2 + k) / (2.0 * L2 * D), -1.0), 1.0)
+            sg = math.sqrt(1.0 - cg * cg)
+            g2 = math.atan2(sg, cg)
+            g3 = math.atan2(L2 * sg, D - L2 * cg)
+            delta = math.atan2(dz, dr)
+            up = 1.0 if dr >= 0.0 else -1.0
+            # a straight elbow (g2 = 0) gives one solution, not two equal ones
+            for e, name in ((up, names[0]), (-up, names[1])) if g2 > 1e-12 else ((up, names[0]),):
+                tilt2 = a2 - delta - e * g2
+                tilt3 = a3 - tilt2 - delta + e * g3
+                out.append((q1, tilt2, s3 * tilt3, s4 * (beta - tilt2 - tilt3), name))
+        return out, best_miss, best_D
+
+    # ------------------------------------------------------------------ one target
+    def solve(self, chain: Chain, x: float, y: float, z: float, pitch: float, near: list[float]) -> IKResult:
+        """Every solution for one target, flagged against ``chain``'s limits; best nearest ``near``."""
+        cands, miss, dist = self._solve_one(x, y, z, pitch, near[0])
+        joints = chain.joints
+        bounds, wide = _bounds(chain)
+        (l1, h1), (l2, h2), (l3, h3), (l4, h4) = bounds
+        n1, n2, n3, n4 = near
+        pi = math.pi
+        raw: list[tuple[list[float], bool, str]] = []
+        best, best_d = None, math.inf
+        for q1, q2, q3, q4, branch in cands:
+            q = [
+                q1 if -pi < q1 <= pi else _wrap(q1),
+                q2 if -pi < q2 <= pi else _wrap(q2),
+                q3 if -pi < q3 <= pi else _wrap(q3),
+                q4 if -pi < q4 <= pi else _wrap(q4),
+            ]
+            ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
+            if not ok and wide:  # a joint whose range passes +-pi may be in range a turn away
+                q = [_shift_into(v, lo, hi) for v, (lo, hi) in zip(q, bounds, strict=True)]
+                ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
+            if ok:
+                d = (q[0] - n1) ** 2 + (q[1] - n2) ** 2 + (q[2] - n3) ** 2 + (q[3] - n4) ** 2
+                if d < best_d:
+                    best, best_d = len(raw), d
+            raw.append((q, ok, branch))
+        if best is not None:
+            return IKResult(raw, joints, best, True, None)
+        where = f"at pitch {math.degrees(pitch):.1f}° ({pitch:.4f} rad)"
+        if not raw:
+            how = "beyond reach" if dist > self.reach[1] else "too close to joint 2 (inside the inner reach)"
+            reason = f"target ({x:.4f}, {y:.4f}, {z:.4f}) m is {miss * 1000:.1f} mm {how} {where}"
+            return IKResult(raw, (j1, j2, j3, j4), None, False, reason)
+        result = IKResult(raw, joints, None, True, None)
+        mildest = min(result.solutions, key=lambda s: max(v.excess for v in s.violations))
+        worst = max(mildest.violations, key=lambda v: v.excess)
+        result.reason = (
+            f"all {len(raw)} solutions {where} break joint limits; in the closest ({mildest.branch}), "
+            + worst.describe()
+        )
+        return result
+
+    # ------------------------------------------------------------------ many targets
+    def solve_batch(self, chain: Chain, xyz: Array, pitch: Array, near: Array) -> IKBatch:
+        """Vectorised :meth:`solve`: ``xyz (N, 3)``, ``pitch (N,)``, ``near (N, 4)``."""
+        cands, misses, _ = self._solve(xyz[:, 0], xyz[:, 1], xyz[:, 2], pitch, near[:, 0])
+        miss = np.minimum(misses[0], misses[1])
+        N = xyz.shape[0]
+        q = np.empty((N, 4, 4))
+        reach = np.empty((N, 4), dtype=bool)
+        for k, (q1, q2, q3, q4, ok) in enumerate(cands):
+            q[:, k, 0], q[:, k, 1], q[:, k, 2], q[:, k, 3] = q1, q2, q3, q4
+            reach[:, k] = ok
+        q = wrap_angle(q)
+        lo, hi = chain.lower, chain.upper
+        tau = 2.0 * math.pi
+        q = np.where((q < lo - LIMIT_TOLERANCE) & (q + tau <= hi), q + tau, q)
+        q = np.where((q > hi + LIMIT_TOLERANCE) & (q - tau >= lo), q - tau, q)
+        inside = np.all((q >= lo - LIMIT_TOLERANCE) & (q <= hi + LIMIT_TOLERANCE), axis=-1) & reach
+        q[~reach] = np.nan
+        d = np.where(inside, np.sum((q - near[:, None, :]) ** 2, axis=-1), np.inf)
+        k = np.argmin(d, axis=1)
+        has = inside[np.arange(N), k]
+        best = np.where(has[:, None], q[np.arange(N), k], np.nan)
+        return IKBatch(q, reach, inside, best, has, np.where(np.any(reach, axis=1), 0.0, miss))
+

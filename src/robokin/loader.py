@@ -1,0 +1,56 @@
+"""Find a robot by built-in name or by path, and load it."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from numpy.typing import ArrayLike
+
+from robokin.errors import UnknownRobotError
+from robokin.model import Robot
+
+ROBOTS_DIR = Path(__file__).parent / "robots"
+
+
+def builtin_models() -> dict[str, Path]:
+    """The robots robokin ships, by name."""
+    return {p.stem: p for p in sorted(ROBOTS_DIR.glob("*.toml"))}
+
+
+@lru_cache(maxsize=32)
+def _load_path(path: str, tool: str | None) -> Robot:
+    if path.lower().endswith((".urdf", ".xml")):
+        from robokin.urdf import load_urdf
+
+        return load_urdf(path, tool)
+    from robokin.robotfile import load_robot_file
+
+    return load_robot_file(path)
+
+
+def load(name: str | Path, *, tool: str | None = None, base: ArrayLike | None = None) -> Robot:
+    """A robot by built-in name (``"omx"``, ``"ur5e"``) or by path to a robokin TOML file or a URDF.
+
+    Parameters
+    ----------
+    name : str or Path
+        A name from :func:`builtin_models` or a file path (``.toml``, ``.urdf``).
+    tool : str, optional
+        For a URDF, the link to use as the tool (default: the tree's only leaf link).
+    base : (3,) or (4, 4) array, optional
+        Replace the robot's base pose ``T_world_base`` (e.g. ``(0, 0, 0)`` for the OMX as in
+        ROBOTIS's Jazzy description, which drops the default 0.017 m).
+    """
+    key = str(name)
+    models = builtin_models()
+    if key in models:
+        path = str(models[key])
+    elif Path(key).is_file():
+        path = str(Path(key).resolve())
+    else:
+        raise UnknownRobotError(
+            f"unknown robot {key!r}: give a built-in name ({', '.join(models)}) or the path of a .toml or .urdf file"
+        )
+    robot = _load_path(path, tool)
+    return robot if base is None else robot.with_base(base)

@@ -1,0 +1,242 @@
+"""Read robokin robot files (TOML). The format is documented in ``docs/robot-files.md``.
+
+Numbers may be written as TOML numbers or as short strings using ``pi`` ("-pi/2", "2*pi/3"),
+which are evaluated by a tiny arithmetic-only evaluator, never by ``eval``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robokin.chain import Chain, DHRow, DHTable, Joint
+from robokin.errors import RobotFileError
+from robokin.geometry import Array, matrix_from_rpy, transform_from
+from robokin.model import Gripper, Robot
+
+MAX_FILE_BYTES = 1_000_000
+DEFAULT_ACCELERATION = 10.0  # rad/s^2 (or m/s^2) when a joint gives none
+
+_OPS: dict[type, Callable[..., float]] = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.USub: operator.neg,
+    ast.UAdd: operator.pos,
+}
+
+
+class _Reader:
+    """Walks the parsed TOML, turning every problem into one RobotFileError naming the field."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, where: str, what: str) -> RobotFileError:
+        return RobotFileError(f"{self.path}: {where}: {what}")
+
+    def number(self, value: object, where: str) -> float:
+        if isinstance(value, bool):
+            raise self.fail(where, f"expected a number, got {value!r}")
+        if isinstance(value, int | float):
+            x = float(value)
+        elif isinstance(value, str):
+            x = self._expression(value, where)
+        else:
+            raise self.fail(where, f"expected a number (or an expression like \"pi/2\"), got {value!r}")
+        if not math.isfinite(x):
+            raise self.fail(where, f"expected a finite number, got {value!r}")
+        return x
+
+    def _expression(self, text: str, where: str) -> float:
+        def ev(node: ast.AST) -> float:
+            if isinstance(node, ast.Expression):
+                return ev(node.body)
+            if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+                return float(node.value)
+            if isinstance(node, ast.Name) and node.id == "pi":
+                return math.pi
+            if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+                return _OPS[type(node.op)](ev(node.left), ev(node.right))
+            if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
+                return _OPS[type(node.op)](ev(node.operand))
+            raise ValueError
+
+        if len(text) > 100:
+            raise self.fail(where, "an expression is at most 100 characters")
+        try:
+            return ev(ast.parse(text, mode="eval"))
+        except (SyntaxError, ValueError, ZeroDivisionError):
+            raise self.fail(
+                where, f"{text!r} is not a number; use digits, pi, + - * / and parentheses, e.g. \"-pi/2\""
+            ) from None
+
+    def vector(self, value: object, where: str, size: int = 3) -> Array:
+        if not isinstance(value, list) or len(value) != size:
+            raise self.fail(where, f"expected a list of {size} numbers, got {value!r}")
+        return np.array([self.number(v, f"{where}[{i}]") for i, v in enumerate(value)])
+
+    def table(self, value: object, where: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"expected a table, got {value!r}")
+        return value
+
+    def text(self, value: object, where: str) -> str:
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail(where, f"expected a non-empty string, got {value!r}")
+        return value
+
+    def known(self, t: dict[str, Any], where: str, keys: set[str]) -> None:
+        extra = sorted(set(t) - keys)
+        if extra:
+            raise self.fail(where, f"unknown key {extra[0]!r}; known keys: {', '.join(sorted(keys))}")
+
+    def frame(self, t: dict[str, Any], where: str) -> Array:
+        """``xyz`` and ``rpy`` (both optional) as a 4x4 transform."""
+        xyz = self.vector(t["xyz"], f"{where}.xyz") if "xyz" in t else np.zeros(3)
+        rpy = self.vector(t["rpy"], f"{where}.rpy") if "rpy" in t else np.zeros(3)
+        return transform_from(matrix_from_rpy(rpy), xyz)
+
+
+def load_robot_file(path: str | Path) -> Robot:
+    """Load a robokin TOML robot file."""
+    p = Path(path)
+    label = str(p)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise RobotFileError(f"{label}: the file is {size} bytes; a robot file is at most {MAX_FILE_BYTES}")
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RobotFileError(f"{label}: no such robot file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise RobotFileError(f"{label}: cannot read the file ({e})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise RobotFileError(f"{label}: not valid TOML ({e})") from None
+    return parse_robot(data, label)
+
+
+def parse_robot(data: dict[str, Any], label: str) -> Robot:
+    """Build a Robot from the parsed TOML ``data``; ``label`` names the file in messages."""
+    r = _Reader(label)
+    r.known(data, "top level", {"robot", "base", "joint", "tool", "poses", "gripper", "dh", "hardware"})
+    head = r.table(data.get("robot"), "[robot]")
+    r.known(head, "[robot]", {"name", "description", "kinematics"})
+    name = r.text(head.get("name"), "[robot].name")
+    kinematics = head.get("kinematics", "joints")
+    if kinematics not in ("joints", "dh"):
+        raise r.fail("[robot].kinematics", f"expected \"joints\" or \"dh\", got {kinematics!r}")
+
+    base = r.frame(r.table(data.get("base", {}), "[base]"), "[base]")
+    raw_joints = data.get("joint")
+    if not isinstance(raw_joints, list) or not raw_joints:
+        raise r.fail("[[joint]]", "a robot needs at least one [[joint]] entry")
+    joints = [_joint(r, r.table(j, f"joint[{i}]"), f"joint[{i}]", kinematics) for i, j in enumerate(raw_joints)]
+    names = [j.name for j in joints]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise r.fail(f"joint[{i}].name", f"joint name {n!r} is used twice; joint names must be unique")
+
+    tool_t = r.table(data.get("tool", {}), "[tool]")
+    r.known(tool_t, "[tool]", {"name", "xyz", "rpy"})
+    tool_name = r.text(tool_t.get("name", "tool"), "[tool].name")
+    tool = r.frame(tool_t, "[tool]")
+
+    dh = None
+    if "dh" in data:
+        dh = _dh(r, r.table(data["dh"], "[dh]"), names)
+    if kinematics == "dh":
+        if dh is None:
+            raise r.fail("[robot].kinematics", "is \"dh\" but the file has no [dh] table")
+        chain = dh.to_chain(tuple(joints), base, tool_name)
+    else:
+        chain = Chain(tuple(joints), base, tool, tool_name)
+
+    poses: dict[str, Array] = {}
+    for key, value in r.table(data.get("poses", {}), "[poses]").items():
+        q = r.vector(value, f"[poses].{key}", len(joints))
+        for j, v in zip(joints, q, strict=True):
+            if not j.lower - 1e-9 <= v <= j.upper + 1e-9:
+                raise r.fail(f"[poses].{key}", f"{j.name} = {v} is outside its limits [{j.lower}, {j.upper}]")
+        poses[str(key)] = q
+
+    gripper = None
+    if "gripper" in data:
+        g = r.table(data["gripper"], "[gripper]")
+        r.known(g, "[gripper]", {"joint", "lower", "upper", "velocity"})
+        lo, hi = r.number(g.get("lower"), "[gripper].lower"), r.number(g.get("upper"), "[gripper].upper")
+        if lo >= hi:
+            raise r.fail("[gripper]", f"lower ({lo}) must be below upper ({hi})")
+        gripper = Gripper(r.text(g.get("joint"), "[gripper].joint"), lo, hi, r.number(g.get("velocity", 1.0), "[gripper].velocity"))
+
+    hardware = r.table(data.get("hardware", {}), "[hardware]")
+    return Robot(name, chain, str(head.get("description", "")), poses, dh, gripper, hardware, label)
+
+
+def _joint(r: _Reader, t: dict[str, Any], where: str, kinematics: str) -> Joint:
+    r.known(t, where, {"name", "type", "xyz", "rpy", "axis", "lower", "upper", "velocity", "acceleration"})
+    name = r.text(t.get("name"), f"{where}.name")
+    where = f"joint {name!r}"
+    kind = t.get("type", "revolute")
+    if kind not in ("revolute", "prismatic"):
+        raise r.fail(f"{where}.type", f"expected \"revolute\" or \"prismatic\", got {kind!r}")
+    for key in ("lower", "upper", "velocity"):
+        if key not in t:
+            raise r.fail(where, f"missing {key!r} (every joint needs lower, upper and velocity limits)")
+    lower, upper = r.number(t["lower"], f"{where}.lower"), r.number(t["upper"], f"{where}.upper")
+    if lower >= upper:
+        raise r.fail(where, f"lower limit ({lower}) must be below the upper limit ({upper})")
+    velocity = r.number(t["velocity"], f"{where}.velocity")
+    acceleration = r.number(t.get("acceleration", DEFAULT_ACCELERATION), f"{where}.acceleration")
+    for key, v in (("velocity", velocity), ("acceleration", acceleration)):
+        if v <= 0:
+            raise r.fail(f"{where}.{key}", f"must be positive, got {v}")
+    if kinematics == "dh":
+        origin, axis = np.eye(4), np.array([0.0, 0.0, 1.0])
+        if kind != "revolute":
+            raise r.fail(f"{where}.type", "DH tables here describe revolute joints only")
+    else:
+        if "axis" not in t:
+            raise r.fail(where, "missing 'axis' (a unit vector such as [0, 0, 1])")
+        axis = r.vector(t["axis"], f"{where}.axis")
+        norm = float(np.linalg.norm(axis))
+        if abs(norm - 1.0) > 1e-6:
+            raise r.fail(f"{where}.axis", f"must be a unit vector, but its length is {norm:g}")
+        axis = axis / norm
+        origin = r.frame(t, where)
+    return Joint(name, kind, origin, axis, lower, upper, velocity, acceleration)
+
+
+def _dh(r: _Reader, t: dict[str, Any], names: list[str]) -> DHTable:
+    r.known(t, "[dh]", {"row", "base", "tool"})
+    rows_raw = t.get("row")
+    if not isinstance(rows_raw, list) or len(rows_raw) != len(names):
+        got = len(rows_raw) if isinstance(rows_raw, list) else 0
+        raise r.fail("[[dh.row]]", f"expected one row per joint ({len(names)}), got {got}")
+    rows = []
+    for i, (row, name) in enumerate(zip(rows_raw, names, strict=True)):
+        w = f"dh.row[{i}]"
+        row = r.table(row, w)
+        r.known(row, w, {"joint", "theta", "d", "a", "alpha"})
+        if row.get("joint", name) != name:
+            raise r.fail(f"{w}.joint", f"row {i} must be joint {name!r} (the joints' order), got {row['joint']!r}")
+        rows.append(
+            DHRow(
+                name,
+                r.number(row.get("theta", 0.0), f"{w}.theta"),
+                r.number(row.get("d", 0.0), f"{w}.d"),
+                r.number(row.get("a", 0.0), f"{w}.a"),
+                r.number(row.get("alpha", 0.0), f"{w}.alpha"),
+            )
+        )
+    base = r.frame(r.table(t.get("base", {}), "[dh.base]"), "[dh.base]")
+    tool = r.frame(r.table(t.get("tool", {}), "[dh.tool]"), "[dh.tool]")
+    return DHTable(tuple(rows), base, tool)

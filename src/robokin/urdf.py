@@ -1,0 +1,137 @@
+"""Read the serial chain from a URDF file (standard library XML; no meshes are loaded)."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from robokin.chain import Chain, Joint, JointKind
+from robokin.errors import RobotFileError
+from robokin.geometry import Array, matrix_from_rpy, transform_from
+from robokin.model import Robot
+from robokin.robotfile import DEFAULT_ACCELERATION, MAX_FILE_BYTES
+
+_MOVING = {"revolute", "continuous", "prismatic"}
+_KNOWN = _MOVING | {"fixed", "floating", "planar"}
+
+
+def _floats(text: str | None, count: int, where: str, default: str) -> Array:
+    parts = (text if text is not None else default).split()
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise RobotFileError(f"{where}: expected {count} numbers, got {text!r}") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise RobotFileError(f"{where}: expected {count} finite numbers, got {text!r}")
+    return np.array(values)
+
+
+def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
+    """The chain from the URDF's root link to ``tool`` (a link name; default: the only leaf link).
+
+    Fixed joints are folded into their neighbours; revolute, continuous (limits -pi..pi) and
+    prismatic joints become robokin joints.
+    """
+    p = Path(path)
+    label = str(p)
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES * 10:
+            raise RobotFileError(f"{label}: the file is {size} bytes, more than a URDF robokin reads")
+        root = ET.fromstring(p.read_bytes())
+    except FileNotFoundError:
+        raise RobotFileError(f"{label}: no such URDF file") from None
+    except OSError as e:
+        raise RobotFileError(f"{label}: cannot read the file ({e})") from None
+    except ET.ParseError as e:
+        raise RobotFileError(f"{label}: not well-formed XML ({e})") from None
+    if root.tag != "robot":
+        raise RobotFileError(f"{label}: the root element is <{root.tag}>, a URDF's is <robot>")
+
+    links = [link.get("name") for link in root.findall("link")]
+    if not links or any(not n for n in links):
+        raise RobotFileError(f"{label}: every <link> needs a name, and a URDF needs at least one")
+    parent_of: dict[str, ET.Element] = {}  # child link -> the joint that moves it
+    for j in root.findall("joint"):
+        name, kind = j.get("name"), j.get("type")
+        where = f"{label}: joint {name!r}"
+        if not name or kind not in _KNOWN:
+            raise RobotFileError(f"{where}: needs a name and a type among {', '.join(sorted(_KNOWN))}")
+        par, chi = j.find("parent"), j.find("child")
+        if par is None or chi is None or par.get("link") not in links or chi.get("link") not in links:
+            raise RobotFileError(f"{where}: its <parent> and <child> must name links of this file")
+        child = str(chi.get("link"))
+        if child in parent_of:
+            raise RobotFileError(f"{where}: link {child!r} already has a parent joint (a URDF is a tree)")
+        parent_of[child] = j
+
+    children = {str(j.find("parent").get("link")) for j in parent_of.values()}  # type: ignore[union-attr]
+    leaves = [n for n in links if n not in children and n in parent_of]
+    if tool is None:
+        if len(leaves) != 1:
+            raise RobotFileError(
+                f"{label}: the tree has {len(leaves)} end links ({', '.join(map(str, leaves))}); "
+                "say which is the tool, e.g. tool=\"end_effector_link\""
+            )
+        tool = str(leaves[0])
+    if tool not in links:
+        raise RobotFileError(f"{label}: no link named {tool!r}; links: {', '.join(map(str, links))}")
+
+    path_joints: list[ET.Element] = []
+    link = tool
+    while link in parent_of:
+        j = parent_of[link]
+        path_joints.append(j)
+        link = str(j.find("parent").get("link"))  # type: ignore[union-attr]
+        if len(path_joints) > len(links):
+            raise RobotFileError(f"{label}: the joints form a loop; a URDF must be a tree")
+    path_joints.reverse()
+
+    pending = np.eye(4)  # fixed transforms since the last moving joint
+    base: Array | None = None
+    joints: list[Joint] = []
+    for j in path_joints:
+        name, kind = str(j.get("name")), str(j.get("type"))
+        where = f"{label}: joint {name!r}"
+        o = j.find("origin")
+        xyz = _floats(None if o is None else o.get("xyz"), 3, f"{where} origin xyz", "0 0 0")
+        rpy = _floats(None if o is None else o.get("rpy"), 3, f"{where} origin rpy", "0 0 0")
+        if kind not in _MOVING and kind != "fixed":
+            raise RobotFileError(f"{where}: {kind} joints are not part of a serial arm robokin can drive")
+        if kind != "fixed" and base is None:
+            base, pending = pending, np.eye(4)  # fixed links before the first joint: the base pose
+        T = pending @ transform_from(matrix_from_rpy(rpy), xyz)
+        if kind == "fixed":
+            pending = T
+            continue
+        a = j.find("axis")
+        axis = _floats(None if a is None else a.get("xyz"), 3, f"{where} axis", "1 0 0")
+        norm = float(np.linalg.norm(axis))
+        if norm < 1e-9:
+            raise RobotFileError(f"{where}: its axis has zero length")
+        lim = j.find("limit")
+        if kind == "continuous":
+            lower, upper = -math.pi, math.pi
+        elif lim is None or lim.get("lower") is None or lim.get("upper") is None:
+            raise RobotFileError(f"{where}: a {kind} joint needs <limit lower=... upper=...>")
+        else:
+            lower, upper = (float(_floats(lim.get(k), 1, f"{where} limit {k}", "0")[0]) for k in ("lower", "upper"))
+            if lower >= upper:
+                raise RobotFileError(f"{where}: lower limit ({lower}) must be below the upper limit ({upper})")
+        velocity = 1.0 if lim is None or lim.get("velocity") is None else float(
+            _floats(lim.get("velocity"), 1, f"{where} limit velocity", "1")[0]
+        )
+        jkind: JointKind = "prismatic" if kind == "prismatic" else "revolute"
+        speed = velocity if velocity > 0 else 1.0
+        joints.append(Joint(name, jkind, T, axis / norm, lower, upper, speed, DEFAULT_ACCELERATION))
+        pending = np.eye(4)
+    if not joints:
+        raise RobotFileError(f"{label}: no revolute or prismatic joint between the root and {tool!r}")
+    if base is None:  # unreachable: joints is not empty, so a moving joint set the base
+        base = np.eye(4)
+    name = root.get("name") or p.stem
+    return Robot(name, Chain(tuple(joints), base, pending, tool), f"from {p.name}", {}, source=label)
+

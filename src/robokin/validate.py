@@ -1,0 +1,83 @@
+"""Checks at the public boundary: turn what a user passed into finite floats or raise InputError."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from robokin.errors import InputError
+from robokin.geometry import Array
+
+
+def _numbers(x: object, what: str) -> Array:
+    """``x`` as a float array; text, objects and ragged lists raise InputError."""
+    if isinstance(x, str | bytes) or (isinstance(x, list | tuple) and any(isinstance(v, str | bytes) for v in x)):
+        raise InputError(f"{what} must be numbers, got text {x!r}")
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be numbers, got {x!r}") from None
+
+
+def finite_array(x: object, what: str) -> Array:
+    """``x`` as a float array of finite numbers, or InputError saying which value is not."""
+    a = _numbers(x, what)
+    if not np.all(np.isfinite(a)):
+        bad = a[~np.isfinite(a)].ravel()[0]
+        raise InputError(f"{what} must be finite numbers, got {bad}")
+    return a
+
+
+def joint_values(q: object, names: Sequence[str]) -> list[float] | Array:
+    """One configuration as a list of numbers, or a batch as a ``(..., n)`` float array.
+
+    A list, tuple or 1-D array of n numbers is one configuration (returned as a list: the fast
+    path for single calls); anything else must be an array whose last axis has n entries.
+    Raises :class:`InputError` naming the joint, the value and what would be valid.
+    """
+    n = len(names)
+    if (type(q) is list or type(q) is tuple) and len(q) == n:
+        try:
+            if math.isfinite(math.fsum(q)):  # a finite sum <=> every value is a finite number
+                return list(q)
+        except (TypeError, ValueError, OverflowError):
+            pass  # the general path below says what is wrong
+    a = _numbers(q, "joint values")
+    if a.ndim == 0 or a.shape[-1] != n:
+        got = "a single number" if a.ndim == 0 else f"{a.shape[-1]} values (shape {a.shape})"
+        raise InputError(f"expected {n} joint values ({', '.join(names)}), got {got}")
+    finite = np.isfinite(a)
+    if not np.all(finite):
+        k = int(np.argwhere(~finite)[0][-1])
+        bad = a[~finite].ravel()[0]
+        raise InputError(f"{names[k]} = {bad} is not a finite number; joint values must be finite (radians)")
+    if a.ndim == 1:
+        values: list[float] = a.tolist()
+        return values
+    return a
+
+
+def position(p: object) -> tuple[float, float, float]:
+    """A target position: exactly three finite numbers (metres)."""
+    if (type(p) is list or type(p) is tuple) and len(p) == 3:
+        try:
+            if math.isfinite(math.fsum(p)):
+                return float(p[0]), float(p[1]), float(p[2])
+        except (TypeError, ValueError, OverflowError):
+            pass
+    a = finite_array(p, "a target position")
+    if a.shape != (3,):
+        raise InputError(f"a target position is 3 numbers (x, y, z in metres), got shape {a.shape}")
+    return float(a[0]), float(a[1]), float(a[2])
+
+
+def finite_scalar(v: object, what: str) -> float:
+    """One finite number."""
+    if (type(v) is float or type(v) is int) and math.isfinite(v):  # type: ignore[arg-type]
+        return float(v)  # type: ignore[arg-type]
+    a = finite_array(v, what)
+    if a.shape != ():
+        raise InputError(f"{what} must be one number, got shape {a.shape}")
+    return float(a)
