@@ -117,10 +117,11 @@ def _cross(b: _Builder, u: Sequence[Expr], v: Sequence[Expr]) -> list[Expr]:
 
 
 def _function(name: str, chain: Chain, body: _Builder, outputs: list[Expr]) -> Callable[..., tuple[Any, ...]]:
-    n = chain.dof
     head = [f"def {name}(q, cos, sin):"]
     for i, j in enumerate(chain.joints):
-        head.append(f"    q{i} = q[{i}]" if j.kind == "prismatic" else f"    c{i} = cos(q[{i}])\n    s{i} = sin(q[{i}])")
+        head.append(
+            f"    q{i} = q[{i}]" if j.kind == "prismatic" else f"    c{i} = cos(q[{i}])\n    s{i} = sin(q[{i}])"
+        )
     ret = "    return (" + ", ".join(repr(e) if isinstance(e, float) else e for e in outputs) + ",)"
     source = "\n".join(head + body.lines + [ret]) + "\n"
     namespace: dict[str, Any] = {}
@@ -148,7 +149,6 @@ class CompiledChain:
 
 
 def compile_chain(chain: Chain) -> CompiledChain:
-    n = chain.dof
 
     def walk(b: _Builder) -> tuple[list[_Frame], list[tuple[list[Expr], list[Expr]]]]:
         """Frames after each joint, and each joint's (world axis, world position)."""
@@ -182,7 +182,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
         else:
             lever = [b.dot([(p_tool[k], 1.0), (-1.0, p[k])]) for k in range(3)]
             cols.append(_cross(b, z, lever) + list(z))
-    jac = [cols[c][r] for r in range(6) for c in range(n)]
+    jac = [cols[c][r] for r in range(6) for c in range(chain.dof)]
     fkj = _function("fk_jacobian", chain, b, _flat(frames[-1]) + jac)
     return CompiledChain(fk, frames_fn, fkj)
 

@@ -16,12 +16,12 @@ Array = NDArray[np.float64]
 
 __all__ = [
     "Array",
-    "matrix_from_rpy",
-    "matrix_from_axis_angle",
-    "transform_from",
-    "rpy_from_matrix",
-    "wrap_angle",
     "invert_transform",
+    "matrix_from_axis_angle",
+    "matrix_from_rpy",
+    "rpy_from_matrix",
+    "transform_from",
+    "wrap_angle",
 ]
 
 
@@ -60,7 +60,8 @@ def matrix_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> Array:
     K[..., 0, 1], K[..., 0, 2] = -u[..., 2], u[..., 1]
     K[..., 1, 0], K[..., 1, 2] = u[..., 2], -u[..., 0]
     K[..., 2, 0], K[..., 2, 1] = -u[..., 1], u[..., 0]
-    return np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * (K @ K)
+    R: Array = np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * (K @ K)
+    return R
 
 
 def transform_from(R: ArrayLike | None = None, p: ArrayLike | None = None) -> Array:
@@ -86,4 +87,6 @@ def invert_transform(T: ArrayLike) -> Array:
 
 def wrap_angle(a: ArrayLike) -> Array:
     """Angles wrapped to the half-open interval (-pi, pi]."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
+    r = math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
+    out: Array = np.where(r > -math.pi, r, math.pi)  # the mod can round to exactly -pi
+    return out

@@ -16,8 +16,8 @@ from robokin._compile import CompiledChain, compile_chain, evaluate
 from robokin.chain import Chain, DHTable
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
-from robokin.ik.analytic import LIMIT_TOLERANCE, PlanarArm
-from robokin.ik.result import IKBatch, IKResult, Violation
+from robokin.ik.analytic import PlanarArm
+from robokin.ik.result import LIMIT_TOLERANCE, IKBatch, IKResult, Violation, violations_of
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,8 @@ class Robot:
     def pitch(self, q: object) -> Array:
         """Tool pitch (rad, +pi/2 = pointing down) of ``(..., n)``; only for closed-form arms."""
         arm = self._require_planar()
-        return arm.pitch(validate.joint_values(q, self.joint_names))
+        out: Array = np.asarray(arm.pitch(validate.joint_values(q, self.joint_names)), dtype=float)
+        return out
 
     # ------------------------------------------------------------------ limits
     def check_limits(self, q: object) -> tuple[Violation, ...]:
@@ -162,18 +163,13 @@ class Robot:
         a = np.asarray(v, dtype=float)
         if a.ndim != 1:
             raise InputError(f"check_limits takes one configuration of {self.dof} values, got shape {a.shape}")
-        out = []
-        for j, x in zip(self.chain.joints, a.tolist(), strict=True):
-            if x < j.lower - LIMIT_TOLERANCE:
-                out.append(Violation(j.name, x, "lower", j.lower, j.lower - x))
-            elif x > j.upper + LIMIT_TOLERANCE:
-                out.append(Violation(j.name, x, "upper", j.upper, x - j.upper))
-        return tuple(out)
+        return violations_of(a.tolist(), self.chain.joints, LIMIT_TOLERANCE)
 
     def within_limits(self, q: object) -> Array:
         """Boolean ``(...)``: every joint within its limits."""
         a = np.asarray(validate.joint_values(q, self.joint_names), dtype=float)
-        return np.all((a >= self.lower - LIMIT_TOLERANCE) & (a <= self.upper + LIMIT_TOLERANCE), axis=-1)
+        out: Array = np.all((a >= self.lower - LIMIT_TOLERANCE) & (a <= self.upper + LIMIT_TOLERANCE), axis=-1)
+        return out
 
     def random_configurations(self, count: int, rng: np.random.Generator | int | None = None) -> Array:
         """``(count, n)`` configurations drawn uniformly within the limits."""

@@ -51,7 +51,7 @@ class _Reader:
         elif isinstance(value, str):
             x = self._expression(value, where)
         else:
-            raise self.fail(where, f"expected a number (or an expression like \"pi/2\"), got {value!r}")
+            raise self.fail(where, f'expected a number (or an expression like "pi/2"), got {value!r}')
         if not math.isfinite(x):
             raise self.fail(where, f"expected a finite number, got {value!r}")
         return x
@@ -60,7 +60,11 @@ class _Reader:
         def ev(node: ast.AST) -> float:
             if isinstance(node, ast.Expression):
                 return ev(node.body)
-            if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            if (
+                isinstance(node, ast.Constant)
+                and isinstance(node.value, int | float)
+                and not isinstance(node.value, bool)
+            ):
                 return float(node.value)
             if isinstance(node, ast.Name) and node.id == "pi":
                 return math.pi
@@ -76,7 +80,7 @@ class _Reader:
             return ev(ast.parse(text, mode="eval"))
         except (SyntaxError, ValueError, ZeroDivisionError):
             raise self.fail(
-                where, f"{text!r} is not a number; use digits, pi, + - * / and parentheses, e.g. \"-pi/2\""
+                where, f'{text!r} is not a number; use digits, pi, + - * / and parentheses, e.g. "-pi/2"'
             ) from None
 
     def vector(self, value: object, where: str, size: int = 3) -> Array:
@@ -133,7 +137,7 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
     name = r.text(head.get("name"), "[robot].name")
     kinematics = head.get("kinematics", "joints")
     if kinematics not in ("joints", "dh"):
-        raise r.fail("[robot].kinematics", f"expected \"joints\" or \"dh\", got {kinematics!r}")
+        raise r.fail("[robot].kinematics", f'expected "joints" or "dh", got {kinematics!r}')
 
     base = r.frame(r.table(data.get("base", {}), "[base]"), "[base]")
     raw_joints = data.get("joint")
@@ -155,7 +159,7 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
         dh = _dh(r, r.table(data["dh"], "[dh]"), names)
     if kinematics == "dh":
         if dh is None:
-            raise r.fail("[robot].kinematics", "is \"dh\" but the file has no [dh] table")
+            raise r.fail("[robot].kinematics", 'is "dh" but the file has no [dh] table')
         chain = dh.to_chain(tuple(joints), base, tool_name)
     else:
         chain = Chain(tuple(joints), base, tool, tool_name)
@@ -175,7 +179,9 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
         lo, hi = r.number(g.get("lower"), "[gripper].lower"), r.number(g.get("upper"), "[gripper].upper")
         if lo >= hi:
             raise r.fail("[gripper]", f"lower ({lo}) must be below upper ({hi})")
-        gripper = Gripper(r.text(g.get("joint"), "[gripper].joint"), lo, hi, r.number(g.get("velocity", 1.0), "[gripper].velocity"))
+        gripper = Gripper(
+            r.text(g.get("joint"), "[gripper].joint"), lo, hi, r.number(g.get("velocity", 1.0), "[gripper].velocity")
+        )
 
     hardware = r.table(data.get("hardware", {}), "[hardware]")
     return Robot(name, chain, str(head.get("description", "")), poses, dh, gripper, hardware, label)
@@ -187,7 +193,7 @@ def _joint(r: _Reader, t: dict[str, Any], where: str, kinematics: str) -> Joint:
     where = f"joint {name!r}"
     kind = t.get("type", "revolute")
     if kind not in ("revolute", "prismatic"):
-        raise r.fail(f"{where}.type", f"expected \"revolute\" or \"prismatic\", got {kind!r}")
+        raise r.fail(f"{where}.type", f'expected "revolute" or "prismatic", got {kind!r}')
     for key in ("lower", "upper", "velocity"):
         if key not in t:
             raise r.fail(where, f"missing {key!r} (every joint needs lower, upper and velocity limits)")

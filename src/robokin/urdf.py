@@ -41,7 +41,8 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         size = p.stat().st_size
         if size > MAX_FILE_BYTES * 10:
             raise RobotFileError(f"{label}: the file is {size} bytes, more than a URDF robokin reads")
-        root = ET.fromstring(p.read_bytes())
+        # the size cap above and expat's own entity-expansion limits bound what a hostile file can do
+        root = ET.fromstring(p.read_bytes())  # noqa: S314
     except FileNotFoundError:
         raise RobotFileError(f"{label}: no such URDF file") from None
     except OSError as e:
@@ -68,13 +69,17 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
             raise RobotFileError(f"{where}: link {child!r} already has a parent joint (a URDF is a tree)")
         parent_of[child] = j
 
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) != 1:
+        what = "the joints form a loop" if not roots else f"links {', '.join(map(str, roots))} have no parent"
+        raise RobotFileError(f"{label}: {what}; a URDF must be one tree with a single root link")
     children = {str(j.find("parent").get("link")) for j in parent_of.values()}  # type: ignore[union-attr]
     leaves = [n for n in links if n not in children and n in parent_of]
     if tool is None:
         if len(leaves) != 1:
             raise RobotFileError(
                 f"{label}: the tree has {len(leaves)} end links ({', '.join(map(str, leaves))}); "
-                "say which is the tool, e.g. tool=\"end_effector_link\""
+                'say which is the tool, e.g. tool="end_effector_link"'
             )
         tool = str(leaves[0])
     if tool not in links:
@@ -121,8 +126,10 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
             lower, upper = (float(_floats(lim.get(k), 1, f"{where} limit {k}", "0")[0]) for k in ("lower", "upper"))
             if lower >= upper:
                 raise RobotFileError(f"{where}: lower limit ({lower}) must be below the upper limit ({upper})")
-        velocity = 1.0 if lim is None or lim.get("velocity") is None else float(
-            _floats(lim.get("velocity"), 1, f"{where} limit velocity", "1")[0]
+        velocity = (
+            1.0
+            if lim is None or lim.get("velocity") is None
+            else float(_floats(lim.get("velocity"), 1, f"{where} limit velocity", "1")[0])
         )
         jkind: JointKind = "prismatic" if kind == "prismatic" else "revolute"
         speed = velocity if velocity > 0 else 1.0
@@ -134,4 +141,3 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         base = np.eye(4)
     name = root.get("name") or p.stem
     return Robot(name, Chain(tuple(joints), base, pending, tool), f"from {p.name}", {}, source=label)
-

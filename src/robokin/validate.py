@@ -75,8 +75,8 @@ def position(p: object) -> tuple[float, float, float]:
 
 def finite_scalar(v: object, what: str) -> float:
     """One finite number."""
-    if (type(v) is float or type(v) is int) and math.isfinite(v):  # type: ignore[arg-type]
-        return float(v)  # type: ignore[arg-type]
+    if isinstance(v, float | int) and math.isfinite(v):
+        return float(v)
     a = finite_array(v, what)
     if a.shape != ():
         raise InputError(f"{what} must be one number, got shape {a.shape}")

@@ -31,19 +31,22 @@ import numpy as np
 
 from robokin.chain import Chain
 from robokin.geometry import Array, wrap_angle
-from robokin.ik.result import IKBatch, IKResult
+from robokin.ik.result import LIMIT_TOLERANCE, IKBatch, IKResult
 
 #: targets closer than this to joint 1's axis (m) leave q1 free: it keeps the ``near`` value
 ON_AXIS = 1e-12
 #: out-of-reach distances below this (m) are rounding, not a miss: the arm is stretched exactly
 REACH_TOLERANCE = 1e-10
-#: joint values beyond a limit by less than this (rad or m) count as within it
-LIMIT_TOLERANCE = 1e-9
 
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
+
 def _wrap(a: float) -> float:
-    return math.pi - (math.pi - a) % (2.0 * math.pi) if a <= -math.pi or a > math.pi else a
+    """``a`` in (-pi, pi]; the mod can round to exactly -pi, which becomes pi."""
+    if -math.pi < a <= math.pi:
+        return a
+    r = math.pi - (math.pi - a) % (2.0 * math.pi)
+    return r if r > -math.pi else math.pi
 
 
 def _shift_into(v: float, lower: float, upper: float) -> float:
@@ -152,7 +155,7 @@ class PlanarArm:
 
     def _solve(
         self, x: Array, y: Array, z: Array, pitch: Array, q1_near: Array
-    ) -> tuple[list[tuple[Array, ...]], list[Array], list[Array]]:
+    ) -> tuple[list[tuple[Any, ...]], list[Any], list[Any]]:
         """Vectorised candidates ``[(q1, q2, q3, q4, reachable)] * 4`` in BRANCHES order (not yet
         wrapped); per side (front, back), the miss (m) and the distance from joint 2 to the wrist.
 
@@ -266,7 +269,7 @@ class PlanarArm:
         if not raw:
             how = "beyond reach" if dist > self.reach[1] else "too close to joint 2 (inside the inner reach)"
             reason = f"target ({x:.4f}, {y:.4f}, {z:.4f}) m is {miss * 1000:.1f} mm {how} {where}"
-            return IKResult(raw, (j1, j2, j3, j4), None, False, reason)
+            return IKResult(raw, joints, None, False, reason)
         result = IKResult(raw, joints, None, True, None)
         mildest = min(result.solutions, key=lambda s: max(v.excess for v in s.violations))
         worst = max(mildest.violations, key=lambda v: v.excess)
@@ -299,4 +302,3 @@ class PlanarArm:
         has = inside[np.arange(N), k]
         best = np.where(has[:, None], q[np.arange(N), k], np.nan)
         return IKBatch(q, reach, inside, best, has, np.where(np.any(reach, axis=1), 0.0, miss))
-

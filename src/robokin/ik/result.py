@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -66,6 +66,10 @@ class IKSolution(NamedTuple):
         }
 
 
+#: joint values beyond a limit by less than this (rad or m) count as within it
+LIMIT_TOLERANCE = 1e-9
+
+
 def violations_of(q: Sequence[float], joints: Sequence[Any], tol: float) -> tuple[Violation, ...]:
     """The limits configuration ``q`` breaks; ``joints`` have ``name``, ``lower`` and ``upper``."""
     out = []
@@ -116,7 +120,7 @@ class IKResult:
     def solutions(self) -> tuple[IKSolution, ...]:
         if self._solutions is None:
             self._solutions = tuple(
-                IKSolution(np.array(q), ok, () if ok else violations_of(q, self._joints, 1e-9), branch)
+                IKSolution(np.array(q), ok, () if ok else violations_of(q, self._joints, LIMIT_TOLERANCE), branch)
                 for q, ok, branch in self._raw
             )
         return self._solutions

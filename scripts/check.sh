@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Install everything the tests need (into .venv) and run every check: lint, format, types, tests.
+# This is the README's test command and exactly what CI runs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+python3 -m venv .venv
+# shellcheck disable=SC1091
+. .venv/bin/activate
+python -m pip install --quiet --upgrade pip
+python -m pip install --quiet -e ".[test,dev]"
+
+echo "== ruff check"
+ruff check src tests
+echo "== ruff format --check"
+ruff format --check src tests
+echo "== mypy (strict) over src/"
+mypy
+echo "== pytest"
+# under CI=true a skipped test fails the run (tests/conftest.py)
+python -m pytest

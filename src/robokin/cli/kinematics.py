@@ -1,0 +1,156 @@
+"""``robokin fk``, ``ik``, ``explain`` and ``models``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from robokin.cli import output, parse
+from robokin.errors import JointLimitError, UnreachableError
+from robokin.loader import builtin_models, load
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("fk", help="forward kinematics: joint values -> tool pose")
+    p.add_argument("q", nargs="+", metavar="Q", help="joint values (radians, or degrees with --deg)")
+    p.add_argument("--deg", action="store_true", help="joint values are in degrees")
+    p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
+    p.set_defaults(run=cmd_fk)
+
+    p = sub.add_parser("ik", help="closed-form inverse kinematics: X Y Z PITCH -> joint values")
+    p.add_argument("target", nargs=4, metavar="X Y Z PITCH", help="tool position and pitch (+90° = pointing down)")
+    p.add_argument("--mm", action="store_true", help="X Y Z are in millimetres")
+    p.add_argument("--deg", action="store_true", help="PITCH and --near are in degrees")
+    p.add_argument("--all", action="store_true", help="show every solution, allowed or not")
+    p.add_argument("--near", nargs="+", metavar="Q", help="prefer the solution nearest these joint values")
+    p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
+    p.set_defaults(run=cmd_ik)
+
+    p = sub.add_parser("explain", help="the DH table, every transform and the closed form, derived symbolically")
+    p.add_argument("--q", nargs="+", metavar="Q", help="also evaluate every matrix at these joint values")
+    p.add_argument("--deg", action="store_true", help="--q values are in degrees")
+    p.add_argument("--latex", action="store_true", help="print LaTeX instead of text")
+    p.set_defaults(run=cmd_explain)
+
+    p = sub.add_parser("models", help="list the robots robokin knows")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_models)
+
+
+def cmd_fk(args: argparse.Namespace) -> int:
+    robot = parse.robot_from(args)
+    q = parse.angles(args.q, robot.joint_names, args.deg)
+    T = robot.fk(q)
+    pitch = float(robot.pitch(q)) if robot.has_closed_form else None
+    violations = robot.check_limits(q)
+    if args.json:
+        output.emit_json(
+            {
+                "robot": robot.name,
+                "q": q,
+                "position": [output.clean(float(v)) for v in T[:3, 3]],
+                "pitch": pitch,
+                "T": [[output.clean(float(v)) for v in row] for row in T],
+                "violations": [v.as_dict() for v in violations],
+            }
+        )
+        return 0
+    con = output.console()
+    con.print(f"[bold]{robot.name}[/bold]  q = {output.fmt_q(q, args.deg)}")
+    x, y, z = (float(v) for v in T[:3, 3])
+    con.print(f"tool position  x = {x:.6f}  y = {y:.6f}  z = {z:.6f} m")
+    con.print(f"               ({x * 1000:.2f}, {y * 1000:.2f}, {z * 1000:.2f}) mm")
+    if pitch is not None:
+        con.print(f"tool pitch     {math.degrees(pitch):.3f}° ({pitch:.6f} rad)   (+90° = pointing straight down)")
+    con.print(output.matrix_table(T, f"T_world_{robot.chain.tool_name}"))
+    for v in violations:
+        con.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
+    return 0
+
+
+def cmd_ik(args: argparse.Namespace) -> int:
+    robot = parse.robot_from(args)
+    x, y, z = parse.numbers(args.target[:3], ("X", "Y", "Z"), "millimetres" if args.mm else "metres")
+    if args.mm:
+        x, y, z = x / 1000.0, y / 1000.0, z / 1000.0
+    pitch = parse.number(args.target[3], "PITCH")
+    if args.deg:
+        pitch = math.radians(pitch)
+    near = None if args.near is None else parse.angles(args.near, robot.joint_names, args.deg)
+    result = robot.ik([x, y, z], pitch, near=near)
+    if args.json:
+        output.emit_json({"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict())
+    else:
+        _print_ik(robot, result, (x, y, z), pitch, args)
+    if result.best is None:
+        error = UnreachableError if not result.reachable else JointLimitError
+        raise error(result.reason or "no solution")
+    return 0
+
+
+def _print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: float, args: argparse.Namespace) -> None:
+    from rich.table import Table
+
+    con = output.console()
+    x, y, z = xyz
+    con.print(
+        f"[bold]{robot.name}[/bold]  target ({x:.4f}, {y:.4f}, {z:.4f}) m, "
+        f"pitch {math.degrees(pitch):.2f}° (+90° = pointing down)"
+    )
+    shown = [(i, s) for i, s in enumerate(result.solutions) if args.all or i == result.best_index]
+    if not shown:
+        return
+    unit = "°" if args.deg else " rad"
+    table = Table(show_edge=False)
+    table.add_column("")
+    table.add_column("branch")
+    for name in robot.joint_names:
+        table.add_column(f"{name}{unit}", justify="right")
+    table.add_column("limits")
+    for i, s in shown:
+        mark = "best" if i == result.best_index else ""
+        ok = "ok" if s.within_limits else "[red]breaks " + ", ".join(v.joint for v in s.violations) + "[/red]"
+        table.add_row(mark, s.branch, *(output.fmt_angle(float(v), args.deg) for v in s.q), ok)
+    con.print(table)
+    for _, s in shown:
+        for v in s.violations:
+            con.print(f"  {s.branch}: {v.describe()}")
+    if not args.all and len(result.solutions) > 1:
+        con.print(f"{len(result.solutions) - 1} more solution(s): --all shows every branch")
+
+
+def cmd_explain(args: argparse.Namespace) -> int:
+    robot = parse.robot_from(args)
+    q = None if args.q is None else parse.angles(args.q, robot.joint_names, args.deg)
+    from robokin.explain import render
+
+    print(render(robot, q, latex=args.latex))
+    return 0
+
+
+def cmd_models(args: argparse.Namespace) -> int:
+    rows: list[dict[str, Any]] = []
+    for name in builtin_models():
+        r = load(name)
+        rows.append(
+            {
+                "name": name,
+                "dof": r.dof,
+                "joints": list(r.joint_names),
+                "closed_form": r.has_closed_form,
+                "description": r.description,
+            }
+        )
+    if args.json:
+        output.emit_json({"models": rows})
+        return 0
+    from rich.table import Table
+
+    table = Table(title="built-in robots (or pass --robot PATH to a .toml or .urdf)")
+    for col in ("name", "joints", "closed-form IK", "description"):
+        table.add_column(col)
+    for row in rows:
+        table.add_row(row["name"], str(row["dof"]), "yes" if row["closed_form"] else "no", row["description"])
+    output.console().print(table)
+    return 0

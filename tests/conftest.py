@@ -1,0 +1,47 @@
+"""Shared fixtures: robots and the independent reference data in tests/data."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robokin
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session")
+def omx() -> robokin.Robot:
+    return robokin.load("omx")
+
+
+@pytest.fixture(scope="session")
+def ur5e() -> robokin.Robot:
+    return robokin.load("ur5e")
+
+
+def golden(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(q (N, 4), T (N, 4, 4)) computed by pinocchio 4.1.0 from the URDF of the same name."""
+    a = np.loadtxt(DATA / name, delimiter=",", skiprows=1)
+    q = a[:, :4]
+    T = np.zeros((len(a), 4, 4))
+    T[:, :3, 3] = a[:, 4:7]
+    T[:, :3, :3] = a[:, 7:16].reshape(-1, 3, 3)
+    T[:, 3, 3] = 1.0
+    return q, T
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Under CI=true a skipped test is a missing install step: fail the run."""
+    if os.environ.get("CI", "").lower() != "true":
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    skipped = reporter.stats.get("skipped", []) if reporter is not None else []
+    if skipped and session.exitstatus == 0:
+        names = ", ".join(r.nodeid for r in skipped[:5])
+        sys.stderr.write(f"\nCI=true: {len(skipped)} test(s) skipped ({names}); install what they need\n")
+        session.exitstatus = 1
