@@ -8,7 +8,7 @@ python3 -m venv .venv
 # shellcheck disable=SC1091
 . .venv/bin/activate
 python -m pip install --quiet --upgrade pip
-python -m pip install --quiet -e ".[test,dev]"
+python -m pip install --quiet -e ".[test,dev]" 2>&1 | { grep -v "^WARNING: Location" || true; }
 
 echo "== ruff check"
 ruff check src tests

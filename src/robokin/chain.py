@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -17,6 +18,9 @@ import numpy as np
 from robokin.geometry import Array
 
 JointKind = Literal["revolute", "prismatic"]
+
+#: joint values beyond a limit by less than this (rad or m) count as within it (rounding)
+LIMIT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +77,18 @@ class Chain:
     @property
     def upper(self) -> Array:
         return np.array([j.upper for j in self.joints])
+
+    @cached_property
+    def bounds(self) -> tuple[tuple[float, float], ...]:
+        """Each joint's (lower, upper), widened by LIMIT_TOLERANCE: the range a value may take."""
+        return tuple((j.lower - LIMIT_TOLERANCE, j.upper + LIMIT_TOLERANCE) for j in self.joints)
+
+    @cached_property
+    def wide_range(self) -> bool:
+        """Whether a revolute joint's range passes +-pi, so that a wrapped angle may need a turn."""
+        return any(
+            j.kind == "revolute" and (j.lower < -math.pi - 1e-6 or j.upper > math.pi + 1e-6) for j in self.joints
+        )
 
     def with_base(self, base: Array) -> Chain:
         """The same chain on another base pose ``T_world_base``."""

@@ -87,6 +87,8 @@ def invert_transform(T: ArrayLike) -> Array:
 
 def wrap_angle(a: ArrayLike) -> Array:
     """Angles wrapped to the half-open interval (-pi, pi]."""
-    r = math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
-    out: Array = np.where(r > -math.pi, r, math.pi)  # the mod can round to exactly -pi
+    x = np.asarray(a, dtype=float)
+    tau = 2.0 * math.pi
+    r = x - tau * np.ceil((x - math.pi) / tau)  # in (-pi, pi] up to rounding at the two ends
+    out: Array = np.where(r > math.pi, r - tau, np.where(r > -math.pi, r, r + tau))
     return out

@@ -31,12 +31,15 @@ import numpy as np
 
 from robokin.chain import Chain
 from robokin.geometry import Array, wrap_angle
-from robokin.ik.result import LIMIT_TOLERANCE, IKBatch, IKResult
+from robokin.ik.result import IKBatch, IKResult
 
 #: targets closer than this to joint 1's axis (m) leave q1 free: it keeps the ``near`` value
 ON_AXIS = 1e-12
 #: out-of-reach distances below this (m) are rounding, not a miss: the arm is stretched exactly
 REACH_TOLERANCE = 1e-10
+
+#: targets per chunk in the batched solver
+CHUNK = 8192
 
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
@@ -58,21 +61,6 @@ def _shift_into(v: float, lower: float, upper: float) -> float:
     if v > upper and v - tau >= lower:
         return v - tau
     return v
-
-
-_Bounds = tuple[tuple[tuple[float, float], ...], bool]
-_BOUNDS: dict[int, tuple[Chain, _Bounds]] = {}
-
-
-def _bounds(chain: Chain) -> _Bounds:
-    """Each joint's (lower, upper) widened by LIMIT_TOLERANCE, and whether any range passes
-    +-pi (so that a wrapped angle may need a whole turn); computed once per chain."""
-    hit = _BOUNDS.get(id(chain))
-    if hit is None or hit[0] is not chain:
-        b = tuple((j.lower - LIMIT_TOLERANCE, j.upper + LIMIT_TOLERANCE) for j in chain.joints)
-        wide = any(j.lower < -math.pi - 1e-6 or j.upper > math.pi + 1e-6 for j in chain.joints)
-        hit = _BOUNDS[id(chain)] = (chain, (b, wide))
-    return hit[1]
 
 
 @dataclass(frozen=True)
@@ -241,7 +229,7 @@ class PlanarArm:
         """Every solution for one target, flagged against ``chain``'s limits; best nearest ``near``."""
         cands, miss, dist = self._solve_one(x, y, z, pitch, near[0])
         joints = chain.joints
-        bounds, wide = _bounds(chain)
+        bounds, wide = chain.bounds, chain.wide_range
         (l1, h1), (l2, h2), (l3, h3), (l4, h4) = bounds
         n1, n2, n3, n4 = near
         pi = math.pi
@@ -281,24 +269,63 @@ class PlanarArm:
 
     # ------------------------------------------------------------------ many targets
     def solve_batch(self, chain: Chain, xyz: Array, pitch: Array, near: Array) -> IKBatch:
-        """Vectorised :meth:`solve`: ``xyz (N, 3)``, ``pitch (N,)``, ``near (N, 4)``."""
-        cands, misses, _ = self._solve(xyz[:, 0], xyz[:, 1], xyz[:, 2], pitch, near[:, 0])
-        miss = np.minimum(misses[0], misses[1])
+        """Vectorised :meth:`solve`: ``xyz (N, 3)``, ``pitch (N,)``, ``near (N, 4)``.
+
+        Targets are processed in chunks so that the temporaries stay in cache.
+        """
         N = xyz.shape[0]
         q = np.empty((N, 4, 4))
         reach = np.empty((N, 4), dtype=bool)
-        for k, (q1, q2, q3, q4, ok) in enumerate(cands):
-            q[:, k, 0], q[:, k, 1], q[:, k, 2], q[:, k, 3] = q1, q2, q3, q4
-            reach[:, k] = ok
-        q = wrap_angle(q)
-        lo, hi = chain.lower, chain.upper
-        tau = 2.0 * math.pi
-        q = np.where((q < lo - LIMIT_TOLERANCE) & (q + tau <= hi), q + tau, q)
-        q = np.where((q > hi + LIMIT_TOLERANCE) & (q - tau >= lo), q - tau, q)
-        inside = np.all((q >= lo - LIMIT_TOLERANCE) & (q <= hi + LIMIT_TOLERANCE), axis=-1) & reach
-        q[~reach] = np.nan
-        d = np.where(inside, np.sum((q - near[:, None, :]) ** 2, axis=-1), np.inf)
-        k = np.argmin(d, axis=1)
-        has = inside[np.arange(N), k]
-        best = np.where(has[:, None], q[np.arange(N), k], np.nan)
-        return IKBatch(q, reach, inside, best, has, np.where(np.any(reach, axis=1), 0.0, miss))
+        inside = np.empty((N, 4), dtype=bool)
+        best = np.empty((N, 4))
+        has = np.empty(N, dtype=bool)
+        miss = np.empty(N)
+        for a in range(0, N, CHUNK):
+            b = min(a + CHUNK, N)
+            self._solve_chunk(
+                chain, xyz[a:b], pitch[a:b], near[a:b], q[a:b], reach[a:b], inside[a:b], best[a:b], has[a:b], miss[a:b]
+            )
+        return IKBatch(q, reach, inside, best, has, miss)
+
+    def _solve_chunk(
+        self,
+        chain: Chain,
+        xyz: Array,
+        pitch: Array,
+        near: Array,
+        q_out: Array,
+        reach_out: Array,
+        inside_out: Array,
+        best_out: Array,
+        has_out: Array,
+        miss_out: Array,
+    ) -> None:
+        cands, misses, _ = self._solve(xyz[:, 0], xyz[:, 1], xyz[:, 2], pitch, near[:, 0])
+        bounds, wide = chain.bounds, chain.wide_range
+        best_d = np.full(len(xyz), np.inf)
+        best_k = np.zeros(len(xyz), dtype=np.intp)
+        columns = []
+        for k, (*angles, ok) in enumerate(cands):
+            inside = ok.copy()
+            d = np.zeros(len(xyz))
+            cols = []
+            for j, (v, (lo, hi)) in enumerate(zip(angles, bounds, strict=True)):
+                v = wrap_angle(v)
+                if wide:
+                    v = np.where(v < lo, v + 2.0 * math.pi, v)
+                    v = np.where(v > hi, v - 2.0 * math.pi, v)
+                inside &= (v >= lo) & (v <= hi)
+                d += (v - near[:, j]) ** 2
+                q_out[:, k, j] = np.where(ok, v, np.nan)
+                cols.append(v)
+            reach_out[:, k] = ok
+            inside_out[:, k] = inside
+            d = np.where(inside, d, np.inf)
+            better = d < best_d
+            best_d = np.where(better, d, best_d)
+            best_k = np.where(better, k, best_k)
+            columns.append(cols)
+        has_out[:] = np.isfinite(best_d)
+        for j in range(4):
+            best_out[:, j] = np.where(has_out, np.choose(best_k, [c[j] for c in columns]), np.nan)
+        miss_out[:] = np.where(reach_out.any(axis=1), 0.0, np.minimum(misses[0], misses[1]))

@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import JointLimitError, UnreachableError
 from robokin.geometry import Array
 
@@ -64,10 +65,6 @@ class IKSolution(NamedTuple):
             "within_limits": self.within_limits,
             "violations": [v.as_dict() for v in self.violations],
         }
-
-
-#: joint values beyond a limit by less than this (rad or m) count as within it
-LIMIT_TOLERANCE = 1e-9
 
 
 def violations_of(q: Sequence[float], joints: Sequence[Any], tol: float) -> tuple[Violation, ...]:
