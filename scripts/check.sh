@@ -11,9 +11,9 @@ python -m pip install --quiet --upgrade pip
 python -m pip install --quiet -e ".[test,dev]" 2>&1 | { grep -v "^WARNING: Location" || true; }
 
 echo "== ruff check"
-ruff check src tests
+ruff check src tests benchmarks
 echo "== ruff format --check"
-ruff format --check src tests
+ruff format --check src tests benchmarks
 echo "== mypy (strict) over src/"
 mypy
 echo "== pytest"

@@ -66,15 +66,15 @@ class Chain:
     def dof(self) -> int:
         return len(self.joints)
 
-    @property
+    @cached_property
     def names(self) -> tuple[str, ...]:
         return tuple(j.name for j in self.joints)
 
-    @property
+    @cached_property
     def lower(self) -> Array:
         return np.array([j.lower for j in self.joints])
 
-    @property
+    @cached_property
     def upper(self) -> Array:
         return np.array([j.upper for j in self.joints])
 

@@ -38,6 +38,8 @@ def joint_values(q: object, names: Sequence[str]) -> list[float] | Array:
     Raises :class:`InputError` naming the joint, the value and what would be valid.
     """
     n = len(names)
+    if type(q) is np.ndarray and q.shape == (n,) and q.dtype.kind == "f":
+        q = q.tolist()  # one configuration as an array: take the list path
     if (type(q) is list or type(q) is tuple) and len(q) == n:
         try:
             if math.isfinite(math.fsum(q)):  # a finite sum <=> every value is a finite number

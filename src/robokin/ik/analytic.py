@@ -136,9 +136,14 @@ class PlanarArm:
         return abs(self.L2 - self.L3), self.L2 + self.L3
 
     def pitch(self, q: Any) -> Any:
-        """The tool pitch of configurations ``(..., 4)``: ``pitch0 + sum(sigma_k q_k)``, wrapped."""
-        qa = np.asarray(q, dtype=float)
+        """The tool pitch of configurations ``(..., 4)``: ``pitch0 + sum(sigma_k q_k)``, wrapped.
+
+        One configuration given as a list gives a float; arrays give arrays.
+        """
         s = self.sigma
+        if isinstance(q, list):
+            return _wrap(self.pitch0 + s[1] * q[1] + s[2] * q[2] + s[3] * q[3])
+        qa = np.asarray(q, dtype=float)
         return wrap_angle(self.pitch0 + s[1] * qa[..., 1] + s[2] * qa[..., 2] + s[3] * qa[..., 3])
 
     def _solve(

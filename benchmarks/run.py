@@ -1,0 +1,784 @@
+"""robokin against its peers on the OpenMANIPULATOR-X, in one run.
+
+    python benchmarks/run.py [--quick] [--json out.json]
+
+Peers: pinocchio (single FK), Robotics Toolbox for Python (batched FK, numeric IK), ikpy (numeric
+IK), and a hand-written NumPy closed-form FK of the OMX defined below. Every library solves the
+same problems (same seeded configurations and targets) on the same machine, in one process; the
+results are checked to agree before anything is timed. See benchmarks/README.md for how to read
+the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+URDF = ROOT / "tests" / "data" / "omx_x.urdf"
+TOOL = "end_effector_link"
+SEED = 20250101
+N_BATCH = 100_000
+ENV_PREFIXES = ("OPENBLAS", "OMP_", "MKL_", "NVPL", "GOTO", "BLIS", "PYTHON")  # printed when set
+
+perf_counter = time.perf_counter
+
+
+# ---------------------------------------------------------------------------------- settings
+class Settings:
+    """How hard to try: the full run, or --quick (same problems, fewer repetitions)."""
+
+    def __init__(self, quick: bool) -> None:
+        self.quick = quick
+        self.fk_inner = 2_000  # calls per timed block (single FK)
+        self.fk_blocks = 30 if quick else 200  # timed blocks (median over blocks)
+        self.batch_repeats = 5 if quick else 21  # timed runs of each 100k batch
+        self.ik_targets = 1_000 if quick else 5_000  # robokin single-target IK
+        self.ik_passes = 2 if quick else 3
+        self.rtb_targets = 200 if quick else 1_000  # RTB ik_LM, same targets (first ones)
+        self.ikpy_targets = 20 if quick else 100  # ikpy is slow: a few targets only
+        self.process_runs = 10
+
+
+# ---------------------------------------------------------------------------------- timing
+def _no_gc(fn: Callable[[], Any]) -> Any:
+    """Run ``fn`` with the garbage collector off (as timeit does), for every library alike."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        return fn()
+    finally:
+        if was:
+            gc.enable()
+
+
+def time_blocks(loop: Callable[[int], None], inner: int, blocks: int) -> list[float]:
+    """Seconds per call, one value per block of ``inner`` calls made by ``loop(inner)``."""
+    loop(inner)  # warm-up
+    loop(inner)
+
+    def run() -> list[float]:
+        out = []
+        for _ in range(blocks):
+            t0 = perf_counter()
+            loop(inner)
+            out.append((perf_counter() - t0) / inner)
+        return out
+
+    result: list[float] = _no_gc(run)
+    return result
+
+
+def time_runs(fn: Callable[[], Any], repeats: int, warmup: int = 2) -> list[float]:
+    """Seconds per call of ``fn()``, ``repeats`` times after ``warmup`` untimed calls."""
+    for _ in range(warmup):
+        fn()
+
+    def run() -> list[float]:
+        out = []
+        for _ in range(repeats):
+            t0 = perf_counter()
+            fn()
+            out.append(perf_counter() - t0)
+        return out
+
+    result: list[float] = _no_gc(run)
+    return result
+
+
+def timer_overhead() -> float:
+    """Median cost (s) of an empty ``t0 = perf_counter(); perf_counter() - t0``."""
+    ts = []
+    for _ in range(20_000):
+        t0 = perf_counter()
+        ts.append(perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def ik_times(ik: Callable[..., Any], targets: list[Any], near: list[float], passes: int) -> list[float]:
+    """Seconds per ``ik(p, w, near=near)`` call, each call timed on its own, ``passes`` times."""
+
+    def run() -> list[float]:
+        ts = []
+        for _ in range(passes):
+            for p, w in targets:
+                t0 = perf_counter()
+                ik(p, w, near=near)
+                ts.append(perf_counter() - t0)
+        return ts
+
+    result: list[float] = _no_gc(run)
+    return result
+
+
+def stats(ts: list[float] | np.ndarray) -> dict[str, float]:
+    a = np.asarray(ts, dtype=float)
+    return {
+        "median": float(np.median(a)),
+        "p99": float(np.percentile(a, 99)),
+        "min": float(a.min()),
+        "max": float(a.max()),
+        "n": int(a.size),
+    }
+
+
+# ---------------------------------------------------------------------------------- reference FK
+def handwritten_fk(Q: np.ndarray) -> np.ndarray:
+    """Closed-form FK of the OMX (tool end_effector_link), written out by hand for NumPy.
+
+    Base (0.012, 0, 0.017), yaw q1, joint 2 0.0595 above joint 1, then three pitch joints about
+    +y: link 2 (0.024, 0, 0.128), link 3 (0.124, 0, 0), tool (0.126, 0, 0). With R = Rz(q1)
+    Ry(q2 + q3 + q4) and the reach r / height z in the arm's plane.
+    """
+    q1, q2 = Q[:, 0], Q[:, 1]
+    q23 = q2 + Q[:, 2]
+    q234 = q23 + Q[:, 3]
+    c1, s1 = np.cos(q1), np.sin(q1)
+    c2, s2 = np.cos(q2), np.sin(q2)
+    c23, s23 = np.cos(q23), np.sin(q23)
+    c234, s234 = np.cos(q234), np.sin(q234)
+    r = 0.024 * c2 + 0.128 * s2 + 0.124 * c23 + 0.126 * c234
+    z = 0.0765 - 0.024 * s2 + 0.128 * c2 - 0.124 * s23 - 0.126 * s234
+    T = np.empty((Q.shape[0], 4, 4))
+    T[:, 0, 0] = c1 * c234
+    T[:, 0, 1] = -s1
+    T[:, 0, 2] = c1 * s234
+    T[:, 0, 3] = 0.012 + c1 * r
+    T[:, 1, 0] = s1 * c234
+    T[:, 1, 1] = c1
+    T[:, 1, 2] = s1 * s234
+    T[:, 1, 3] = s1 * r
+    T[:, 2, 0] = -s234
+    T[:, 2, 1] = 0.0
+    T[:, 2, 2] = c234
+    T[:, 2, 3] = z
+    T[:, 3, :3] = 0.0
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def wrapped(a: np.ndarray) -> np.ndarray:
+    """Angles (or angle differences) wrapped to (-pi, pi]."""
+    return math.pi - np.mod(math.pi - a, 2.0 * math.pi)
+
+
+# ---------------------------------------------------------------------------------- the suite
+class Suite:
+    def __init__(self, settings: Settings) -> None:
+        self.s = settings
+        self.rows: list[dict[str, Any]] = []
+        self.raw: dict[str, Any] = {}
+        self.notes: list[str] = []
+
+        import robokin
+
+        self.arm = robokin.load("omx")
+        self.rng = np.random.default_rng(SEED)
+        self.Q = self.arm.random_configurations(N_BATCH, self.rng)  # in-limit, seeded
+
+    # ------------------------------------------------------------------ output rows
+    def row(
+        self,
+        metric: str,
+        robokin: str,
+        peer: str = "—",
+        ratio: float | None = None,
+        target: str = "—",
+        met: bool | None = None,
+    ) -> None:
+        self.rows.append(
+            {
+                "metric": metric,
+                "robokin": robokin,
+                "peer": peer,
+                "ratio": ratio,
+                "target": target,
+                "met": met,
+            }
+        )
+
+    def log(self, msg: str) -> None:
+        print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+    # ------------------------------------------------------------------ 1. single FK
+    def single_fk(self) -> None:
+        import pinocchio as pin
+
+        arm = self.arm
+        model = pin.buildModelFromUrdf(str(URDF))
+        data = model.createData()
+        fid = model.getFrameId(TOOL)
+        q_np = self.Q[0].copy()
+        q_list = [float(v) for v in q_np]
+
+        pin.forwardKinematics(model, data, q_np)
+        pin.updateFramePlacement(model, data, fid)
+        T_pin = data.oMf[fid].homogeneous
+        for q in self.Q[:1000]:  # agreement on many configurations, not just the timed one
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacement(model, data, fid)
+            d = np.abs(arm.fk(q.tolist()) - data.oMf[fid].homogeneous).max()
+            assert d < 1e-12, f"robokin and pinocchio FK differ by {d}"
+        assert np.abs(arm.fk(q_list) - T_pin).max() < 1e-12
+        assert np.abs(arm.fk(q_np) - T_pin).max() < 1e-12
+
+        fk = arm.fk
+        fkin, upd, oMf = pin.forwardKinematics, pin.updateFramePlacement, data.oMf
+
+        def loop_list(n: int) -> None:
+            for _ in range(n):
+                fk(q_list)
+
+        def loop_array(n: int) -> None:
+            for _ in range(n):
+                fk(q_np)
+
+        def loop_pin(n: int) -> None:
+            for _ in range(n):
+                fkin(model, data, q_np)
+                upd(model, data, fid)
+                _ = oMf[fid]
+
+        def loop_pin_matrix(n: int) -> None:
+            for _ in range(n):
+                fkin(model, data, q_np)
+                upd(model, data, fid)
+                _ = oMf[fid].homogeneous
+
+        inner, blocks = self.s.fk_inner, self.s.fk_blocks
+        # interleave the libraries block by block, so that a slow phase of the machine hits all
+        res: dict[str, list[float]] = {"list": [], "array": [], "pin": [], "pin_matrix": []}
+        loops = {"list": loop_list, "array": loop_array, "pin": loop_pin, "pin_matrix": loop_pin_matrix}
+        for _ in range(5):
+            for name, loop in loops.items():
+                res[name] += time_blocks(loop, inner, max(1, blocks // 5))
+        st = {k: stats(v) for k, v in res.items()}
+        self.raw["fk_single"] = {
+            "unit": "s per call",
+            "calls_per_block": inner,
+            "robokin_fk_list": st["list"],
+            "robokin_fk_ndarray": st["array"],
+            "pinocchio_fk_updateFramePlacement_oMf": st["pin"],
+            "pinocchio_same_plus_homogeneous": st["pin_matrix"],
+        }
+        pin_t = st["pin"]["median"]
+        for key, label in (("list", "Python list"), ("array", "1-D ndarray")):
+            t = st[key]["median"]
+            ratio = pin_t / t
+            self.row(
+                f"1. single `fk(q)`, q a {label} (µs, median)",
+                f"{t * 1e6:.2f}",
+                f"{pin_t * 1e6:.2f} (pinocchio)",
+                ratio,
+                "≥ 0.5× (≤ 2× pin's time)",
+                ratio >= 0.5,
+            )
+        self.notes.append(
+            "1: pinocchio = forwardKinematics + updateFramePlacement + data.oMf[id] (an SE3, no copy); "
+            f"with .homogeneous (a 4x4 ndarray, as robokin returns) it takes {st['pin_matrix']['median'] * 1e6:.2f} µs."
+        )
+
+    # ------------------------------------------------------------------ 2. batched FK
+    def batch_fk(self) -> None:
+        import roboticstoolbox as rtb
+
+        arm, Q = self.arm, self.Q
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # rtb 1.5 deprecates Robot.URDF() in favour of URDF_read()
+            ets = rtb.ERobot.URDF(str(URDF)).ets(end=TOOL)
+        self.ets = ets
+
+        T_rk = arm.fk(Q)
+        T_rtb = ets.eval(Q)  # rtb 1.5: an (N, n) array is a trajectory, evaluated in C -> (N, 4, 4)
+        T_hand = handwritten_fk(Q)
+        assert T_rk.shape == T_rtb.shape == T_hand.shape == (N_BATCH, 4, 4), (T_rk.shape, T_rtb.shape)
+        d_rtb = float(np.abs(T_rk - T_rtb).max())
+        d_hand = float(np.abs(T_rk - T_hand).max())
+        assert d_rtb < 1e-12, f"robokin and RTB batched FK differ by {d_rtb}"
+        assert d_hand < 1e-12, f"robokin and the hand-written FK differ by {d_hand}"
+        del T_rk, T_rtb, T_hand
+
+        reps = self.s.batch_repeats
+        res: dict[str, list[float]] = {"robokin": [], "rtb": [], "hand": []}
+        fns = {"robokin": lambda: arm.fk(Q), "rtb": lambda: ets.eval(Q), "hand": lambda: handwritten_fk(Q)}
+        for _ in range(reps):  # interleaved, one run each per round
+            for name, fn in fns.items():
+                res[name] += time_runs(fn, 1, warmup=1 if not res[name] else 0)
+        st = {k: stats(v) for k, v in res.items()}
+        self.raw["fk_batch"] = {
+            "unit": "s per batch",
+            "N": N_BATCH,
+            "max_abs_diff_vs_rtb": d_rtb,
+            "max_abs_diff_vs_handwritten": d_hand,
+            "robokin_fk": st["robokin"],
+            "rtb_ets_eval": st["rtb"],
+            "handwritten_numpy": st["hand"],
+        }
+        t = st["robokin"]["median"]
+        for key, label, target, need in (
+            ("rtb", "RTB `ets.eval(Q)`", "≥ 3×", 3.0),
+            ("hand", "hand-written NumPy", "≥ 0.9×", 0.9),
+        ):
+            p = st[key]["median"]
+            self.row(
+                f"2. batched FK, 100k configs (ms, median) vs {label}",
+                f"{t * 1e3:.2f}",
+                f"{p * 1e3:.2f}",
+                p / t,
+                target,
+                p / t >= need,
+            )
+        self.notes.append(
+            "2: RTB 1.5's ets.eval batches natively: an (N, 4) array is a trajectory, looped over in its C "
+            "extension and returned as (N, 4, 4); no extrapolation. Max |ΔT| vs robokin: "
+            f"RTB {d_rtb:.1e}, hand-written {d_hand:.1e}."
+        )
+        self.raw["fk_batch"]["configs_per_s_robokin"] = N_BATCH / t
+
+    # ------------------------------------------------------------------ 3. single-target IK
+    def single_ik(self) -> None:
+        import ikpy.chain
+
+        arm, ets = self.arm, self.ets
+        n = self.s.ik_targets
+        Qt = self.arm.random_configurations(n, np.random.default_rng(SEED + 3))
+        Tt = arm.fk(Qt)
+        W = arm.pitch(Qt)
+        targets = [(Tt[i, :3, 3].tolist(), float(W[i])) for i in range(n)]
+        near = arm.pose("home").tolist()
+
+        # correctness first: does every target get a best solution that reproduces it?
+        rk_ok = []
+        for p, w in targets:
+            res = arm.ik(p, w, near=near)
+            rk_ok.append(res.best is not None and float(np.abs(arm.fk(res.best)[:3, 3] - p).max()) < 1e-9)
+        rk_success = float(np.mean(rk_ok))
+
+        ik = arm.ik
+        overhead = timer_overhead()
+
+        for p, w in targets[:200]:  # warm-up
+            ik(p, w, near=near)
+        rk = stats(ik_times(ik, targets, near, self.s.ik_passes))
+
+        # RTB's C++ Levenberg-Marquardt, on the first rtb_targets of the same targets
+        m = self.s.rtb_targets
+        ik_LM = ets.ik_LM
+        T_list = [np.ascontiguousarray(Tt[i]) for i in range(m)]
+        for T in T_list[:20]:  # warm-up
+            ik_LM(T, tol=1e-12, joint_limits=True)
+        lower, upper = arm.lower - 1e-9, arm.upper + 1e-9
+
+        def run_rtb() -> tuple[list[float], list[float], list[Any]]:
+            """RTB and robokin in alternating blocks of 50 targets, so that both see the same machine
+            (block by block rather than call by call, so that neither runs with the other's caches)."""
+            ts: list[float] = []
+            rk_ts: list[float] = []
+            sols = []
+            for start in range(0, m, 50):
+                rk_ts += ik_times(ik, targets[start : min(start + 50, m)], near, self.s.ik_passes)
+                for T in T_list[start : start + 50]:
+                    t0 = perf_counter()
+                    sol = ik_LM(T, tol=1e-12, joint_limits=True)
+                    ts.append(perf_counter() - t0)
+                    sols.append(sol)
+            return ts, rk_ts, sols
+
+        rtb_ts, rk_same_ts, sols = _no_gc(run_rtb)
+        rt = stats(rtb_ts)
+        rtb_success = float(np.mean([bool(s.success) for s in sols]))
+        verified, rtb_err = [], []
+        for sol, T in zip(sols, T_list, strict=True):
+            q = np.asarray(sol.q, dtype=float)
+            err = float(np.linalg.norm(arm.fk(q)[:3, 3] - T[:3, 3]))
+            rtb_err.append(err)
+            # E = e.e / 2 < tol = 1e-12 lets |e| reach 1.4e-6, so 1e-5 m checks limits, not precision
+            verified.append(bool(sol.success) and bool(np.all((q >= lower) & (q <= upper))) and err < 1e-5)
+        rtb_err_a = np.array(rtb_err)
+        rtb_verified = float(np.mean(verified))
+        rk_same = stats(rk_same_ts)
+
+        # ikpy, position only, on the first ikpy_targets of the same targets
+        k = self.s.ikpy_targets
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # ikpy warns about the fixed links' mask entries
+            chain = ikpy.chain.Chain.from_urdf_file(
+                str(URDF),
+                base_elements=["world"],
+                active_links_mask=[False, False, True, True, True, True, False],
+            )
+        chain.inverse_kinematics(targets[0][0])  # warm-up
+
+        def run_ikpy() -> tuple[list[float], list[Any]]:
+            ts, sols = [], []
+            for p, _ in targets[:k]:
+                t0 = perf_counter()
+                x = chain.inverse_kinematics(p)
+                ts.append(perf_counter() - t0)
+                sols.append(x)
+            return ts, sols
+
+        ikpy_ts, xs = _no_gc(run_ikpy)
+        ip = stats(ikpy_ts)
+        ikpy_err = np.array(
+            [
+                np.linalg.norm(chain.forward_kinematics(x)[:3, 3] - np.array(p))
+                for x, (p, _) in zip(xs, targets, strict=False)
+            ]
+        )
+        ikpy_ok = float(np.mean(ikpy_err < 1e-6))
+
+        self.raw["ik_single"] = {
+            "unit": "s per call",
+            "timer_overhead_s": overhead,
+            "robokin_ik": rk,
+            "robokin_ik_targets": n,
+            "robokin_success_1e-9m": rk_success,
+            "robokin_ik_passes": self.s.ik_passes,
+            "robokin_ik_on_rtb_targets": rk_same,
+            "rtb_ik_LM": rt,
+            "rtb_targets": m,
+            "rtb_success_reported": rtb_success,
+            "rtb_success_verified": rtb_verified,
+            "rtb_position_error_median_m": float(np.median(rtb_err_a)),
+            "rtb_position_error_max_m": float(rtb_err_a.max()),
+            "rtb_within_1e-9m": float(np.mean(rtb_err_a < 1e-9)),
+            "rtb_searches_median": float(np.median([s.searches for s in sols])),
+            "rtb_iterations_median": float(np.median([s.iterations for s in sols])),
+            "ikpy_inverse_kinematics": ip,
+            "ikpy_targets": k,
+            "ikpy_success_1e-6m": ikpy_ok,
+            "ikpy_position_error_median_m": float(np.median(ikpy_err)),
+            "ikpy_position_error_max_m": float(ikpy_err.max()),
+        }
+        t = rk["median"]
+        self.row(
+            "3. `ik(xyz, pitch, near=…)`, one target, all branches (µs, median)",
+            f"{t * 1e6:.2f} (p99 {rk['p99'] * 1e6:.1f})",
+            "—",
+            None,
+            "≤ 10 µs",
+            t <= 10e-6,
+        )
+        ratio = rt["median"] / rk_same["median"]
+        self.row(
+            f"3. `ik` vs RTB C++ `ik_LM(tol=1e-12)` (µs, median, {m} targets)",
+            f"{rk_same['median'] * 1e6:.2f}",
+            f"{rt['median'] * 1e6:.2f} (p99 {rt['p99'] * 1e6:.0f})",
+            ratio,
+            "≥ 3×",
+            ratio >= 3.0,
+        )
+        self.row(
+            "3. success rate (robokin: `best` reproduces the target to 1e-9 m)",
+            f"{rk_success:.1%}",
+            f"RTB {rtb_success:.1%} reported, {rtb_verified:.1%} verified",
+            None,
+            "info",
+            None,
+        )
+        self.row(
+            f"3. vs ikpy `inverse_kinematics`, position only (µs, median, {k} targets)",
+            f"{t * 1e6:.2f}",
+            f"{ip['median'] * 1e6:.0f}; success {ikpy_ok:.0%} (|Δp| < 1e-6 m)",
+            ip["median"] / t,
+            "info",
+            None,
+        )
+        self.notes.append(
+            f"3: per-call times from perf_counter around each call (timer overhead {overhead * 1e9:.0f} ns, "
+            "included); robokin near = the home pose. RTB's restarts draw from Eigen's Random (std::rand), "
+            "which this script does not seed. RTB 'verified' = success, within limits and |Δp| < 1e-5 m "
+            "(its tol bounds |Δp| by ~1.4e-6 m). "
+            "ikpy starts from zeros and solves position only (3 equations, 4 joints)."
+        )
+
+    # ------------------------------------------------------------------ 4. batched IK
+    def batch_ik(self) -> None:
+        arm, Q = self.arm, self.Q
+        T = arm.fk(Q)
+        P = np.ascontiguousarray(T[:, :3, 3])
+        W = arm.pitch(Q)
+
+        ts = time_runs(lambda: arm.ik_batch(P, W), self.s.batch_repeats)
+        st = stats(ts)
+        rate = N_BATCH / st["median"]
+
+        res = arm.ik_batch(P, W, near=Q)
+        assert res.q.shape == (N_BATCH, 4, 4), res.q.shape
+        diff = np.abs(wrapped(res.q - Q[:, None, :]))  # NaN for unreachable branches -> no match
+        match = np.any(np.all(diff <= 1e-6, axis=-1), axis=1)
+        strict = np.any(np.all(np.abs(res.q - Q[:, None, :]) <= 1e-6, axis=-1), axis=1)
+        frac_q = float(match.mean())
+
+        has = res.has_best
+        pos_err = np.full(N_BATCH, np.inf)
+        if has.any():
+            Tb = arm.fk(res.best[has])
+            pos_err[has] = np.abs(Tb[:, :3, 3] - P[has]).max(axis=1)
+            pitch_err = float(np.abs(wrapped(arm.pitch(res.best[has]) - W[has])).max())
+        else:
+            pitch_err = math.nan
+        ok_p = pos_err <= 1e-9
+        frac_p = float(ok_p.mean())
+        self.raw["ik_batch"] = {
+            "unit": "s per batch",
+            "N": N_BATCH,
+            "robokin_ik_batch": st,
+            "targets_per_s": rate,
+            "roundtrip_branch_equals_q_1e-6rad": frac_q,
+            "roundtrip_branch_equals_q_unwrapped": float(strict.mean()),
+            "roundtrip_misses": int((~match).sum()),
+            "has_best": float(has.mean()),
+            "fk_best_equals_target_1e-9m": frac_p,
+            "fk_best_max_position_error_m": float(pos_err[has].max()) if has.any() else math.nan,
+            "fk_best_max_pitch_error_rad": pitch_err,
+        }
+        if not match.all():
+            i = int(np.argmin(match))
+            self.raw["ik_batch"]["first_roundtrip_miss"] = {"q": Q[i].tolist(), "branches": res.q[i].tolist()}
+        if not ok_p.all():
+            i = int(np.argmin(ok_p))
+            self.raw["ik_batch"]["first_fk_miss"] = {"q": Q[i].tolist(), "error_m": float(pos_err[i])}
+        self.row(
+            "4. `ik_batch(P, W)`, 100k targets (M targets/s)",
+            f"{rate / 1e6:.2f} ({st['median'] * 1e3:.1f} ms)",
+            "—",
+            None,
+            "≥ 1.5 M/s",
+            rate >= 1.5e6,
+        )
+        self.row(
+            "4. round trip: some branch of `ik_batch(fk(q))` = q within 1e-6 rad",
+            f"{frac_q:.3%}",
+            "—",
+            None,
+            "100.000%",
+            frac_q == 1.0,
+        )
+        self.row(
+            "4. round trip: fk(best) = target within 1e-9 m",
+            f"{frac_p:.3%}",
+            "—",
+            None,
+            "100.000%",
+            frac_p == 1.0,
+        )
+        self.notes.append(
+            "4: q differences are compared wrapped to (-pi, pi] (joint 1 spans the full turn); "
+            f"unwrapped, {float(strict.mean()):.3%} match. Max pitch error of best: {pitch_err:.1e} rad."
+        )
+
+    # ------------------------------------------------------------------ 5. whole process
+    def process(self) -> None:
+        runs = self.s.process_runs
+        exe = Path(sys.executable).with_name("robokin")
+        cli = str(exe) if exe.exists() else shutil.which("robokin")
+        env = dict(os.environ)
+
+        def wall(cmd: list[str], env: dict[str, str] = env) -> tuple[list[float], subprocess.CompletedProcess[str]]:
+            last = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)  # warm-up
+            ts = []
+            for _ in range(runs):
+                t0 = perf_counter()
+                last = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+                ts.append(perf_counter() - t0)
+                if last.returncode != 0:
+                    break
+            return ts, last
+
+        imp_ts, imp = wall([sys.executable, "-c", "import robokin"])
+        assert imp.returncode == 0, imp.stderr
+        py_ts, _ = wall([sys.executable, "-c", "pass"])
+        self.raw["process"] = {
+            "unit": "s wall time",
+            "python_import_robokin": stats(imp_ts),
+            "python_pass": stats(py_ts),
+        }
+
+        cli_ok = False
+        why = "not on PATH"
+        if cli is not None:
+            cli_ts, last = wall([cli, "fk", "0", "0", "0", "0"])
+            cli_ok = last.returncode == 0
+            if cli_ok:
+                self.raw["process"]["robokin_fk_0_0_0_0"] = stats(cli_ts)
+                self.raw["process"]["robokin_fk_stdout"] = last.stdout[-2000:]
+            else:
+                why = f"exit code {last.returncode}: {(last.stderr.strip().splitlines() or [''])[-1][:200]}"
+        self.raw["process"]["cli"] = cli
+        if cli_ok:
+            t = self.raw["process"]["robokin_fk_0_0_0_0"]["median"]
+            self.row(
+                f"5. `robokin fk 0 0 0 0`, whole process (s, median of {runs})",
+                f"{t:.3f}",
+                "—",
+                None,
+                "< 0.3 s",
+                t < 0.3,
+            )
+            if env.get("PYTHONDONTWRITEBYTECODE"):
+                # This environment forbids .pyc files, so every process compiles robokin's source (an
+                # editable install has no other cache). For reference only: the same command with a
+                # bytecode cache in a temporary directory (nothing written to the checkout).
+                with tempfile.TemporaryDirectory(prefix="robokin-bench-pyc-") as tmp:
+                    env2 = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
+                    env2["PYTHONPYCACHEPREFIX"] = tmp
+                    cached_ts, cached = wall([cli, "fk", "0", "0", "0", "0"], env2)
+                if cached.returncode == 0:
+                    tc = statistics.median(cached_ts)
+                    self.raw["process"]["robokin_fk_0_0_0_0_with_pyc_cache"] = stats(cached_ts)
+                    self.row(
+                        "5. same, with a bytecode cache (PYTHONDONTWRITEBYTECODE unset, PYTHONPYCACHEPREFIX=tmp)",
+                        f"{tc:.3f}",
+                        "—",
+                        None,
+                        "info",
+                        None,
+                    )
+        else:
+            self.row(f"5. `robokin fk 0 0 0 0`, whole process (s, median of {runs})", "n/a (CLI missing)")
+            self.notes.append(f"5: the CLI did not run ({why}); not measured.")
+        self.row(
+            f'5. `python -c "import robokin"`, whole process (s, median of {runs})',
+            f"{statistics.median(imp_ts):.3f}",
+            f"{statistics.median(py_ts):.3f} (`python -c pass`)",
+            None,
+            "info",
+            None,
+        )
+
+
+# ---------------------------------------------------------------------------------- report
+def environment() -> dict[str, Any]:
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    cpu = platform.processor() or "?"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    blas_env = {k: v for k, v in sorted(os.environ.items()) if k.startswith(ENV_PREFIXES)}
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "numpy": np.__version__,
+        "robokin": version("robokin"),
+        "pin": version("pin"),
+        "roboticstoolbox-python": version("roboticstoolbox-python"),
+        "ikpy": version("ikpy"),
+        "env_vars": blas_env,
+        "seed": SEED,
+    }
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    head = ["metric", "robokin", "peer", "ratio", "target", "met?"]
+    body = []
+    for r in rows:
+        ratio = "—" if r["ratio"] is None else f"{r['ratio']:.2f}×"
+        met = {True: "yes", False: "**NO**", None: "—"}[r["met"]]
+        body.append([r["metric"], r["robokin"], r["peer"], ratio, r["target"], met])
+    widths = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
+
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(head), sep, *(line(b) for b in body)])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions (about a minute at most)")
+    ap.add_argument("--json", metavar="OUT", type=Path, help="also write every number to this JSON file")
+    args = ap.parse_args(argv)
+
+    start = perf_counter()
+    settings = Settings(args.quick)
+    env = environment()
+    suite = Suite(settings)
+    for name, step in (
+        ("single FK vs pinocchio", suite.single_fk),
+        ("batched FK vs RTB and hand-written NumPy", suite.batch_fk),
+        ("single-target IK vs RTB and ikpy", suite.single_ik),
+        ("batched IK and round trip", suite.batch_ik),
+        ("whole-process times", suite.process),
+    ):
+        suite.log(f"{name} ...")
+        t0 = perf_counter()
+        step()
+        suite.log(f"{name}: {perf_counter() - t0:.1f} s")
+    total = perf_counter() - start
+
+    blas = ", ".join(f"{k}={v}" for k, v in env["env_vars"].items()) or "none set"
+    print(f"# robokin benchmarks on the OMX ({'quick' if args.quick else 'full'} run, {total:.1f} s)")
+    print()
+    print(
+        f"Python {env['python']}, NumPy {env['numpy']}, robokin {env['robokin']}, pin {env['pin']}, "
+        f"roboticstoolbox-python {env['roboticstoolbox-python']}, ikpy {env['ikpy']}; {env['cpu']} "
+        f"({env['cpus']} CPUs), {env['platform']}."
+    )
+    print(
+        f"BLAS, threading and Python start-up environment variables ({', '.join(ENV_PREFIXES)}...), left as found "
+        f"and the same for every library: {blas}. "
+        f"Seed {SEED}; garbage collector off while timing."
+    )
+    print()
+    print("ratio = peer time / robokin time (> 1: robokin is faster).")
+    print()
+    print(markdown(suite.rows))
+    print()
+    for note in suite.notes:
+        print(f"- {note}")
+    print()
+    print("## Raw numbers (seconds unless named otherwise)")
+    print()
+    print("```json")
+    print(json.dumps(suite.raw, indent=2))
+    print("```")
+
+    missed = [r["metric"] for r in suite.rows if r["met"] is False]
+    print()
+    print(f"{len(missed)} target(s) missed." if missed else "Every target met.")
+    if args.json is not None:
+        out = {
+            "mode": "quick" if args.quick else "full",
+            "total_s": total,
+            "environment": env,
+            "rows": suite.rows,
+            "notes": suite.notes,
+            "raw": suite.raw,
+        }
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
