@@ -1,0 +1,212 @@
+"""The one interface every backend implements: simulator, servos or ROS.
+
+A backend connects to an arm, reads its joints, executes a validated :class:`Trajectory` with
+progress and cancellation, stops, drives the gripper and closes. :class:`Backend` does the
+checks once for all of them: every trajectory is validated again against the robot's limits and
+the arm's present joints before it reaches :meth:`Backend._execute`, and every gripper command
+is checked against the gripper's range, so that nothing outside a limit is ever sent.
+
+Backends are opened by name with :func:`open_backend` (names in
+:data:`robokin.backends.REGISTRY`); their modules (and their heavy imports: MuJoCo, serial
+ports, ROS) are imported only then.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from types import TracebackType
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from robokin import validate
+from robokin.backends import REGISTRY
+from robokin.errors import BackendError, InputError, RobokinError
+from robokin.geometry import Array
+from robokin.model import Robot
+from robokin.motion.trajectory import Trajectory
+from robokin.motion.validate import validate_trajectory
+
+#: called with the fraction (0..1) of the trajectory's time executed so far
+Progress = Callable[[float], None]
+
+
+class Execution(NamedTuple):
+    """What happened when a trajectory ran.
+
+    Attributes
+    ----------
+    q : (n,) array
+        The joints when it ended (measured).
+    completed : bool
+        False when it was cancelled or stopped before the end.
+    motion_time : float
+        Seconds of the trajectory executed (simulated time for a simulator).
+    wall_time : float
+        Seconds it took on the wall clock, settling included.
+    """
+
+    q: Array
+    completed: bool
+    motion_time: float
+    wall_time: float
+
+    @property
+    def real_time_factor(self) -> float:
+        """Motion seconds per wall-clock second (> 1: faster than real time)."""
+        return self.motion_time / self.wall_time if self.wall_time > 0.0 else float("inf")
+
+
+class Backend(ABC):
+    """An arm that robokin can move. Subclasses implement the underscored methods.
+
+    Use it as a context manager, or call :meth:`connect` and :meth:`close`. All values are SI:
+    joints in rad (m for prismatic), the gripper in m (the gripper joint's value).
+    """
+
+    #: the name :func:`open_backend` knows it by
+    name: ClassVar[str] = ""
+    #: where :meth:`tool_pose` comes from
+    tool_pose_source: ClassVar[str] = "robokin fk of the measured joints"
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._state = "new"  # new -> open -> closed
+        self._stop = threading.Event()
+
+    # ------------------------------------------------------------------ lifecycle
+    def connect(self) -> None:
+        """Connect to the arm (idempotent while open)."""
+        if self._state == "closed":
+            raise BackendError(f"the {self.name} backend is closed; open a new one")
+        if self._state == "new":
+            self._connect()
+            self._state = "open"
+
+    def close(self) -> None:
+        """Disconnect, leaving the arm holding where it is (idempotent)."""
+        if self._state == "open":
+            self._close()
+        self._state = "closed"
+
+    def __enter__(self) -> Backend:
+        self.connect()
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+    def _require_open(self) -> None:
+        if self._state != "open":
+            raise BackendError(f"the {self.name} backend is {self._state}: call connect() before using it")
+
+    # ------------------------------------------------------------------ commands
+    def read_joints(self) -> Array:
+        """``(n,)`` the measured joint values."""
+        self._require_open()
+        return np.array(self._read_joints(), dtype=float)
+
+    def execute(
+        self,
+        trajectory: Trajectory,
+        *,
+        progress: Progress | None = None,
+        cancel: threading.Event | None = None,
+    ) -> Execution:
+        """Run ``trajectory`` and return when it has ended, been cancelled or been stopped.
+
+        The trajectory is validated first against the robot's limits and the present joints
+        (:func:`~robokin.motion.validate.validate_trajectory`); on any problem this raises and
+        nothing moves. Setting ``cancel`` (or calling :meth:`stop` from another thread) ends the
+        move early with the arm holding where it is.
+        """
+        self._require_open()
+        validate_trajectory(self.robot, trajectory, start=self._read_joints())
+        self._stop.clear()
+        stop = cancel if cancel is not None else threading.Event()
+        t0 = time.perf_counter()
+        done, motion_time = self._execute(trajectory, progress, lambda: stop.is_set() or self._stop.is_set())
+        return Execution(self.read_joints(), done, motion_time, time.perf_counter() - t0)
+
+    def stop(self) -> None:
+        """End the present move as soon as possible, holding where the arm is (safe when idle)."""
+        self._stop.set()
+        if self._state == "open":
+            self._halt()
+
+    def gripper(self, position: float) -> float:
+        """Move the gripper to ``position`` (m, within the robot's gripper range); returns the
+        measured position."""
+        self._require_open()
+        g = self.robot.gripper
+        if g is None:
+            raise RobokinError(f"{self.robot.name} has no gripper in its robot file")
+        x = validate.finite_scalar(position, "gripper position")
+        if not g.lower <= x <= g.upper:
+            raise InputError(
+                f"gripper position {x:.4f} m is outside its range {g.lower:.4f} m (closed) to {g.upper:.4f} m (open)"
+            )
+        return float(self._gripper(x))
+
+    def read_gripper(self) -> float | None:
+        """The measured gripper position (m), or None for a robot without one."""
+        self._require_open()
+        return None if self.robot.gripper is None else float(self._read_gripper())
+
+    def tool_pose(self) -> Array:
+        """``(4, 4)`` ``T_world_tool`` now; by default robokin's FK of the measured joints, but a
+        backend with its own kinematics (a simulator, ROS tf) reports that instead."""
+        return self.robot.fk(self.read_joints())
+
+    # ------------------------------------------------------------------ to implement
+    @abstractmethod
+    def _connect(self) -> None: ...
+
+    @abstractmethod
+    def _close(self) -> None: ...
+
+    @abstractmethod
+    def _read_joints(self) -> Array: ...
+
+    @abstractmethod
+    def _execute(
+        self, trajectory: Trajectory, progress: Progress | None, cancelled: Callable[[], bool]
+    ) -> tuple[bool, float]:
+        """Run a validated trajectory; return (completed, seconds of it executed). Poll
+        ``cancelled()`` often and hold position when it turns true."""
+
+    @abstractmethod
+    def _halt(self) -> None:
+        """Hold the present position (called by :meth:`stop`, possibly from another thread)."""
+
+    def _gripper(self, position: float) -> float:
+        raise RobokinError(f"the {self.name} backend does not drive a gripper")
+
+    def _read_gripper(self) -> float:
+        raise RobokinError(f"the {self.name} backend does not read a gripper")
+
+
+def open_backend(name: str, robot: Robot, **options: Any) -> Backend:
+    """The backend ``name`` for ``robot``, connected. ``options`` go to its constructor.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    BackendError
+        When the backend's dependencies are missing or it cannot connect.
+    """
+    try:
+        target = REGISTRY[name]
+    except KeyError:
+        raise InputError(f"unknown backend {name!r}; known backends: {', '.join(REGISTRY)}") from None
+    module_name, class_name = target.split(":")
+    module = importlib.import_module(module_name)
+    cls: type[Backend] = getattr(module, class_name)
+    backend = cls(robot, **options)
+    backend.connect()
+    return backend

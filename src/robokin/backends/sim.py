@@ -1,0 +1,350 @@
+"""The MuJoCo simulator backend (the ``sim`` extra; robokin's default backend).
+
+The model is generated from the robot (:mod:`robokin.backends.mjcf`). Each joint is driven by a
+PD servo that tracks the trajectory's position and velocity, tuned from the model's own inertia
+(natural frequency :data:`SERVO_HZ`, critically damped); gravity is on and compensated through
+the actuators. Physics runs as fast as the computer allows unless ``realtime=True``.
+
+After every command the arm's joints and gripper are saved (:mod:`robokin.backends.state`), so
+that the next ``robokin`` command finds the arm where the last one left it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robokin.backends.base import Backend, Execution, Progress
+from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS, TOOL_SITE, mjcf
+from robokin.backends.state import SimState, clear_state, load_state, save_state, state_path
+from robokin.errors import BackendError
+from robokin.geometry import Array
+from robokin.model import Robot
+from robokin.motion.trajectory import Trajectory
+
+#: servo natural frequency (Hz): how stiffly each joint tracks the plan
+SERVO_HZ = 12.0
+#: physics steps between two checks for cancellation (and progress reports)
+CHECK_EVERY = 5
+#: a move has settled when every joint is this close to its goal (rad or m) ...
+SETTLED_POSITION = 2e-5
+#: ... and moves slower than this (rad/s or m/s)
+SETTLED_VELOCITY = 2e-4
+#: the longest a move may take to settle after its trajectory ends (s of simulated time)
+SETTLE_TIME = 1.0
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise BackendError("the sim backend needs MuJoCo: pip install 'robokin[sim]'") from None
+    return mujoco
+
+
+def _full_inertia(mj: Any, m: Any, d: Any, out: Array) -> None:
+    """The joint-space inertia matrix into ``out`` (nv, nv), with MuJoCo 4's signature or 3's."""
+    if hasattr(d, "qM"):
+        mj.mj_fullM(m, out, d.qM)
+    else:
+        mj.mj_fullM(m, d, out)
+
+
+def _compile(mj: Any, robot: Robot, xml: str) -> Any:
+    try:
+        return mj.MjModel.from_xml_string(xml)
+    except ValueError as e:
+        raise BackendError(f"MuJoCo cannot build a model of {robot.name}: {e}") from None
+
+
+def servo_gains(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> dict[str, tuple[float, float]]:
+    """``(kp, kv)`` of each joint's (and finger's) servo: natural frequency :data:`SERVO_HZ`,
+    critically damped, for the largest diagonal inertia the joint sees over a few postures."""
+    mj = _mujoco()
+    m = _compile(mj, robot, mjcf(robot, timestep=timestep))
+    d = mj.MjData(m)
+    names = list(robot.joint_names) + (list(FINGERS) if robot.gripper is not None else [])
+    qadr = [m.joint(n).qposadr[0] for n in robot.joint_names]
+    vadr = [m.joint(n).dofadr[0] for n in names]
+    postures = [initial_configuration(robot), *robot.random_configurations(8, np.random.default_rng(0))]
+    inertia = np.zeros(m.nv)
+    full = np.zeros((m.nv, m.nv))
+    for q in postures:
+        d.qpos[qadr] = q
+        mj.mj_forward(m, d)
+        _full_inertia(mj, m, d, full)
+        inertia = np.maximum(inertia, np.diag(full))
+    w = 2.0 * math.pi * SERVO_HZ
+    return {n: (float(inertia[a] * w * w), float(2.0 * inertia[a] * w)) for n, a in zip(names, vadr, strict=True)}
+
+
+def tuned_mjcf(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> str:
+    """The MJCF of ``robot`` with its servos tuned (:func:`servo_gains`): what the simulator runs,
+    ready for MuJoCo's own viewer (``python -m mujoco.viewer --mjcf=FILE``)."""
+    return mjcf(robot, timestep=timestep, gains=servo_gains(robot, timestep=timestep))
+
+
+def initial_configuration(robot: Robot) -> Array:
+    """Where a fresh simulated arm stands: its ``home`` pose, else zeros moved within the limits."""
+    if "home" in robot.poses:
+        return robot.pose("home")
+    return np.clip(np.zeros(robot.dof), robot.lower, robot.upper)
+
+
+def initial_gripper(robot: Robot) -> float | None:
+    g = robot.gripper
+    return None if g is None else min(max(0.0, g.lower), g.upper)
+
+
+class SimBackend(Backend):
+    """A simulated arm in MuJoCo.
+
+    Parameters
+    ----------
+    robot : Robot
+    state_dir : str or Path, optional
+        Where to keep the arm's state between processes (default
+        :func:`robokin.backends.state.state_dir`).
+    realtime : bool
+        Pace the physics at wall-clock speed instead of as fast as possible.
+    timestep : float
+        Physics step (s).
+    """
+
+    name = "sim"
+    tool_pose_source = "MuJoCo's tool site"
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        state_dir: str | Path | None = None,
+        realtime: bool = False,
+        timestep: float = DEFAULT_TIMESTEP,
+    ) -> None:
+        super().__init__(robot)
+        self.path = state_path(robot.name, None if state_dir is None else Path(state_dir))
+        self.realtime = bool(realtime)
+        self.timestep = float(timestep)
+        self._mj: Any = None
+        self._model: Any = None
+        self._data: Any = None
+        self._clock = (0.0, 0.0)
+        self._rest: tuple[Array, float | None] = (initial_configuration(robot), initial_gripper(robot))
+
+    # ------------------------------------------------------------------ model
+    @property
+    def model(self) -> Any:
+        """The ``mujoco.MjModel`` (after :meth:`connect`)."""
+        self._physics()
+        return self._model
+
+    @property
+    def data(self) -> Any:
+        """The ``mujoco.MjData`` (after :meth:`connect`)."""
+        self._physics()
+        return self._data
+
+    def _connect(self) -> None:
+        """Read where the arm rests. MuJoCo itself is loaded on first use (:meth:`_physics`), so
+        that a command refused while planning never pays for it."""
+        if importlib.util.find_spec("mujoco") is None:
+            raise BackendError("the sim backend needs MuJoCo: pip install 'robokin[sim]'")
+        self._rest = self._restore()
+
+    def _physics(self) -> None:
+        """Build the MuJoCo model and put the arm where it rests (once per connection)."""
+        self._require_open()
+        if self._model is not None:
+            return
+        mj = _mujoco()
+        model = _compile(mj, self.robot, tuned_mjcf(self.robot, timestep=self.timestep))
+        self._mj, self._model, self._data = mj, model, mj.MjData(model)
+        names = self.robot.joint_names
+        self._qadr = np.array([model.joint(n).qposadr[0] for n in names])
+        self._apos = np.array([model.actuator(f"{n}/q").id for n in names])
+        self._avel = np.array([model.actuator(f"{n}/qd").id for n in names])
+        self._site = model.site(TOOL_SITE).id
+        if self.robot.gripper is not None:
+            self._fq = np.array([model.joint(f).qposadr[0] for f in FINGERS])
+            self._fa = np.array([model.actuator(f"{f}/q").id for f in FINGERS])
+        self._place(*self._rest)
+
+    def _restore(self) -> tuple[Array, float | None]:
+        """Where the state file says the arm rests (or where a fresh arm stands): joints, gripper."""
+        saved = load_state(self.path)
+        q, g = initial_configuration(self.robot), initial_gripper(self.robot)
+        if saved is not None:
+            if saved.joints != self.robot.joint_names:
+                raise BackendError(
+                    f"the simulator state {self.path} is of a robot with joints {', '.join(saved.joints)}, "
+                    f"not {', '.join(self.robot.joint_names)}; run `robokin sim reset` to start over"
+                )
+            q = np.array(saved.q)
+            if saved.gripper is not None and g is not None:
+                g = saved.gripper
+        return q, g
+
+    def _place(self, q: Array, gripper: float | None) -> None:
+        mj, m, d = self._mj, self._model, self._data
+        mj.mj_resetData(m, d)
+        d.qpos[self._qadr] = q
+        d.ctrl[self._apos] = q
+        if gripper is not None:
+            d.qpos[self._fq] = gripper
+            d.ctrl[self._fa] = gripper
+        mj.mj_forward(m, d)
+
+    def _save(self) -> None:
+        self._mj.mj_forward(self._model, self._data)
+        g = float(self._data.qpos[self._fq[0]]) if self.robot.gripper is not None else None
+        save_state(self.path, SimState(self.robot.name, self.robot.joint_names, tuple(self._read_joints()), g))
+
+    def reset(self) -> None:
+        """Start over: the arm back where a fresh one stands, and no saved state."""
+        self._require_open()
+        clear_state(self.path)
+        self._rest = (initial_configuration(self.robot), initial_gripper(self.robot))
+        if self._model is not None:
+            self._place(*self._rest)
+
+    def _close(self) -> None:
+        self._model = self._data = None
+
+    # ------------------------------------------------------------------ reading
+    def _read_joints(self) -> Array:
+        if self._model is None:
+            return self._rest[0].copy()
+        out: Array = self._data.qpos[self._qadr].copy()
+        return out
+
+    def _read_gripper(self) -> float:
+        if self._model is None:
+            g = self._rest[1]
+            return 0.0 if g is None else g
+        return float(self._data.qpos[self._fq[0]])
+
+    def tool_pose(self) -> Array:
+        """``(4, 4)`` ``T_world_tool`` from MuJoCo's own kinematics (the ``tool`` site)."""
+        self._physics()
+        self._mj.mj_kinematics(self._model, self._data)
+        T = np.eye(4)
+        T[:3, :3] = self._data.site_xmat[self._site].reshape(3, 3)
+        T[:3, 3] = self._data.site_xpos[self._site]
+        return T
+
+    # ------------------------------------------------------------------ moving
+    def _start_clock(self) -> None:
+        """Mark the start of a command, for :meth:`_pace`."""
+        self._clock = (float(self._data.time), time.perf_counter())
+
+    def _pace(self) -> None:
+        """In real-time mode, wait until the wall clock has caught up with the simulation."""
+        if self.realtime:
+            sim0, wall0 = self._clock
+            ahead = (self._data.time - sim0) - (time.perf_counter() - wall0)
+            if ahead > 0.0:
+                time.sleep(ahead)
+
+    def _run(self, steps: int, before: Callable[[int], None], cancelled: Callable[[], bool]) -> int:
+        """Step physics ``steps`` times, calling ``before(k)`` ahead of step k and checking
+        ``cancelled()`` every :data:`CHECK_EVERY` steps; returns how many steps ran."""
+        mj, m, d = self._mj, self._model, self._data
+        for k in range(steps):
+            if k % CHECK_EVERY == 0:
+                self._pace()
+                if cancelled():
+                    return k
+            before(k)
+            mj.mj_step(m, d)
+        self._pace()
+        return steps
+
+    def _settle(self, goal: Array) -> None:
+        """Hold ``goal`` until the arm rests on it (at most :data:`SETTLE_TIME`)."""
+        d = self._data
+        d.ctrl[self._apos] = goal
+        d.ctrl[self._avel] = 0.0
+        for _ in range(math.ceil(SETTLE_TIME / self.timestep / CHECK_EVERY)):
+            if (
+                np.max(np.abs(d.qpos[self._qadr] - goal)) < SETTLED_POSITION
+                and np.max(np.abs(d.qvel)) < SETTLED_VELOCITY
+            ):
+                return
+            self._run(CHECK_EVERY, lambda k: None, lambda: False)
+
+    def execute(
+        self,
+        trajectory: Trajectory,
+        *,
+        progress: Progress | None = None,
+        cancel: threading.Event | None = None,
+    ) -> Execution:
+        """:meth:`Backend.execute`, with the model built first so that its wall time is the run's."""
+        self._physics()
+        return super().execute(trajectory, progress=progress, cancel=cancel)
+
+    def _execute(
+        self, trajectory: Trajectory, progress: Progress | None, cancelled: Callable[[], bool]
+    ) -> tuple[bool, float]:
+        self._physics()
+        d, dt = self._data, self.timestep
+        T = trajectory.duration
+        steps = math.ceil(T / dt - 1e-9)
+        qref, qdref = trajectory.interpolate((np.arange(steps) + 1.0) * dt)
+        apos, avel = self._apos, self._avel
+
+        def before(k: int) -> None:
+            d.ctrl[apos] = qref[k]
+            d.ctrl[avel] = qdref[k]
+            if progress is not None and k % CHECK_EVERY == 0:
+                progress(k * dt / T)
+
+        self._start_clock()
+        try:
+            ran = self._run(steps, before, cancelled)
+            done = ran == steps
+            self._settle(trajectory.goal if done else self._read_joints())
+            if done and progress is not None:
+                progress(1.0)
+            return done, min(ran * dt, T)
+        finally:
+            self._save()
+
+    def _halt(self) -> None:
+        """Nothing to send: the stepping loop polls the stop flag and holds where the arm is."""
+
+    def _gripper(self, position: float) -> float:
+        g = self.robot.gripper
+        assert g is not None  # checked by Backend.gripper
+        self._physics()
+        d, dt = self._data, self.timestep
+        start = float(d.ctrl[self._fa[0]])
+        steps = math.ceil(abs(position - start) / g.velocity / dt)
+        ramp = start + (position - start) * np.minimum((np.arange(steps) + 1.0) / max(steps, 1), 1.0)
+
+        def before(k: int) -> None:
+            d.ctrl[self._fa] = ramp[k]
+
+        self._start_clock()
+        try:
+            self._run(steps, before, lambda: False)
+            d.ctrl[self._fa] = position
+            self._settle_fingers(position)
+        finally:
+            self._save()
+        return self._read_gripper()
+
+    def _settle_fingers(self, position: float) -> None:
+        d = self._data
+        for _ in range(math.ceil(SETTLE_TIME / self.timestep / CHECK_EVERY)):
+            if np.max(np.abs(d.qpos[self._fq] - position)) < SETTLED_POSITION and np.max(np.abs(d.qvel)) < 1e-3:
+                return
+            self._run(CHECK_EVERY, lambda k: None, lambda: False)

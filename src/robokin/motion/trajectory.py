@@ -1,0 +1,157 @@
+"""Sampled joint trajectories and joint-space moves.
+
+A joint move follows the straight segment from ``start`` to ``goal`` in joint space,
+``q(t) = start + s(t) (goal - start)``, at the pace of one time scaling (see
+:mod:`robokin.motion.profile`). Unless a duration is given it is the shortest one that keeps every
+joint within its velocity and acceleration limits; all joints start and arrive together.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robokin.errors import InputError, JointLimitError
+from robokin.geometry import Array
+from robokin.model import Robot
+from robokin.motion import profile as prof
+from robokin.motion.validate import goal_configuration, start_configuration, validate_trajectory
+
+#: samples per second of a planned trajectory, unless the caller asks for another rate
+DEFAULT_RATE = 100.0
+#: joint displacements below this (rad or m) do not move
+STILL = 1e-12
+
+
+class Trajectory(NamedTuple):
+    """A joint trajectory sampled in time, at rest at both ends.
+
+    Attributes
+    ----------
+    t : (K,) array
+        Sample times (s), from 0, strictly increasing. ``K = 1`` for a move that does not move.
+    q : (K, n) array
+        Joint positions (rad or m) at each sample.
+    qd : (K, n) array
+        Joint velocities (rad/s or m/s) at each sample.
+    """
+
+    t: Array
+    q: Array
+    qd: Array
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def start(self) -> Array:
+        """``(n,)`` the first sample."""
+        out: Array = self.q[0].copy()
+        return out
+
+    @property
+    def goal(self) -> Array:
+        """``(n,)`` the last sample."""
+        out: Array = self.q[-1].copy()
+        return out
+
+    def interpolate(self, times: ArrayLike) -> tuple[Array, Array]:
+        """Positions and velocities ``(M, n)`` at ``(M,)`` times, linear between samples and held
+        at the ends outside ``[0, duration]``."""
+        tt = np.asarray(times, dtype=float).reshape(-1)
+        if len(self.t) == 1:
+            return np.repeat(self.q, len(tt), axis=0), np.zeros((len(tt), self.q.shape[1]))
+        q = np.stack([np.interp(tt, self.t, col) for col in self.q.T], axis=-1)
+        qd = np.stack([np.interp(tt, self.t, col) for col in self.qd.T], axis=-1)
+        return q, qd
+
+
+def check_rate(rate: float) -> float:
+    """``rate`` (samples per second) if positive and finite, else InputError."""
+    r = float(rate)
+    if not (np.isfinite(r) and r > 0.0):
+        raise InputError(f"a trajectory's sample rate must be a positive number of samples per second, got {rate}")
+    return r
+
+
+def still(q: Array) -> Trajectory:
+    """The one-sample trajectory that stays at ``q`` ``(n,)``."""
+    return Trajectory(np.zeros(1), q.reshape(1, -1).copy(), np.zeros((1, q.shape[-1])))
+
+
+def too_fast(robot: Robot, duration: float, velocity: Array, acceleration: Array, shortest: float) -> JointLimitError:
+    """The error for a requested duration that would break a joint's limits.
+
+    ``velocity`` and ``acceleration`` ``(n,)`` are, per joint, the multiple of its limit that the
+    move would need (> 1 breaks it).
+    """
+    worst = np.maximum(velocity, acceleration)
+    i = int(np.argmax(worst))
+    what = "velocity" if velocity[i] >= acceleration[i] else "acceleration"
+    return JointLimitError(
+        f"a {duration:.3g} s move is too fast: {robot.joint_names[i]} would need {worst[i]:.1f} times its {what} "
+        f"limit; the shortest allowed duration is {shortest:.3g} s"
+    )
+
+
+def plan_joint_move(
+    robot: Robot,
+    start: object,
+    goal: object,
+    *,
+    duration: float | None = None,
+    profile: str = "quintic",
+    rate: float = DEFAULT_RATE,
+) -> Trajectory:
+    """A validated straight joint-space move from ``start`` to ``goal``.
+
+    Parameters
+    ----------
+    robot : Robot
+    start, goal : (n,) array_like
+        Joint values (rad or m). ``goal`` must be within the joint limits; ``start`` too, up to
+        :data:`robokin.motion.validate.SNAP` (it is then moved onto the limit).
+    duration : float, optional
+        Seconds. Default: the shortest that keeps every joint within its velocity and
+        acceleration limits. A shorter one raises :class:`JointLimitError` naming the minimum.
+    profile : "quintic" or "trapezoid"
+    rate : float
+        Samples per second.
+
+    Returns
+    -------
+    Trajectory
+        ``K = ceil(duration * rate) + 1`` samples, exactly ``start`` first and ``goal`` last.
+    """
+    shape = prof.check_profile(profile)
+    wanted = prof.check_duration(duration)
+    hz = check_rate(rate)
+    q0 = start_configuration(robot, start)
+    q1 = goal_configuration(robot, goal)
+    delta = q1 - q0
+    span = np.abs(delta)
+    if np.all(span <= STILL):
+        return still(q0)
+    moving = span > STILL
+    # the limits of ds/dt and d2s/dt2 that keep every joint within its own
+    v = float(np.min(robot.velocity_limits[moving] / span[moving]))
+    a = float(np.min(robot.acceleration_limits[moving] / span[moving]))
+    fastest = prof.fastest(shape, v, a)
+    if wanted is None:
+        scaling = fastest
+    else:
+        scaling = prof.with_duration(shape, wanted, a)
+        need_v = scaling.peak_velocity * span / robot.velocity_limits
+        need_a = scaling.peak_acceleration * span / robot.acceleration_limits
+        if max(np.max(need_v), np.max(need_a)) > 1.0 + 1e-9:
+            raise too_fast(robot, wanted, need_v, need_a, fastest.duration)
+    t = prof.sample_times(scaling.duration, hz)
+    s, sd, _ = scaling.evaluate(t)
+    q = q0 + s[:, None] * delta
+    q[-1] = q1
+    traj = Trajectory(t, q, sd[:, None] * delta)
+    validate_trajectory(robot, traj, start=q0)
+    return traj
