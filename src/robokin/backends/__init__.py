@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 #: backend name -> "module:class", imported on first use; the first is the default
 REGISTRY: dict[str, str] = {
     "sim": "robokin.backends.sim:SimBackend",
+    "dynamixel": "robokin.backends.dynamixel:DynamixelBackend",
 }
 
 

@@ -16,7 +16,7 @@ from typing import NoReturn
 from robokin.errors import InputError, RobokinError
 
 #: modules that add subcommands; each has ``register(subparsers)``
-COMMAND_MODULES = ("robokin.cli.kinematics", "robokin.cli.motion", "robokin.cli.viz")
+COMMAND_MODULES = ("robokin.cli.kinematics", "robokin.cli.motion", "robokin.cli.hardware", "robokin.cli.viz")
 
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2

@@ -37,10 +37,20 @@ class Session:
     The backend is opened on first use and kept open until :meth:`close`.
     """
 
-    def __init__(self, robot: Robot, backend: str = "sim", *, realtime: bool = False) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        backend: str = "sim",
+        *,
+        realtime: bool = False,
+        port: str | None = None,
+        baud: int | None = None,
+    ) -> None:
         self.robot = robot
         self.backend_name = backend
         self.realtime = realtime
+        self.port = port
+        self.baud = baud
         self.verbose = False
         self._backend: Backend | None = None
 
@@ -48,9 +58,24 @@ class Session:
         if self._backend is None:
             from robokin.backends.base import open_backend
 
-            options = {"realtime": True} if self.realtime else {}
-            self._backend = open_backend(self.backend_name, self.robot, **options)
+            self._backend = open_backend(self.backend_name, self.robot, **self._options())
         return self._backend
+
+    def _options(self) -> dict[str, Any]:
+        """The command-line options that apply to this backend; the others are refused."""
+        options: dict[str, Any] = {}
+        given = {"--realtime": self.realtime, "--port": self.port is not None, "--baud": self.baud is not None}
+        accepted = {"sim": ("--realtime",), "dynamixel": ("--port", "--baud")}.get(self.backend_name, ())
+        for flag, used in given.items():
+            if used and flag not in accepted:
+                raise InputError(f"{flag} does not apply to the {self.backend_name} backend")
+        if self.realtime:
+            options["realtime"] = True
+        if self.port is not None:
+            options["port"] = self.port
+        if self.baud is not None:
+            options["baudrate"] = self.baud
+        return options
 
     @property
     def is_open(self) -> bool:
@@ -75,7 +100,14 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
             )
         yield shared
         return
-    session = Session(parse.robot_from(args), wanted or DEFAULT_BACKEND, realtime=getattr(args, "realtime", False))
+    baud = getattr(args, "baud", None)
+    session = Session(
+        parse.robot_from(args),
+        wanted or DEFAULT_BACKEND,
+        realtime=getattr(args, "realtime", False),
+        port=getattr(args, "port", None),
+        baud=None if baud is None else _baud(baud),
+    )
     try:
         yield session
     finally:
@@ -115,6 +147,15 @@ def _backend_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--realtime", action="store_true", help="sim: run physics at wall-clock speed, not as fast as it can"
     )
+    p.add_argument("--port", help="dynamixel: the serial device (default: the robot file's, else /dev/ttyUSB0)")
+    p.add_argument("--baud", metavar="BPS", help="dynamixel: the bus speed (default: the robot file's)")
+
+
+def _baud(text: str) -> int:
+    value = parse.number(text, "--baud")
+    if value <= 0 or value != int(value):
+        raise InputError(f"--baud must be a positive whole number of bits per second, got {text.strip()!r}")
+    return int(value)
 
 
 def _move_options(p: argparse.ArgumentParser) -> None:
@@ -475,7 +516,14 @@ def cmd_shell(args: argparse.Namespace) -> int:
     except ImportError as e:
         raise RobokinError(f"robokin shell needs prompt_toolkit ({e}): pip install 'robokin[sim]'") from None
 
-    session = Session(parse.robot_from(args), args.backend or DEFAULT_BACKEND, realtime=args.realtime)
+    baud = getattr(args, "baud", None)
+    session = Session(
+        parse.robot_from(args),
+        args.backend or DEFAULT_BACKEND,
+        realtime=args.realtime,
+        port=getattr(args, "port", None),
+        baud=None if baud is None else _baud(baud),
+    )
     try:
         return Shell(session, prefix=_global_options(args)).run()
     finally:

@@ -1,0 +1,48 @@
+"""DYNAMIXEL servos (the OpenMANIPULATOR-X's XM430s) through ROBOTIS's ``dynamixel-sdk``.
+
+``pip install "robokin[hw]"`` installs the SDK. Nothing here imports it until a port is opened,
+so importing this package is cheap and works without it.
+
+* :class:`DynamixelBackend`: the backend (``open_backend("dynamixel", robot, port=...)``).
+* :func:`scan`: find servos on a port across baud rates (``robokin scan``).
+* :class:`Bus`: Protocol 2.0 on one port, with one-sentence errors.
+"""
+
+from __future__ import annotations
+
+from robokin.backends.dynamixel.backend import DynamixelBackend, MoveReport, ServoStatus
+from robokin.backends.dynamixel.bus import Bus
+from robokin.backends.dynamixel.config import DynamixelConfig, from_robot
+from robokin.backends.dynamixel.errors import (
+    CorruptReplyError,
+    DynamixelError,
+    HardwareErrorStatusError,
+    NoReplyError,
+    PortError,
+    ServoLostError,
+    ServoRefusedError,
+    TrackingError,
+    WrongModelError,
+)
+from robokin.backends.dynamixel.scan import DEFAULT_BAUDRATES, FoundServo, scan
+
+__all__ = [
+    "DEFAULT_BAUDRATES",
+    "Bus",
+    "CorruptReplyError",
+    "DynamixelBackend",
+    "DynamixelConfig",
+    "DynamixelError",
+    "FoundServo",
+    "HardwareErrorStatusError",
+    "MoveReport",
+    "NoReplyError",
+    "PortError",
+    "ServoLostError",
+    "ServoRefusedError",
+    "ServoStatus",
+    "TrackingError",
+    "WrongModelError",
+    "from_robot",
+    "scan",
+]
