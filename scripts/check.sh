@@ -26,3 +26,7 @@ mypy
 echo "== pytest"
 # under CI=true a skipped test fails the run (tests/conftest.py)
 python -m pytest
+deactivate
+
+echo "== ROS 1 and ROS 2 tests (their own environments; ROS 2 in a loopback-only network namespace)"
+bash scripts/test-ros.sh

@@ -22,6 +22,8 @@ if TYPE_CHECKING:
 REGISTRY: dict[str, str] = {
     "sim": "robokin.backends.sim:SimBackend",
     "dynamixel": "robokin.backends.dynamixel:DynamixelBackend",
+    "ros1": "robokin.backends.ros.ros1:Ros1Backend",
+    "ros2": "robokin.backends.ros.ros2:Ros2Backend",
 }
 
 

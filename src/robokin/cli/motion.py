@@ -212,8 +212,8 @@ def register(sub: Any) -> None:
     _backend_options(p)
     p.set_defaults(run=cmd_gripper)
 
-    p = sub.add_parser("sim", help="the simulator: reset it, or print its MuJoCo model")
-    sim = p.add_subparsers(dest="sim_command", metavar="reset|mjcf", parser_class=type(p))
+    p = sub.add_parser("sim", help="the simulator: reset it, print its MuJoCo model, or serve it on ROS")
+    sim = p.add_subparsers(dest="sim_command", metavar="reset|mjcf|serve", parser_class=type(p))
     sim.required = True
     r = sim.add_parser(
         "reset", help="start over: the arm back at its home pose (deletes $ROBOKIN_STATE_DIR/sim-ROBOT.json)"
@@ -223,6 +223,12 @@ def register(sub: Any) -> None:
         "mjcf", help="print the MJCF model the simulator runs (for MuJoCo's viewer: python -m mujoco.viewer --mjcf=F)"
     )
     r.set_defaults(run=cmd_sim_mjcf)
+    r = sim.add_parser("serve", help="serve the simulator as a ROS robot: joint states, trajectory topics, gripper")
+    ros = r.add_mutually_exclusive_group(required=True)
+    ros.add_argument("--ros1", dest="ros", action="store_const", const=1, help="on ROS 1 (rospy; needs a master)")
+    ros.add_argument("--ros2", dest="ros", action="store_const", const=2, help="on ROS 2 (rclpy)")
+    r.add_argument("--rate", default="100", help="joint states per second (default: 100)")
+    r.set_defaults(run=cmd_sim_serve)
 
     p = sub.add_parser("shell", help="interactive shell: setPos, getPos, home, verbose, ... and every command")
     _backend_options(p)
@@ -498,6 +504,15 @@ def cmd_sim_reset(args: argparse.Namespace) -> int:
 
     print(f"simulator reset: {robot.name} stands at {_shown(initial_configuration(robot), False)}")
     return 0
+
+
+def cmd_sim_serve(args: argparse.Namespace) -> int:
+    from robokin.ros.serve import serve_until_signal
+
+    rate = parse.number(args.rate, "--rate")
+    if rate <= 0:
+        raise InputError(f"--rate must be a positive number of joint states per second, got {args.rate.strip()!r}")
+    return serve_until_signal(parse.robot_from(args), args.ros, rate=rate)
 
 
 def cmd_sim_mjcf(args: argparse.Namespace) -> int:

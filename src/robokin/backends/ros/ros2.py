@@ -1,0 +1,23 @@
+"""The ``ros2`` backend: an arm behind ROS 2 (rclpy), e.g. ROBOTIS's Humble or Jazzy stack.
+
+It sends ``trajectory_msgs/JointTrajectory`` messages to ``/arm_controller/joint_trajectory``
+(the ``arm_controller``'s topic) and the gripper's to ``/gripper_controller/joint_trajectory``,
+and reads ``/joint_states``. ``rclpy`` and the messages come from PyPI's ROS 2 wheels
+(``pip install 'robokin[ros2]'``), in a venv of their own: they shadow ROS 1's message modules.
+
+ROBOTIS's ``/arm_controller/follow_joint_trajectory`` action and ``/gripper_controller/gripper_cmd``
+(``control_msgs``) are not used: no wheel of ``control_msgs`` exists. A gripper driven by
+ROBOTIS's ``GripperActionController`` therefore needs a ``joint_trajectory_controller`` for the
+gripper joint instead (``robokin sim serve --ros2`` offers one).
+"""
+
+from __future__ import annotations
+
+from robokin.backends.ros.base import RosBackend
+
+
+class Ros2Backend(RosBackend):
+    """An arm behind ROS 2; options as :class:`~robokin.backends.ros.base.RosBackend`."""
+
+    name = "ros2"
+    version = 2

@@ -1,0 +1,291 @@
+"""The MuJoCo simulator served as a ROS robot: ``python -m robokin.ros.serve --ros1|--ros2``.
+
+It offers what ROBOTIS's stacks offer for the OpenMANIPULATOR-X, under the names of
+:mod:`robokin.ros.config` (from the robot file's ``[hardware.ros]`` table, or ROBOTIS's defaults):
+
+- ``sensor_msgs/JointState`` on ``/joint_states`` at ``rate`` Hz (100 by default): the arm's
+  joints, the gripper and its mimic joints, positions and velocities;
+- ``trajectory_msgs/JointTrajectory`` on the arm's trajectory topic (ROS 1
+  ``/arm_controller/command``, ROS 2 ``/arm_controller/joint_trajectory``), followed as a
+  ``joint_trajectory_controller`` follows it: a new trajectory replaces the one running, one
+  with no points stops the arm where it is;
+- the gripper as a ``JointTrajectory`` on the gripper's topic (the gripper joint's last point);
+- ROS 1 only, ROBOTIS's Noetic controller's services ``/goal_joint_space_path`` and
+  ``/goal_tool_control`` (``open_manipulator_msgs/SetJointPosition``); a ``path_time`` shorter
+  than the joints' velocity and acceleration limits allow is stretched to the shortest allowed.
+
+Every command is validated against the robot's limits first; a refused one is reported on
+stderr, one line each, and nothing moves. The arm starts where the ``sim`` backend left it and is
+saved there when the server stops.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import robokin
+from robokin.errors import RobokinError
+from robokin.model import Robot
+from robokin.motion.trajectory import plan_joint_move
+from robokin.ros.config import RosConfig, ros_config
+from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
+from robokin.ros.simarm import DEFAULT_RATE, ArmState, SimArm
+from robokin.ros.transport import Publisher, Transport, open_transport
+
+#: the simulator's node name
+NODE_NAME = "robokin_sim"
+
+
+def _stderr(line: str) -> None:
+    print(f"robokin sim serve: {line}", file=sys.stderr, flush=True)
+
+
+class RosServer:
+    """One simulated arm offered on ROS (see the module's notes). Use :meth:`start` and
+    :meth:`close`, or :func:`serve`.
+
+    Parameters
+    ----------
+    robot : Robot
+    version : int
+        1 or 2.
+    rate : float
+        Joint states per second.
+    state_dir : str or Path, optional
+        Where the simulator keeps the arm between processes.
+    log : callable
+        Receives one line per refused command.
+    **names
+        ROS names, as :func:`robokin.ros.config.ros_config` takes them.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        version: int,
+        *,
+        rate: float = DEFAULT_RATE,
+        state_dir: str | Path | None = None,
+        log: Callable[[str], None] = _stderr,
+        **names: Any,
+    ) -> None:
+        self.robot = robot
+        self.config: RosConfig = ros_config(robot, version, **names)
+        self.rate = rate
+        self.log = log
+        self._columns = {ros: i for i, ros in enumerate(self.config.joints)}
+        self._state_names = self.config.joints + (
+            () if self.config.gripper_joint is None else (self.config.gripper_joint, *self.config.gripper_mimic)
+        )
+        self._publisher: Publisher[JointStateMsg] | None = None
+        self._transport: Transport | None = None
+        self.arm = SimArm(robot, on_state=self._publish, rate=rate, state_dir=state_dir)
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        """Open the ROS node, offer the topics and services, and start the arm."""
+        c = self.config
+        self._transport = t = open_transport(c.version, NODE_NAME, c.timeout)
+        try:
+            self._publisher = t.joint_state_publisher(c.joint_states)
+            t.subscribe_trajectory(c.trajectory_topic, self._on_trajectory)
+            if c.gripper_joint is not None:
+                t.subscribe_trajectory(c.gripper_topic, self._on_gripper_trajectory)
+            if c.version == 1:
+                t.serve_joint_path(c.joint_path_service, self._on_joint_path)
+                if c.gripper_joint is not None:
+                    t.serve_joint_path(c.tool_control_service, self._on_tool_control)
+        except BaseException:
+            t.close()
+            raise
+        self.arm.start()
+
+    def close(self) -> None:
+        """Stop the arm (saving where it is) and leave ROS."""
+        self.arm.close()
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def describe(self) -> str:
+        """One line saying what is offered where."""
+        c = self.config
+        parts = [
+            f"serving {self.robot.name} as a ROS {c.version} robot: joint states on {c.joint_states} "
+            f"at {1.0 / self.arm.tick:g} Hz",
+            f"arm trajectories on {c.trajectory_topic}",
+        ]
+        if c.gripper_joint is not None:
+            parts.append(f"gripper trajectories on {c.gripper_topic}")
+        if c.version == 1:
+            services = [c.joint_path_service] + ([c.tool_control_service] if c.gripper_joint is not None else [])
+            parts.append(f"services {', '.join(services)}")
+        return "; ".join(parts)
+
+    # ------------------------------------------------------------------ out
+    def _publish(self, s: ArmState) -> None:
+        if self._publisher is None:
+            return
+        position, velocity = s.q.tolist(), s.qd.tolist()
+        if s.gripper is not None and s.gripper_velocity is not None:
+            extra = 1 + len(self.config.gripper_mimic)
+            position += [s.gripper] * extra
+            velocity += [s.gripper_velocity] * extra
+        self._publisher.publish(JointStateMsg(self._state_names, tuple(position), tuple(velocity), s.stamp))
+
+    # ------------------------------------------------------------------ in
+    def _refuse(self, where: str, why: str) -> bool:
+        self.log(f"refused a command on {where}: {why}")
+        return False
+
+    def _on_trajectory(self, msg: TrajectoryMsg) -> None:
+        where = self.config.trajectory_topic
+        if not msg.points:
+            self.arm.hold()
+            return
+        names = list(msg.joint_names)
+        missing = [n for n in self.config.joints if n not in names]
+        unknown = [n for n in names if n not in self._columns and n != self.config.gripper_joint]
+        if missing or unknown:
+            self._refuse(
+                where,
+                f"it names the joints {', '.join(names) or 'none'}, but this arm's are {', '.join(self.config.joints)}",
+            )
+            return
+        if any(len(p.positions) != len(names) for p in msg.points):
+            self._refuse(where, "a point has not one position per joint name")
+            return
+        P = np.array([p.positions for p in msg.points], dtype=float)
+        order = [names.index(n) for n in self.config.joints]
+        try:
+            self.arm.follow([p.time_from_start for p in msg.points], P[:, order])
+            if self.config.gripper_joint in names:
+                self.arm.gripper(float(P[-1, names.index(self.config.gripper_joint)]))
+        except RobokinError as e:
+            self._refuse(where, str(e))
+
+    def _on_gripper_trajectory(self, msg: TrajectoryMsg) -> None:
+        where, name = self.config.gripper_topic, self.config.gripper_joint
+        if not msg.points:
+            return
+        if name not in msg.joint_names or len(msg.points[-1].positions) != len(msg.joint_names):
+            self._refuse(where, f"it does not give a position of the gripper joint {name}")
+            return
+        try:
+            self.arm.gripper(msg.points[-1].positions[msg.joint_names.index(name)])
+        except RobokinError as e:
+            self._refuse(where, str(e))
+
+    def _on_joint_path(self, req: JointPathRequest) -> bool:
+        where = self.config.joint_path_service
+        if len(req.joint_names) != len(req.positions):
+            return self._refuse(where, "joint_name and position have different lengths")
+        unknown = [n for n in req.joint_names if n not in self._columns]
+        if unknown:
+            return self._refuse(
+                where, f"unknown joints {', '.join(unknown)}; this arm's are {', '.join(self.config.joints)}"
+            )
+        start = self.arm.state().q
+        goal = start.copy()
+        for n, x in zip(req.joint_names, req.positions, strict=True):
+            goal[self._columns[n]] = x
+        try:
+            fastest = plan_joint_move(self.robot, start, goal)
+            if req.path_time > fastest.duration:
+                self.arm.run(plan_joint_move(self.robot, start, goal, duration=req.path_time))
+            else:
+                self.arm.run(fastest)
+        except RobokinError as e:
+            return self._refuse(where, str(e))
+        return True
+
+    def _on_tool_control(self, req: JointPathRequest) -> bool:
+        where, name = self.config.tool_control_service, self.config.gripper_joint
+        if name not in req.joint_names or len(req.joint_names) != len(req.positions):
+            return self._refuse(where, f"it does not give a position of the gripper joint {name}")
+        try:
+            self.arm.gripper(req.positions[req.joint_names.index(name)])
+        except RobokinError as e:
+            return self._refuse(where, str(e))
+        return True
+
+
+def serve(
+    robot: Robot,
+    version: int,
+    *,
+    stop: threading.Event | None = None,
+    ready: Callable[[RosServer], None] | None = None,
+    **options: Any,
+) -> None:
+    """Serve ``robot``'s simulator as a ROS ``version`` (1 or 2) robot until ``stop`` is set.
+
+    Parameters
+    ----------
+    robot : Robot
+    version : int
+    stop : threading.Event, optional
+        Set it to end serving (default: serve until the process ends).
+    ready : callable, optional
+        Called with the :class:`RosServer` once everything is offered.
+    **options
+        ``rate``, ``state_dir``, ``log`` and ROS names, as :class:`RosServer` takes them.
+    """
+    server = RosServer(robot, version, **options)
+    try:
+        server.start()
+        if ready is not None:
+            ready(server)
+        (stop or threading.Event()).wait()
+    finally:
+        server.close()
+
+
+def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
+    """Serve ``robot``'s simulator on ROS ``version`` until SIGINT (Ctrl-C) or SIGTERM; print one
+    line saying what is offered once it is ready. Returns 0 (the exit code) when stopped.
+
+    ``options`` are :func:`serve`'s. Call it from the main thread (it sets signal handlers for its
+    duration). Raises :class:`~robokin.errors.RobokinError` when serving cannot start.
+    """
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        serve(robot, version, stop=stop, ready=lambda s: print(f"{s.describe()} (Ctrl-C stops)", flush=True), **options)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m robokin.ros.serve --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]``."""
+    p = argparse.ArgumentParser(prog="python -m robokin.ros.serve", description=__doc__.split("\n")[0])
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--ros1", dest="version", action="store_const", const=1, help="serve on ROS 1 (rospy)")
+    which.add_argument("--ros2", dest="version", action="store_const", const=2, help="serve on ROS 2 (rclpy)")
+    p.add_argument("--robot", default="omx", help="built-in robot name or robot file (default: omx)")
+    p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="joint states per second (default: 100)")
+    p.add_argument("--state-dir", help="where the simulator keeps the arm between processes")
+    args = p.parse_args(argv)
+    try:
+        return serve_until_signal(robokin.load(args.robot), args.version, rate=args.rate, state_dir=args.state_dir)
+    except RobokinError as e:
+        print(f"robokin: error: {e}", file=sys.stderr)
+        return e.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

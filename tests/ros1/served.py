@@ -1,0 +1,149 @@
+"""Test support shared by tests/ros1 and tests/ros2: the served simulator in its own process,
+fake ROS peers, and the gate that keeps these tests out of the main pytest run.
+
+The ROS tests run only from ``scripts/test-ros.sh``, in their own venvs, with
+``ROBOKIN_ROS_TESTS`` set to ``ros1`` or ``ros2``; elsewhere their conftest ignores them.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from robokin.backends.sim import initial_gripper
+from robokin.motion import plan_joint_move
+from robokin.ros.messages import JointStateMsg
+from robokin.ros.transport import Transport
+
+#: seconds the served simulator may take to say it is ready
+READY_TIMEOUT = 60.0
+
+
+def enabled(version: str) -> bool:
+    """True when this run is the ROS ``version`` ("ros1" or "ros2") test run."""
+    return os.environ.get("ROBOKIN_ROS_TESTS") == version
+
+
+class Served:
+    """``python -m robokin.ros.serve`` in a child process, ready once it prints its ready line."""
+
+    def __init__(self, version: int, state_dir: Path, *, robot: str = "omx", rate: float = 100.0) -> None:
+        self.log = state_dir / f"serve-ros{version}.log"
+        state_dir.mkdir(parents=True, exist_ok=True)
+        self._stderr = self.log.open("w")
+        command = [sys.executable, "-m", "robokin.ros.serve", f"--ros{version}", "--robot", robot]
+        command += ["--rate", str(rate), "--state-dir", str(state_dir)]
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
+        self._lines: queue.Queue[str | None] = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+        self.ready_line = self._wait_ready()
+
+    def _read(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            self._lines.put(line.strip())
+        self._lines.put(None)
+
+    def _wait_ready(self) -> str:
+        deadline = time.monotonic() + READY_TIMEOUT
+        while True:
+            try:
+                line = self._lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                self.stop()
+                raise RuntimeError(f"the served simulator said nothing in {READY_TIMEOUT} s; see {self.log}") from None
+            if line is None:
+                self.stop()
+                raise RuntimeError(f"the served simulator ended: {self.log.read_text()}")
+            if line.startswith("serving "):
+                return line
+
+    def stderr(self) -> str:
+        self._stderr.flush()
+        return self.log.read_text()
+
+    def stop(self) -> int:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+        self._stderr.close()
+        return self.process.returncode
+
+
+class FakeJointStates:
+    """Publishes fixed joint states on ``topic`` at ``rate`` Hz from a thread, until stopped."""
+
+    def __init__(self, transport: Transport, topic: str, names: tuple[str, ...], q: tuple[float, ...], rate=100.0):
+        self.publisher = transport.joint_state_publisher(topic)
+        self.message = JointStateMsg(names, q, (0.0,) * len(q))
+        self._period = 1.0 / rate
+        self._quit = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._quit.wait(self._period):
+            self.publisher.publish(self.message._replace(stamp=time.time()))
+
+    def stop(self) -> None:
+        self._quit.set()
+        self._thread.join(5)
+
+
+def run_python(code: str, env: dict[str, str], timeout: float) -> tuple[subprocess.CompletedProcess[str], float]:
+    """Run ``code`` in a fresh interpreter; returns the result and its wall time."""
+    t0 = time.monotonic()
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout, check=False
+    )
+    return done, time.monotonic() - t0
+
+
+#: runs ``robokin move --backend NAME`` as it will be once the CLI offers the ROS backends
+CLI_WITH_ROS = """
+import sys
+from robokin.backends import REGISTRY
+REGISTRY.setdefault("ros1", "robokin.backends.ros.ros1:Ros1Backend")
+REGISTRY.setdefault("ros2", "robokin.backends.ros.ros2:Ros2Backend")
+from robokin.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def run_cli(args: list[str], env: dict[str, str], timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    """``robokin ARGS`` (with the ROS backends registered) in a child process."""
+    return subprocess.run(
+        [sys.executable, "-c", CLI_WITH_ROS, *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def start_fresh(backend) -> None:
+    """Put the served arm where a fresh simulator stands (home, gripper at its start), as the
+    contract expects of a new backend."""
+    robot = backend.robot
+    backend.execute(plan_joint_move(robot, backend.read_joints(), robot.pose("home")))
+    g = initial_gripper(robot)
+    if g is not None and abs(backend.read_gripper() - g) > 1e-4:
+        backend.gripper(g)
+
+
+def omx_with_ros_table(table: str) -> str:
+    """The OMX's robot file with ``table`` (TOML) added at its end."""
+    from importlib.resources import files
+
+    return (files("robokin") / "robots" / "omx.toml").read_text() + "\n" + table
