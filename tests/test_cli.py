@@ -75,7 +75,7 @@ def test_models_lists_the_built_in_robots():
         (("fk", "zero", "0", "0", "0"), 2, "joint1 must be a number, got 'zero'"),
         (("fk", "0", "0", "0"), 2, "expected 4 values"),
         (("fk", "0", "0", "0", "0", "0"), 2, "expected 4 values"),
-        (("ik", "0.2", "0", "0.1"), 2, "the following arguments are required"),
+        (("ik", "0.2", "0", "0.1"), 2, "a target is 4 values"),
         (("ik", "0.2", "0", "x", "0"), 2, "Z must be a number"),
         (("ik", "0.2", "0", "0.1", "nan"), 2, "PITCH must be a finite number"),
         (("ik", "0.6", "0", "0.1", "1.5708"), 3, "mm beyond reach at pitch 90.0°"),
@@ -122,3 +122,42 @@ def test_import_robokin_and_fk_import_no_heavy_module():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_ik_with_the_numeric_solver_agrees_with_the_closed_form():
+    closed = json.loads(run("ik", "0.2", "0", "0.1", "90", "--deg", "--json").stdout)
+    r = run("ik", "0.2", "0", "0.1", "90", "--deg", "--solver", "numeric", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["success"] and data["solver"] == "numeric"
+    np.testing.assert_allclose(data["q"], closed["best"], atol=1e-6)
+
+
+def test_ik_of_a_ur5e_pose_is_numeric_and_fk_confirms_it():
+    r = run("--robot", "ur5e", "ik", "--pose", "0.4", "0.1", "0.3", "180", "0", "0", "--deg", "--json")
+    assert r.returncode == 0, r.stderr
+    q = json.loads(r.stdout)["q"]
+    T = robokin.load("ur5e").fk(q)
+    np.testing.assert_allclose(T[:3, 3], [0.4, 0.1, 0.3], atol=1e-9)
+    np.testing.assert_allclose(T[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-9)
+
+
+def test_position_only_ik_reaches_the_point():
+    r = run("ik", "--position", "200", "50", "100", "--mm", "--json")
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_allclose(robokin.load("omx").fk(json.loads(r.stdout)["q"])[:3, 3], [0.2, 0.05, 0.1], atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "words"),
+    [
+        (("--robot", "ur5e", "ik", "--pose", "2", "0", "0.3", "180", "0", "0", "--deg"), 3, "misses it by"),
+        (("ik", "0.2", "0", "0.1"), 2, "a target is 4 values"),
+        (("ik", "--position", "0.2", "0", "0.1", "--pose", "0", "0", "0", "0", "0", "0"), 2, "give one target"),
+        (("ik", "--position", "0.2", "nan", "0.1"), 2, "Y must be a finite number"),
+    ],
+)
+def test_numeric_ik_errors_are_one_line(args, code, words):
+    r = run(*args)
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert words in r.stderr and r.stderr.count("\n") == 1

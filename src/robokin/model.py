@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import Any
+from functools import cached_property, lru_cache
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,6 +18,30 @@ from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import LIMIT_TOLERANCE, IKBatch, IKResult, Violation, violations_of
+from robokin.validate import looks_like_pose
+
+if TYPE_CHECKING:  # the numeric solver is imported on first use: `import robokin` stays light
+    from robokin.ik.numeric import NumericOptions
+    from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
+    from robokin.ik.pose_closed_form import PoseClosedForm
+    from robokin.ik.problem import Mask, NumericModel
+
+Solver = Literal["auto", "closed-form", "numeric"]
+_SOLVERS: tuple[Solver, ...] = ("auto", "closed-form", "numeric")
+
+
+def _parse_solver(solver: object) -> Solver:
+    for s in _SOLVERS:
+        if solver == s:
+            return s
+    raise InputError(f"solver must be one of {', '.join(repr(s) for s in _SOLVERS)}, got {solver!r}")
+
+
+@lru_cache(maxsize=64)
+def _options(tol: float, tol_angle: float, max_iterations: int, restarts: int, seed: int) -> NumericOptions:
+    from robokin.ik.numeric import NumericOptions
+
+    return NumericOptions(tol, tol_angle, max_iterations, restarts, seed)
 
 
 @dataclass(frozen=True)
@@ -201,17 +225,250 @@ class Robot:
             return [float(x) for x in v]
         return v
 
-    def ik(self, position: object, pitch: object, *, near: object | None = None) -> IKResult:
-        """Every closed-form solution putting the tool at ``position`` (m) with ``pitch`` (rad).
+    @overload
+    def ik(
+        self, target: object, pitch: float, *, near: object | None = None, solver: Literal["auto", "closed-form"] = ...
+    ) -> IKResult: ...
 
-        ``best`` is the solution within limits nearest to ``near`` (default: the ``home`` pose, or
-        zeros). The result never raises for an unreachable target: ``best`` is None and ``reason``
-        says why; call ``.require()`` to get ``best`` or an exception.
+    @overload
+    def ik(
+        self,
+        target: object,
+        pitch: None = None,
+        *,
+        near: object | None = None,
+        q0: object | None = None,
+        solver: Solver = "auto",
+        rotation: object | None = None,
+        mask: Mask | None = None,
+        tol: float = 1e-9,
+        tol_angle: float = 1e-9,
+        max_iterations: int = 100,
+        restarts: int = 30,
+        seed: int = 0,
+    ) -> NumericIKResult: ...
+
+    @overload
+    def ik(
+        self,
+        target: object,
+        pitch: float,
+        *,
+        near: object | None = None,
+        q0: object | None = None,
+        solver: Literal["numeric"],
+        mask: Mask | None = None,
+        tol: float = 1e-9,
+        tol_angle: float = 1e-9,
+        max_iterations: int = 100,
+        restarts: int = 30,
+        seed: int = 0,
+    ) -> NumericIKResult: ...
+
+    def ik(
+        self,
+        target: object,
+        pitch: object | None = None,
+        *,
+        near: object | None = None,
+        q0: object | None = None,
+        solver: str = "auto",
+        rotation: object | None = None,
+        mask: str | None = None,
+        tol: float = 1e-9,
+        tol_angle: float = 1e-9,
+        max_iterations: int = 100,
+        restarts: int = 30,
+        seed: int = 0,
+    ) -> IKResult | NumericIKResult:
+        """Inverse kinematics: the closed form where the model has one, numeric otherwise.
+
+        Parameters
+        ----------
+        target : (3,) or (4, 4) array
+            A tool position (m) or a whole pose ``T_world_tool``.
+        pitch : float, optional
+            With a position: the tool pitch (rad, +pi/2 = pointing down), for yaw + three-pitch
+            arms (the OMX). ``ik(position, pitch)`` is the closed form and returns an
+            :class:`IKResult`, exactly as before; ``solver="numeric"`` solves the same target
+            numerically.
+        near : (n,) array, optional
+            The configuration the answer should be close to (e.g. the current one). The closed
+            form returns the allowed branch nearest it (default: the ``home`` pose); the numeric
+            solver starts from it, so it stays on its branch when it can, and ends circular
+            joints on the whole turn nearest it.
+        q0 : (n,) array, optional
+            Numeric only: the first start, when it should differ from ``near``.
+        solver : "auto", "closed-form" or "numeric"
+            ``"auto"`` takes the closed form for a position + pitch target and for a 4x4 pose on a
+            yaw + three-pitch arm (falling back to numeric when the closed form finds nothing
+            within the tolerances), numeric for everything else.
+        rotation : (3, 3) array, optional
+            With a position: the tool rotation, making a pose target.
+        mask : "pose", "position" or "position+pitch", optional
+            The task (default: what the target holds); e.g. ``mask="position"`` with a 4x4 pose
+            solves for its position only.
+        tol, tol_angle : float
+            Numeric and pose targets: the position (m) and orientation (rad) tolerances. The
+            closed form of a position + pitch target is exact and does not use them.
+        max_iterations, restarts, seed : int
+            Numeric: steps per start, random restarts after the first start, and the seed of the
+            start table (:mod:`robokin.ik.starts`).
+
+        Returns
+        -------
+        IKResult
+            For the closed form of a position + pitch target: every branch, ``best`` nearest
+            ``near``.
+        NumericIKResult
+            Otherwise (:meth:`ik_numeric`; ``solver`` says which solver answered). ``success``
+            is True only when ``fk(q)`` is within the tolerances and ``q`` within the limits.
+
+        Neither raises for an unreachable target: ``best`` is None and ``reason`` says why; call
+        ``.require()`` to get the answer or an exception.
         """
-        arm = self._require_planar()
-        p = validate.position(position)
-        w = validate.finite_scalar(pitch, "pitch")
-        return arm.solve(self.chain, float(p[0]), float(p[1]), float(p[2]), w, self._near(near))
+        how = solver if solver == "auto" else _parse_solver(solver)
+        if (
+            pitch is not None
+            and rotation is None
+            and how != "numeric"
+            and (mask is None or mask == "position+pitch")
+            and not looks_like_pose(target)
+        ):  # the closed form of position + pitch, as it always was
+            arm = self._require_planar()
+            p = validate.position(target)
+            w = validate.finite_scalar(pitch, "pitch")
+            return arm.solve(self.chain, p[0], p[1], p[2], w, self._near(near))
+        from robokin.ik import pose_closed_form
+        from robokin.ik.targets import single_target
+
+        task, flat = single_target(target, pitch, rotation, mask)
+        opts = _options(tol, tol_angle, max_iterations, restarts, seed)
+        if how != "numeric" and task == "pose" and self.has_closed_form:
+            arm = self._require_planar()
+            closed = pose_closed_form.solve(self._pose_shape, arm, self._numeric, flat, self._near(near), opts)
+            if closed.success or how == "closed-form":
+                return closed
+        elif how == "closed-form":
+            raise RobokinError(
+                f"the closed form solves position + pitch targets and 4x4 poses of yaw + three-pitch arms; "
+                f"{self.name} {'has none' if not self.has_closed_form else f'cannot solve a {task!r} target with it'}: "
+                "use solver='numeric'"
+            )
+        return self._solve_numeric(task, flat, opts, near, q0)
+
+    def ik_numeric(
+        self,
+        target: object,
+        pitch: object | None = None,
+        *,
+        near: object | None = None,
+        q0: object | None = None,
+        rotation: object | None = None,
+        mask: Mask | None = None,
+        tol: float = 1e-9,
+        tol_angle: float = 1e-9,
+        max_iterations: int = 100,
+        restarts: int = 30,
+        seed: int = 0,
+    ) -> NumericIKResult:
+        """Numeric IK of one target (Levenberg-Marquardt inside the joint limits, seeded restarts).
+
+        ``target``, ``pitch``, ``rotation`` and ``mask`` make the task as in :meth:`ik`: a 4x4 pose
+        (or a position with a ``rotation``) is a ``"pose"``, a position with a ``pitch`` is
+        ``"position+pitch"`` (yaw + three-pitch arms), a position alone is ``"position"``.
+
+        The first start is ``q0``, else ``near``, else the configuration of the seeded start
+        table whose pose is nearest the target; restarts take the next table rows, nearest first
+        (:mod:`robokin.ik.starts`), until one succeeds. Circular joints (a whole turn of range)
+        end on the turn nearest ``near`` (default: ``home``).
+
+        Returns
+        -------
+        NumericIKResult
+            ``q (n,)``, ``success``, ``iterations``, ``residual_position_m``,
+            ``residual_orientation_rad``, ``reason``, ``restarts``. ``success`` is decided from
+            ``fk(q)`` and the limits after the solve; on failure ``q`` is the closest
+            configuration found (finite, within the limits) and ``reason`` says how far it is.
+        """
+        from robokin.ik.targets import single_target
+
+        task, flat = single_target(target, pitch, rotation, mask)
+        return self._solve_numeric(task, flat, _options(tol, tol_angle, max_iterations, restarts, seed), near, q0)
+
+    def ik_numeric_batch(
+        self,
+        targets: object,
+        pitches: object | None = None,
+        *,
+        near: object | None = None,
+        q0: object | None = None,
+        mask: Mask | None = None,
+        tol: float = 1e-9,
+        tol_angle: float = 1e-9,
+        max_iterations: int = 100,
+        restarts: int = 30,
+        seed: int = 0,
+    ) -> NumericIKBatch:
+        """Numeric IK of N targets in one vectorised call.
+
+        Parameters
+        ----------
+        targets : (N, 4, 4) or (N, 3) array
+            Poses, or positions (with ``pitches``: position + pitch targets).
+        pitches : (N,) array or float, optional
+        near, q0 : (n,) or (N, n) array, optional
+            As in :meth:`ik_numeric`, one for all targets or one per target.
+        mask, tol, tol_angle, max_iterations, restarts, seed
+            As in :meth:`ik_numeric`.
+
+        Returns
+        -------
+        NumericIKBatch
+            ``q (N, n)``, ``success (N,)``, ``iterations (N,)``, ``residual_position_m (N,)``,
+            ``residual_orientation_rad (N,)``, ``restarts (N,)``: row ``i`` is what
+            :meth:`ik_numeric` returns for target ``i`` with the same arguments.
+        """
+        from robokin.ik.numeric_batch import solve_batch
+        from robokin.ik.targets import batch_targets
+
+        task, flat = batch_targets(targets, pitches, mask)
+        opts = _options(tol, tol_angle, max_iterations, restarts, seed)
+        N = flat.shape[0]
+        nr = None if near is None else self._configurations(near, N, "near")
+        s0 = None if q0 is None else self._configurations(q0, N, "q0")
+        return solve_batch(self._numeric, task, flat, opts, q0=s0, near=nr, home=self._default_near)
+
+    # ------------------------------------------------------------------ numeric IK helpers
+    @cached_property
+    def _numeric(self) -> NumericModel:
+        from robokin.ik.problem import NumericModel
+
+        return NumericModel.from_chain(self.chain, self._kernels.fk, self.planar)
+
+    @cached_property
+    def _pose_shape(self) -> PoseClosedForm:
+        from robokin.ik.pose_closed_form import PoseClosedForm
+
+        return PoseClosedForm.from_chain(self.chain)
+
+    def _solve_numeric(
+        self, task: Mask, flat: list[float], opts: NumericOptions, near: object | None, q0: object | None
+    ) -> NumericIKResult:
+        nr = None if near is None else self._near(near)
+        s0 = None if q0 is None else self._near(q0)
+        from robokin.ik import numeric
+
+        return numeric.solve(self._numeric, task, flat, opts, q0=s0, near=nr, home=self._default_near)
+
+    def _configurations(self, q: object, count: int, what: str) -> Array:
+        """``q`` as ``(count, n)``: one configuration for every target, or one per target."""
+        a = np.asarray(validate.joint_values(q, self.joint_names), dtype=float)
+        if a.ndim == 1:
+            return np.broadcast_to(a, (count, self.dof))
+        if a.shape != (count, self.dof):
+            raise InputError(f"{what} is one configuration or one per target ({count}, {self.dof}), got {a.shape}")
+        return a
 
     def ik_batch(self, positions: object, pitches: object, *, near: object | None = None) -> IKBatch:
         """Closed-form IK of ``(N, 3)`` positions and ``(N,)`` (or one) pitches in one call."""

@@ -11,14 +11,24 @@ from robokin.errors import InputError
 from robokin.geometry import Array
 
 
+def shown(x: object, limit: int = 60) -> str:
+    """``repr(x)`` on one line, cut to about ``limit`` characters, for messages."""
+    text = " ".join(repr(x).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _numbers(x: object, what: str) -> Array:
     """``x`` as a float array; text, objects and ragged lists raise InputError."""
     if isinstance(x, str | bytes) or (isinstance(x, list | tuple) and any(isinstance(v, str | bytes) for v in x)):
-        raise InputError(f"{what} must be numbers, got text {x!r}")
+        raise InputError(f"{what} must be numbers, got text {shown(x)}")
+    if isinstance(x, np.ndarray) and x.dtype.kind == "c":
+        raise InputError(f"{what} must be real numbers, got complex values {shown(x)}")
     try:
         return np.asarray(x, dtype=float)
+    except OverflowError:  # an int beyond float range, e.g. 10**400
+        raise InputError(f"{what} must be finite numbers, got a number too large for a float") from None
     except (TypeError, ValueError):
-        raise InputError(f"{what} must be numbers, got {x!r}") from None
+        raise InputError(f"{what} must be numbers, got {shown(x)}") from None
 
 
 def finite_array(x: object, what: str) -> Array:
@@ -77,9 +87,16 @@ def position(p: object) -> tuple[float, float, float]:
 
 def finite_scalar(v: object, what: str) -> float:
     """One finite number."""
-    if isinstance(v, float | int) and math.isfinite(v):
-        return float(v)
+    if isinstance(v, float) and math.isfinite(v):
+        return v
     a = finite_array(v, what)
     if a.shape != ():
         raise InputError(f"{what} must be one number, got shape {a.shape}")
     return float(a)
+
+
+def looks_like_pose(target: object) -> bool:
+    """Whether ``target`` is shaped like a 4x4 pose (a 4 x 4 array, or 4 rows), cheaply."""
+    if type(target) is list or type(target) is tuple:
+        return len(target) == 4 and all(isinstance(r, list | tuple | np.ndarray) for r in target)
+    return isinstance(target, np.ndarray) and bool(target.shape == (4, 4))

@@ -7,7 +7,7 @@ import math
 from typing import Any
 
 from robokin.cli import output, parse
-from robokin.errors import JointLimitError, UnreachableError
+from robokin.errors import InputError, JointLimitError, UnreachableError
 from robokin.loader import builtin_models, load
 
 
@@ -18,8 +18,21 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
     p.set_defaults(run=cmd_fk)
 
-    p = sub.add_parser("ik", help="closed-form inverse kinematics: X Y Z PITCH -> joint values")
-    p.add_argument("target", nargs=4, metavar="X Y Z PITCH", help="tool position and pitch (+90° = pointing down)")
+    p = sub.add_parser("ik", help="inverse kinematics: X Y Z PITCH (or --position / --pose) -> joint values")
+    p.add_argument("target", nargs="*", metavar="X Y Z PITCH", help="tool position and pitch (+90° = pointing down)")
+    p.add_argument("--position", nargs=3, metavar=("X", "Y", "Z"), help="a position-only target (numeric IK)")
+    p.add_argument(
+        "--pose",
+        nargs=6,
+        metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+        help="a full pose target, URDF roll-pitch-yaw (closed form where the arm has one, else numeric)",
+    )
+    p.add_argument(
+        "--solver",
+        default="auto",
+        choices=("auto", "closed-form", "numeric"),
+        help="auto: the closed form where the arm has one, numeric otherwise",
+    )
     p.add_argument("--mm", action="store_true", help="X Y Z are in millimetres")
     p.add_argument("--deg", action="store_true", help="PITCH and --near are in degrees")
     p.add_argument("--all", action="store_true", help="show every solution, allowed or not")
@@ -71,14 +84,25 @@ def cmd_fk(args: argparse.Namespace) -> int:
 
 def cmd_ik(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
-    x, y, z = parse.numbers(args.target[:3], ("X", "Y", "Z"), "millimetres" if args.mm else "metres")
+    forms = [bool(args.target), args.position is not None, args.pose is not None]
+    if sum(forms) != 1:
+        raise InputError("give one target: X Y Z PITCH, or --position X Y Z, or --pose X Y Z ROLL PITCH YAW")
+    if args.target and len(args.target) != 4:
+        raise InputError(f"a target is 4 values, X Y Z PITCH, got {len(args.target)}")
+    words = args.target or args.position or args.pose
+    unit = "millimetres" if args.mm else "metres"
+    x, y, z = parse.numbers(words[:3], ("X", "Y", "Z"), unit)
     if args.mm:
         x, y, z = x / 1000.0, y / 1000.0, z / 1000.0
+    near = None if args.near is None else parse.angles(args.near, robot.joint_names, args.deg)
+    if not args.target:
+        return _numeric_ik(robot, args, [x, y, z], words, near)
     pitch = parse.number(args.target[3], "PITCH")
     if args.deg:
         pitch = math.radians(pitch)
-    near = None if args.near is None else parse.angles(args.near, robot.joint_names, args.deg)
-    result = robot.ik([x, y, z], pitch, near=near)
+    if args.solver == "numeric":
+        return _numeric_ik(robot, args, [x, y, z], words, near, pitch=pitch)
+    result = robot.ik([x, y, z], pitch, near=near, solver=args.solver)
     if args.json:
         output.emit_json({"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict())
     else:
@@ -86,6 +110,35 @@ def cmd_ik(args: argparse.Namespace) -> int:
     if result.best is None:
         error = UnreachableError if not result.reachable else JointLimitError
         raise error(result.reason or "no solution")
+    return 0
+
+
+def _numeric_ik(
+    robot: Any, args: argparse.Namespace, xyz: list[float], words: list[str], near: Any, pitch: float | None = None
+) -> int:
+    """``--position``, ``--pose`` and ``--solver numeric``: one solve with the result's residuals."""
+    if args.pose is not None:
+        from robokin.geometry import matrix_from_rpy, transform_from
+
+        rpy = parse.angles(words[3:], ("ROLL", "PITCH", "YAW"), args.deg)
+        target: Any = transform_from(matrix_from_rpy(rpy), xyz)
+        result = robot.ik(target, near=near, solver=args.solver)
+    elif pitch is not None:
+        result = robot.ik(xyz, pitch, near=near, solver="numeric")
+    else:
+        result = robot.ik(xyz, near=near, mask="position", solver=args.solver)
+    if args.json:
+        output.emit_json({"robot": robot.name, "target": {"words": words}} | result.as_dict())
+    else:
+        con = output.console()
+        con.print(f"[bold]{robot.name}[/bold]  {result.solver} IK ({result.mask} target)")
+        con.print(f"q         {output.fmt_q([float(v) for v in result.q], args.deg)}")
+        con.print(
+            f"residual  {result.residual_position_m * 1000:.3g} mm, "
+            f"{math.degrees(result.residual_orientation_rad):.3g}°  "
+            f"({result.iterations} iterations, {result.restarts} restarts)"
+        )
+    result.require()
     return 0
 
 

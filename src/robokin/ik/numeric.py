@@ -1,0 +1,305 @@
+"""Numeric IK for any serial arm: Levenberg-Marquardt with adaptive damping inside the joint box.
+
+One start, on Python floats (the batched twin is :mod:`robokin.ik.numeric_batch`; the loop itself
+is generated per robot and task, :mod:`robokin.ik._loop`; the constants are in
+:mod:`robokin.ik.settings`):
+
+1. Evaluate the tool pose and Jacobian at ``q``; the residual ``e`` (position rows divided by the
+   chain's length, orientation as the rotation vector of ``R_target R^T``, or the pitch error; see
+   :mod:`robokin.ik.residual`) and the cost ``E = |e|^2 / 2``.
+2. Stop with success when the position error is within ``tol`` (m) and the orientation (or pitch)
+   error within ``tol_angle`` (rad).
+3. Joints on a limit whose descent direction ``g = J^T e`` points outward are held for this step
+   (their row and column of ``A = J^T J`` become the identity's, their ``g`` 0); the step solves
+   ``(A + lam I) d = g`` (LDL^T), is scaled down to a largest joint motion of ``MAX_STEP`` and
+   clipped into the joint box. Circular joints (a whole turn of range or more) run free and are
+   wrapped at the end, so every iterate is within the limits.
+4. Accept the step when it lowers ``E``: then ``lam *= max(LAM_DOWN, 1 - (2 rho - 1)^3)``, ``rho``
+   the actual over the predicted decrease (Nielsen's schedule), floored at ``LAM_MIN``. Reject it
+   otherwise: ``lam *= nu; nu *= 2``.
+5. End the start after ``max_iterations`` steps, when ``lam`` exceeds ``LAM_MAX``, when the step
+   is below ``STEP_MIN``, or at a local minimum: ``SLOW_STEPS`` accepted steps in a row that each
+   lower ``E`` by less than ``SLOW`` of it, or ``FLAT_STEPS`` whose predicted decrease is below
+   ``FLAT`` of it.
+
+:func:`solve` makes the first start from ``q0``, else ``near``, else the nearest row of the seeded
+start table, then restarts from other rows (:mod:`robokin.ik.starts`) until one succeeds.
+Circular joints are moved by whole turns to the representative nearest ``near``. The answer is
+measured again with the ``fk`` kernel (what ``robot.fk`` runs) and the joint limits, and only that
+decides ``success``; a failed search returns the closest configuration found.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from robokin.errors import InputError
+from robokin.geometry import Array
+from robokin.ik import residual
+from robokin.ik.numeric_result import NumericIKResult
+from robokin.ik.problem import Mask, NumericModel
+from robokin.ik.result import LIMIT_TOLERANCE
+from robokin.ik.starts import StartTable, restart_order, start_table
+
+
+@dataclass(frozen=True)
+class NumericOptions:
+    """Tolerances and effort of the numeric solver.
+
+    Attributes
+    ----------
+    tol : float
+        Position tolerance (m) on ``|p_target - p(q)|``.
+    tol_angle : float
+        Orientation tolerance (rad): the angle of ``R_target R(q)^T``, or the pitch error.
+    max_iterations : int
+        Steps per start.
+    restarts : int
+        Random starts tried after the first one fails.
+    seed : int
+        Seed of the restart table (the same seed gives the same starts, hence the same answers).
+    """
+
+    tol: float = 1e-9
+    tol_angle: float = 1e-9
+    max_iterations: int = 100
+    restarts: int = 30
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("tol", "tol_angle"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise InputError(f"{name} must be a positive number, got {v!r}")
+        for name in ("max_iterations", "restarts", "seed"):
+            v = getattr(self, name)
+            if not isinstance(v, int | np.integer) or isinstance(v, bool) or v < 0:
+                raise InputError(f"{name} must be a whole number >= 0, got {v!r}")
+
+
+def project(q: list[float], model: NumericModel) -> list[float]:
+    """``q`` clipped into the box, except circular joints."""
+    return [
+        v if c else (lo if v < lo else (hi if v > hi else v))
+        for v, lo, hi, c in zip(q, model.lower, model.upper, model.circular, strict=True)
+    ]
+
+
+def wrap_near(q: list[float], near: Sequence[float], model: NumericModel) -> list[float]:
+    """Circular joints moved by whole turns to the representative within limits nearest ``near``."""
+    tau, pi = residual.TAU, math.pi
+    for i in model.circular_index:
+        v, lo, hi, t = q[i], model.lower[i], model.upper[i], near[i]
+        if lo <= v <= hi and -pi <= v - t <= pi:
+            continue  # already the nearest representative
+        k = round((t - v) / tau)
+        best = None
+        for kk in (k, k - 1, k + 1, k - 2, k + 2):
+            cand = v + kk * tau
+            if lo - LIMIT_TOLERANCE <= cand <= hi + LIMIT_TOLERANCE and (best is None or abs(cand - t) < abs(best - t)):
+                best = cand
+        q[i] = best if best is not None else lo + (v - lo) % tau
+    return q
+
+
+def within_limits(q: Sequence[float], model: NumericModel) -> bool:
+    """Every joint within its limits up to LIMIT_TOLERANCE (what ``robot.check_limits`` tests)."""
+    for v, lo, hi in zip(q, model.lower, model.upper, strict=True):
+        if not lo - LIMIT_TOLERANCE <= v <= hi + LIMIT_TOLERANCE:
+            return False
+    return True
+
+
+@dataclass(slots=True)
+class Attempt:
+    """Where one start ended: ``q``, its cost and errors, the steps taken, and whether it met
+    the tolerances (``why`` it stopped otherwise)."""
+
+    q: list[float]
+    cost: float
+    err_p: float
+    err_o: float
+    iterations: int
+    converged: bool
+    why: str
+
+
+@dataclass(slots=True)
+class State:
+    """A start in progress: the accepted ``q`` with its cost, errors and ``A``, ``g`` (``ag``),
+    the damping ``lam`` and its growth ``nu``, the slow and flat step counts, the steps taken."""
+
+    q: list[float]
+    E: float
+    ep: float
+    eo: float
+    ag: Sequence[float]
+    lam: float
+    nu: float
+    slow: int
+    flat: int
+    it: int
+
+
+def iterate(model: NumericModel, mask: Mask, target: Sequence[float], st: State, opts: NumericOptions) -> Attempt:
+    """Levenberg-Marquardt steps from ``st`` until the start ends (see the module docstring), by
+    the generated loop of :mod:`robokin.ik._loop`."""
+    run = model.looper(mask)[0]
+    r = run(st.q, target, st.E, st.ep, st.eo, st.ag, st.lam, st.nu, st.slow, st.flat, st.it,
+            opts.max_iterations, opts.tol, opts.tol_angle)  # fmt: skip
+    return Attempt(*r)
+
+
+def attempt(model: NumericModel, mask: Mask, target: Sequence[float], q: list[float], opts: NumericOptions) -> Attempt:
+    """One whole start from ``q`` (within the box), by the generated loop."""
+    return Attempt(*model.looper(mask)[1](q, target, opts.max_iterations, opts.tol, opts.tol_angle))
+
+
+def measure(model: NumericModel, mask: Mask, target: Sequence[float], q: list[float]) -> tuple[float, float]:
+    """Position error (m) and angle error (rad) of ``q``, from the ``fk`` kernel (what
+    ``robot.fk`` runs) and the reference residuals of :mod:`robokin.ik.residual`."""
+    out = model.fk(q, math.cos, math.sin)
+    if mask == "pose":
+        _, ep, eo = residual.pose(out, target, 1.0)
+    elif mask == "position":
+        _, ep, eo = residual.position(out, target, 1.0)
+    else:
+        _, ep, eo = residual.position_pitch(out, target, 1.0, q, model.pitch0, model.require_pitch())
+    return ep, eo
+
+
+def solve(
+    model: NumericModel,
+    mask: Mask,
+    target: Sequence[float],
+    opts: NumericOptions,
+    *,
+    q0: Sequence[float] | None = None,
+    near: Sequence[float] | None = None,
+    home: Sequence[float] | None = None,
+) -> NumericIKResult:
+    """Numeric IK of one target (see the module docstring).
+
+    Parameters
+    ----------
+    model : NumericModel
+    mask : "pose", "position" or "position+pitch"
+    target : sequence of float
+        Position (3), then the rotation (9, row-major) for ``"pose"`` or the pitch for
+        ``"position+pitch"``.
+    opts : NumericOptions
+    q0 : (n,) sequence, optional
+        The first start (projected into the box).
+    near : (n,) sequence, optional
+        The configuration the answer should be near: the first start when ``q0`` is not given,
+        and circular joints end on the whole turn nearest it.
+    home : (n,) sequence, optional
+        Where circular joints end up near when neither ``near`` nor ``q0`` is given (default 0).
+
+    Without ``q0`` and ``near`` the first start is the start-table row nearest the target; the
+    restarts are other rows of the table (:func:`robokin.ik.starts.restart_order`).
+    """
+    first = q0 if q0 is not None else near
+    anchor = near if near is not None else (q0 if q0 is not None else (home or [0.0] * model.n))
+    search = Search(model, mask, target, opts, list(anchor))
+    if first is None:
+        search.dist = search.starts().distances_one(mask, target, model.scale)
+        search.skip = int(search.dist.argmin())
+        q_first = list(search.starts().rows[search.skip])
+    else:
+        q_first = project([float(v) for v in first], model)
+    return search.run(attempt(model, mask, target, q_first, opts))
+
+
+@dataclass(slots=True)
+class Search:
+    """The starts of one target: records each finished start, keeps the closest, picks the next
+    start from the table (:func:`robokin.ik.starts.restart_order`, never ``skip``, the row used as
+    the first start) and makes the result. The batch hands its last few rows over to this, mid-way."""
+
+    model: NumericModel
+    mask: Mask
+    target: Sequence[float]
+    opts: NumericOptions
+    anchor: list[float]
+    skip: int = -1
+    k: int = 0  # index of the current start
+    total: int = 0
+    closest_q: list[float] | None = None
+    closest_cost: float = math.inf
+    dist: Array | None = None
+    order: list[int] | None = None
+
+    table: StartTable | None = None
+
+    def starts(self) -> StartTable:
+        if self.table is None:
+            self.table = start_table(self.model, self.opts.restarts, self.opts.seed)
+        return self.table
+
+    def next_start(self) -> list[float]:
+        """The table row of start ``k`` (``k >= 1``)."""
+        if self.order is None:
+            if self.dist is None:
+                self.dist = self.starts().distances_one(self.mask, self.target, self.model.scale)
+            self.order = restart_order(self.dist, self.skip, self.opts.restarts)
+        return list(self.starts().rows[self.order[self.k - 1]])
+
+    def finish(self, att: Attempt) -> NumericIKResult | None:
+        """Record a finished start; the result when it succeeded (measured, within limits)."""
+        model, target, opts = self.model, self.target, self.opts
+        self.total += att.iterations
+        if att.converged:
+            q = wrap_near(list(att.q), self.anchor, model)
+            ep, eo = measure(model, self.mask, target, q)
+            if ep <= opts.tol and eo <= opts.tol_angle and within_limits(q, model):
+                return NumericIKResult(np.array(q), True, self.total, ep, eo, None, self.k, self.mask)
+        if att.cost < self.closest_cost:
+            self.closest_q, self.closest_cost = att.q, att.cost
+        return None
+
+    def run(self, att: Attempt) -> NumericIKResult:
+        """Finish start ``k`` with ``att``, then make the remaining starts; the result."""
+        model, opts = self.model, self.opts
+        while True:
+            done = self.finish(att)
+            if done is not None:
+                return done
+            self.k += 1
+            if self.k > opts.restarts:
+                break
+            att = attempt(model, self.mask, self.target, self.next_start(), opts)
+        assert self.closest_q is not None
+        q = wrap_near(list(self.closest_q), self.anchor, model)
+        ep, eo = measure(model, self.mask, self.target, q)
+        why = failure_reason(model, self.mask, q, ep, eo, opts.restarts + 1, self.total, opts)
+        return NumericIKResult(np.array(q), False, self.total, ep, eo, why, opts.restarts, self.mask)
+
+
+def failure_reason(
+    model: NumericModel,
+    mask: Mask,
+    q: Sequence[float],
+    ep: float,
+    eo: float,
+    starts: int,
+    iterations: int,
+    opts: NumericOptions,
+) -> str:
+    """One sentence: what was asked, how close the best try came, and which joints it leaves on a limit."""
+    want = f"{opts.tol:.3g} m" + ("" if mask == "position" else f" and {opts.tol_angle:.3g} rad")
+    miss = f"{ep * 1000:.3f} mm" + ("" if mask == "position" else f" and {math.degrees(eo):.3f}° ({eo:.3g} rad)")
+    at_limit = [
+        j.name
+        for j, v, c in zip(model.joints, q, model.circular, strict=True)
+        if not c and (v <= j.lower + 1e-9 or v >= j.upper - 1e-9)
+    ]
+    tail = f"; {', '.join(at_limit)} at a limit there" if at_limit else ""
+    return (
+        f"no configuration within the joint limits reaches the target to {want}: the closest found "
+        f"({starts} starts, {iterations} iterations) misses it by {miss}{tail}"
+    )

@@ -1,0 +1,144 @@
+"""What the numeric IK solver needs to know about a robot and a target, prepared once.
+
+A :class:`NumericModel` holds a robot's compiled kernels, its joint box, which joints are
+*circular* (revolute with a range of a whole turn or more, so that every angle has a representative
+within the limits: the solver lets them run free and wraps them at the end), the length that makes
+position errors comparable with angles, and the generated code of each task, built on first use:
+the evaluator and solve of :mod:`robokin.ik._generated` (the batch runs them on arrays) and the
+whole Levenberg-Marquardt loop of :mod:`robokin.ik._loop` (one target, on floats).
+
+Tasks (``mask``):
+
+* ``"pose"``: position and orientation of the tool, 6 residuals;
+* ``"position"``: the tool point only, 3 residuals;
+* ``"position+pitch"``: the tool point and the pitch of the yaw + three-pitch family
+  (``pitch0 + s2 q2 + s3 q3 + s4 q4``, see ``docs/conventions.md``), 4 residuals.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Literal
+
+import numpy as np
+
+from robokin.chain import Chain, Joint
+from robokin.errors import InputError, RobokinError
+from robokin.ik._generated import evaluator, ldl_solver
+from robokin.ik._loop import looper
+from robokin.ik.analytic import PlanarArm
+
+Mask = Literal["pose", "position", "position+pitch"]
+MASKS: tuple[Mask, ...] = ("pose", "position", "position+pitch")
+
+
+def parse_mask(mask: object) -> Mask:
+    """``mask`` as one of :data:`MASKS`, or InputError naming the valid ones."""
+    for m in MASKS:
+        if mask == m:
+            return m
+    raise InputError(f"mask must be one of {', '.join(repr(m) for m in MASKS)}, got {mask!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class NumericModel:
+    """A robot prepared for the numeric solver (build with :meth:`from_chain`).
+
+    Attributes
+    ----------
+    chain : Chain
+    n : int
+        Degrees of freedom.
+    lower, upper : tuple of float
+        Joint limits (rad or m).
+    circular : tuple of bool
+        Revolute joints whose range spans a whole turn: not boxed during the iteration.
+    scale : float
+        Metres per radian of residual: position rows are divided by it (the chain's total length).
+    fk : callable
+        The compiled ``fk`` kernel of :mod:`robokin._compile` (what ``robot.fk`` runs), used to
+        measure answers.
+    pitch0 : float
+        Pitch at q = 0 (yaw + three-pitch arms; 0 otherwise).
+    pitch_row : tuple of float or None
+        ``d pitch / d q`` (``(0, s2, s3, s4)``) for the family, None for other arms.
+    solve : callable
+        The generated LDL^T solve ``(ag, lam) -> dq`` (:func:`robokin.ik._generated.ldl_solver`).
+    """
+
+    chain: Chain
+    n: int
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    circular: tuple[bool, ...]
+    scale: float
+    fk: Callable[..., tuple[Any, ...]]
+    pitch0: float
+    pitch_row: tuple[float, ...] | None
+    solve: Callable[..., tuple[Any, ...]]
+    _cache: dict[tuple[str, bool], Callable[..., tuple[Any, ...]]] = field(default_factory=dict)
+    _loops: dict[str, tuple[Callable[..., tuple[Any, ...]], Callable[..., tuple[Any, ...]]]] = field(
+        default_factory=dict
+    )
+
+    @classmethod
+    def from_chain(cls, chain: Chain, fk: Callable[..., tuple[Any, ...]], planar: PlanarArm | None) -> NumericModel:
+        n = chain.dof
+        circular = tuple(j.kind == "revolute" and j.upper - j.lower >= 2.0 * math.pi - 1e-12 for j in chain.joints)
+        length = sum(float(np.linalg.norm(j.origin[:3, 3])) for j in chain.joints)
+        length += float(np.linalg.norm(chain.tool[:3, 3]))
+        length += sum(max(abs(j.lower), abs(j.upper)) for j in chain.joints if j.kind == "prismatic")
+        return cls(
+            chain,
+            n,
+            tuple(float(j.lower) for j in chain.joints),
+            tuple(float(j.upper) for j in chain.joints),
+            circular,
+            length if length > 1e-9 else 1.0,
+            fk,
+            0.0 if planar is None else planar.pitch0,
+            None if planar is None else (0.0, *planar.sigma[1:]),
+            ldl_solver(n),
+        )
+
+    @property
+    def joints(self) -> tuple[Joint, ...]:
+        return self.chain.joints
+
+    @cached_property
+    def circular_index(self) -> tuple[int, ...]:
+        """Indices of the circular joints."""
+        return tuple(i for i, c in enumerate(self.circular) if c)
+
+    def evaluator(self, mask: Mask, vector: bool = False) -> Callable[..., tuple[Any, ...]]:
+        """The generated ``(q, t) -> (E, ep, eo, A..., g...)`` of ``mask`` (built on first use);
+        ``vector`` for the batched form."""
+        key = (mask, vector)
+        fn = self._cache.get(key)
+        if fn is None:
+            row = self.require_pitch() if mask == "position+pitch" else None
+            fn = evaluator(self.chain, mask, 1.0 / self.scale, self.pitch0, row, vector)
+            self._cache[key] = fn
+        return fn
+
+    def looper(self, mask: Mask) -> tuple[Callable[..., tuple[Any, ...]], Callable[..., tuple[Any, ...]]]:
+        """The generated Levenberg-Marquardt ``(run, start)`` of ``mask`` on floats
+        (:func:`robokin.ik._loop.looper`)."""
+        fn = self._loops.get(mask)
+        if fn is None:
+            row = self.require_pitch() if mask == "position+pitch" else None
+            fn = looper(self.chain, mask, 1.0 / self.scale, self.pitch0, row, self.lower, self.upper, self.circular)
+            self._loops[mask] = fn
+        return fn
+
+    def require_pitch(self) -> tuple[float, ...]:
+        """``pitch_row``, or RobokinError when the arm has no pitch (not a yaw + three-pitch arm)."""
+        if self.pitch_row is None:
+            raise RobokinError(
+                "position + pitch targets need an arm with one yaw joint followed by three parallel pitch "
+                "joints; give a 4x4 pose or a position only"
+            )
+        return self.pitch_row
