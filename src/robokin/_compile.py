@@ -79,27 +79,32 @@ def _compose(b: _Builder, A: _Frame, B: _Frame) -> _Frame:
 
 
 def _motion(b: _Builder, kind: str, axis: np.ndarray, i: int) -> _Frame:
-    """The joint's own motion ``M_i(q_i)`` as a frame of expressions."""
+    """The joint's own motion ``M_i(q_i)`` as a frame of expressions (``c{i}``, ``s{i}`` or
+    ``q{i}`` must be defined by the caller)."""
     u = [float(x) for x in axis]
     if kind == "prismatic":
         eye: list[list[Expr]] = [[1.0 if r == c else 0.0 for c in range(3)] for r in range(3)]
         return eye, [b.dot([(u[k], f"q{i}")]) for k in range(3)]
+    return _rotation(b, u, f"c{i}", f"s{i}"), [0.0, 0.0, 0.0]
+
+
+def _rotation(b: _Builder, u: list[float], c: str, s: str) -> list[list[Expr]]:
+    """The rotation about the unit axis ``u`` by the angle whose cosine and sine are ``c``, ``s``."""
     # Rodrigues: R = u u^T + c (I - u u^T) + s [u]x
     K = [[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]]
-    R = [
+    return [
         [
             b.dot(
                 [
                     (u[r] * u[col], 1.0),
-                    ((1.0 if r == col else 0.0) - u[r] * u[col], f"c{i}"),
-                    (K[r][col], f"s{i}"),
+                    ((1.0 if r == col else 0.0) - u[r] * u[col], c),
+                    (K[r][col], s),
                 ]
             )
             for col in range(3)
         ]
         for r in range(3)
     ]
-    return R, [0.0, 0.0, 0.0]
 
 
 def _flat(F: _Frame) -> list[Expr]:
@@ -117,11 +122,7 @@ def _cross(b: _Builder, u: Sequence[Expr], v: Sequence[Expr]) -> list[Expr]:
 
 
 def _function(name: str, chain: Chain, body: _Builder, outputs: list[Expr]) -> Callable[..., tuple[Any, ...]]:
-    head = [f"def {name}(q, cos, sin):"]
-    for i, j in enumerate(chain.joints):
-        head.append(
-            f"    q{i} = q[{i}]" if j.kind == "prismatic" else f"    c{i} = cos(q[{i}])\n    s{i} = sin(q[{i}])"
-        )
+    head = [f"def {name}(q, cos, sin):"] + [f"    q{i} = q[{i}]" for i in range(chain.dof)]
     ret = "    return (" + ", ".join(repr(e) if isinstance(e, float) else e for e in outputs) + ",)"
     source = "\n".join(head + body.lines + [ret]) + "\n"
     namespace: dict[str, Any] = {}
@@ -151,15 +152,37 @@ class CompiledChain:
 def compile_chain(chain: Chain) -> CompiledChain:
 
     def walk(b: _Builder) -> tuple[list[_Frame], list[tuple[list[Expr], list[Expr]]]]:
-        """Frames after each joint, and each joint's (world axis, world position)."""
+        """Frames after each joint, and each joint's (world axis, world position).
+
+        Consecutive revolute joints about the same axis (no rotation in the origin between them,
+        like the OMX's three pitch joints) rotate their frames by the sum of their angles: their
+        frame is the group's first frame rotated by ``cos``/``sin`` of the running sum, which
+        costs fewer operations than multiplying the rotations one by one.
+        """
         F = _const_frame(chain.base)
         frames = [F]
         axes = []
+        group: tuple[list[list[Expr]], tuple[float, ...], str] | None = None  # (R before, axis, angle)
         for i, j in enumerate(chain.joints):
             F = _compose(b, F, _const_frame(j.origin))
             R, p = F
             axes.append(([b.dot([(R[r][k], float(j.axis[k])) for k in range(3)]) for r in range(3)], p))
-            F = _compose(b, F, _motion(b, j.kind, j.axis, i))
+            u = tuple(float(x) for x in j.axis)
+            if j.kind == "prismatic":
+                group = None
+                F = _compose(b, F, _motion(b, j.kind, j.axis, i))
+            elif group is not None and group[1] == u and np.array_equal(j.origin[:3, :3], np.eye(3)):
+                angle = b.emit(f"{group[2]} + q{i}")
+                c, s = b.emit(f"cos({angle})"), b.emit(f"sin({angle})")
+                R0 = group[0]
+                Rm = _rotation(b, list(u), c, s)
+                R = [[b.dot([(R0[r][k], Rm[k][col]) for k in range(3)]) for col in range(3)] for r in range(3)]
+                F = (R, p)
+                group = (R0, u, angle)
+            else:
+                b.lines.append(f"    c{i} = cos(q{i})\n    s{i} = sin(q{i})")
+                group = (R, u, f"q{i}")
+                F = _compose(b, F, _motion(b, j.kind, j.axis, i))
             frames.append(F)
         frames.append(_compose(b, F, _const_frame(chain.tool)))
         return frames, axes

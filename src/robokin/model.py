@@ -76,7 +76,7 @@ class Robot:
     def dof(self) -> int:
         return self.chain.dof
 
-    @property
+    @cached_property
     def joint_names(self) -> tuple[str, ...]:
         return self.chain.names
 
@@ -156,9 +156,9 @@ class Robot:
     def fk(self, q: object) -> Array:
         """Tool pose ``T_world_tool``: ``(n,) -> (4, 4)``, ``(..., n) -> (..., 4, 4)``."""
         v = validate.joint_values(q, self.joint_names)
-        if isinstance(v, np.ndarray):
-            return self._batch(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
-        return np.array(self._kernels.fk(v, math.cos, math.sin)).reshape(4, 4)
+        if isinstance(v, list):
+            return np.array(self._kernels.fk(v, math.cos, math.sin)).reshape(4, 4)
+        return self._batch(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
 
     def fk_frames(self, q: object) -> Array:
         """Every frame ``(..., n + 2, 4, 4)``: the base, each joint's child frame, the tool."""
@@ -337,7 +337,7 @@ class Robot:
         ):  # the closed form of position + pitch, as it always was
             arm = self._require_planar()
             p = validate.position(target)
-            w = validate.finite_scalar(pitch, "pitch")
+            w = validate.angle(pitch, "pitch")
             return arm.solve(self.chain, p[0], p[1], p[2], w, self._near(near))
         from robokin.ik import pose_closed_form
         from robokin.ik.targets import single_target
@@ -476,7 +476,10 @@ class Robot:
         P = validate.finite_array(positions, "target positions")
         if P.ndim != 2 or P.shape[1] != 3:
             raise InputError(f"target positions are an (N, 3) array in metres, got shape {P.shape}")
-        W = np.broadcast_to(validate.finite_array(pitches, "pitches"), (P.shape[0],)).astype(float)
+        W0 = validate.finite_array(pitches, "pitches")
+        if W0.shape not in ((), (P.shape[0],)):
+            raise InputError(f"pitches are one number or one per target ({P.shape[0]},), got shape {W0.shape}")
+        W = validate.angles(np.broadcast_to(W0, (P.shape[0],)).astype(float))
         if near is None:
             nr = np.broadcast_to(np.array(self._near(None)), (P.shape[0], self.dof))
         else:

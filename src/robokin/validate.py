@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -48,12 +49,14 @@ def joint_values(q: object, names: Sequence[str]) -> list[float] | Array:
     Raises :class:`InputError` naming the joint, the value and what would be valid.
     """
     n = len(names)
-    if type(q) is np.ndarray and q.shape == (n,) and q.dtype.kind == "f":
-        q = q.tolist()  # one configuration as an array: take the list path
-    if (type(q) is list or type(q) is tuple) and len(q) == n:
+    v: Any = q
+    t = type(v)
+    if t is np.ndarray and v.shape == (n,) and v.dtype.kind == "f":
+        v, t = v.tolist(), list
+    if (t is list or t is tuple) and len(v) == n:
         try:
-            if math.isfinite(math.fsum(q)):  # a finite sum <=> every value is a finite number
-                return list(q)
+            if math.isfinite(math.fsum(v)):  # a finite sum <=> every value is a finite number
+                return v if t is list else list(v)
         except (TypeError, ValueError, OverflowError):
             pass  # the general path below says what is wrong
     a = _numbers(q, "joint values")
@@ -93,6 +96,22 @@ def finite_scalar(v: object, what: str) -> float:
     if a.shape != ():
         raise InputError(f"{what} must be one number, got shape {a.shape}")
     return float(a)
+
+
+def angle(v: object, what: str) -> float:
+    """One finite angle (rad), reduced to (-pi, pi] when it is outside: ``atan2(sin, cos)`` keeps
+    the exact direction of a huge angle, which plain subtraction of 2 pi would lose."""
+    a = finite_scalar(v, what)
+    return a if -math.pi < a <= math.pi else math.atan2(math.sin(a), math.cos(a))
+
+
+def angles(v: Array) -> Array:
+    """:func:`angle` on an array."""
+    out = v.copy()
+    wide = np.abs(v) > math.pi
+    if np.any(wide):
+        out[wide] = np.arctan2(np.sin(v[wide]), np.cos(v[wide]))
+    return out
 
 
 def looks_like_pose(target: object) -> bool:

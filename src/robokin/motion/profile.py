@@ -95,13 +95,24 @@ def check_profile(profile: str) -> Profile:
     raise InputError(f"unknown motion profile {profile!r}; use one of: {', '.join(PROFILES)}")
 
 
+#: the range of durations a move may be given (s): shorter is a typo, longer is not a move
+MIN_DURATION = 0.001
+MAX_DURATION = 3600.0
+
+
 def check_duration(duration: float | None) -> float | None:
-    """``duration`` if None or a positive finite number of seconds, else InputError."""
+    """``duration`` if None or a number of seconds in (0, MAX_DURATION], else InputError."""
     if duration is None:
         return None
-    d = float(duration)
-    if not (math.isfinite(d) and d > 0.0):
-        raise InputError(f"a move's duration must be a positive number of seconds, got {duration}")
+    try:
+        d = float(duration)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"a move's duration must be a positive number of seconds, got {duration!r}") from None
+    if not (math.isfinite(d) and MIN_DURATION <= d <= MAX_DURATION):
+        raise InputError(
+            f"a move's duration must be a positive number of seconds, from {MIN_DURATION} to {MAX_DURATION:g}, "
+            f"got {duration!r}"
+        )
     return d
 
 

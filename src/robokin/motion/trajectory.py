@@ -70,11 +70,21 @@ class Trajectory(NamedTuple):
 
 
 def check_rate(rate: float) -> float:
-    """``rate`` (samples per second) if positive and finite, else InputError."""
-    r = float(rate)
-    if not (np.isfinite(r) and r > 0.0):
-        raise InputError(f"a trajectory's sample rate must be a positive number of samples per second, got {rate}")
+    """``rate`` (samples per second) if within (0, MAX_RATE], else InputError."""
+    try:
+        r = float(rate)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"a trajectory's sample rate must be a number of samples per second, got {rate!r}") from None
+    if not (np.isfinite(r) and 0.0 < r <= MAX_RATE):
+        raise InputError(
+            f"a trajectory's sample rate must be a positive number of samples per second up to {MAX_RATE:g}, "
+            f"got {rate!r}"
+        )
     return r
+
+
+#: the highest sample rate a trajectory may have (Hz)
+MAX_RATE = 10_000.0
 
 
 def still(q: Array) -> Trajectory:

@@ -89,7 +89,12 @@ def start_configuration(robot: Robot, q: object) -> Array:
 
 
 def _check_shapes(robot: Robot, traj: Trajectory) -> tuple[Array, Array, Array]:
-    t, q, qd = (np.asarray(a, dtype=float) for a in (traj.t, traj.q, traj.qd))
+    if not all(hasattr(traj, name) for name in ("t", "q", "qd")):
+        raise InputError(f"expected a Trajectory (t, q, qd), got {type(traj).__name__}")
+    try:
+        t, q, qd = (np.asarray(a, dtype=float) for a in (traj.t, traj.q, traj.qd))
+    except (TypeError, ValueError):
+        raise InputError("a trajectory's t, q and qd must be arrays of numbers") from None
     n = robot.dof
     if t.ndim != 1 or len(t) < 1 or q.shape != (len(t), n) or qd.shape != (len(t), n):
         raise InputError(

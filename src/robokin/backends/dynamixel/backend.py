@@ -64,6 +64,7 @@ from robokin.backends.dynamixel.errors import (
 )
 from robokin.errors import BackendError, InputError, JointLimitError
 from robokin.geometry import Array
+from robokin.locking import ResourceLock, serial_lock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
 
@@ -296,6 +297,10 @@ class DynamixelBackend(Backend):
 
     def _who(self, dxl_id: int) -> str:
         return self.bus.who(dxl_id)
+
+    def _resource_lock(self) -> ResourceLock:
+        """One process at a time per serial port (every name of the device shares the lock)."""
+        return serial_lock(self.port)
 
     def _connect(self) -> None:
         cfg = self.config
