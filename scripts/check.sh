@@ -18,9 +18,9 @@ python -m pip install --quiet --upgrade pip
 python -m pip install --quiet -e ".[test,dev]" 2>&1 | { grep -v "^WARNING: Location" || true; }
 
 echo "== ruff check"
-ruff check src tests benchmarks
+ruff check src tests benchmarks examples scripts
 echo "== ruff format --check"
-ruff format --check src tests benchmarks
+ruff format --check src tests benchmarks examples scripts
 echo "== mypy (strict) over src/"
 mypy
 echo "== pytest"

@@ -10,6 +10,8 @@ True
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from robokin.errors import (
     BackendError,
     InputError,
@@ -23,7 +25,19 @@ from robokin.ik.result import IKBatch, IKResult, IKSolution, Violation
 from robokin.loader import builtin_models, load
 from robokin.model import Robot
 
+if TYPE_CHECKING:
+    from robokin.api import Arm
+
 __version__ = "0.1.0"
+
+
+def connect(backend: str = "sim", robot: Robot | str = "omx", **options: Any) -> Arm:
+    """Connect to an arm: ``with robokin.connect("sim") as arm: arm.move_to(...)``; see
+    :func:`robokin.api.connect` (imported only when called, with the backend's dependencies)."""
+    from robokin.api import connect as connect_
+
+    return connect_(backend, robot, **options)
+
 
 __all__ = [
     "BackendError",
@@ -39,5 +53,6 @@ __all__ = [
     "UnreachableError",
     "Violation",
     "builtin_models",
+    "connect",
     "load",
 ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -55,12 +56,19 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
     links = [link.get("name") for link in root.findall("link")]
     if not links or any(not n for n in links):
         raise RobotFileError(f"{label}: every <link> needs a name, and a URDF needs at least one")
+    twice = sorted(str(n) for n, k in Counter(links).items() if k > 1)
+    if twice:
+        raise RobotFileError(f"{label}: link {twice[0]!r} is defined twice; link names must be unique")
     parent_of: dict[str, ET.Element] = {}  # child link -> the joint that moves it
+    seen: set[str] = set()
     for j in root.findall("joint"):
         name, kind = j.get("name"), j.get("type")
         where = f"{label}: joint {name!r}"
         if not name or kind not in _KNOWN:
             raise RobotFileError(f"{where}: needs a name and a type among {', '.join(sorted(_KNOWN))}")
+        if name in seen:
+            raise RobotFileError(f"{where}: is defined twice; joint names must be unique")
+        seen.add(name)
         par, chi = j.find("parent"), j.find("child")
         if par is None or chi is None or par.get("link") not in links or chi.get("link") not in links:
             raise RobotFileError(f"{where}: its <parent> and <child> must name links of this file")

@@ -27,6 +27,7 @@ from robokin import validate
 from robokin.backends import REGISTRY
 from robokin.errors import BackendError, InputError, RobokinError
 from robokin.geometry import Array
+from robokin.locking import ResourceLock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
 from robokin.motion.validate import validate_trajectory
@@ -77,6 +78,7 @@ class Backend(ABC):
         self.robot = robot
         self._state = "new"  # new -> open -> closed
         self._stop = threading.Event()
+        self._held: ResourceLock | None = None
 
     # ------------------------------------------------------------------ lifecycle
     def connect(self) -> None:
@@ -84,13 +86,27 @@ class Backend(ABC):
         if self._state == "closed":
             raise BackendError(f"the {self.name} backend is closed; open a new one")
         if self._state == "new":
-            self._connect()
+            lock = self._resource_lock()
+            if lock is not None:
+                lock.acquire()  # LockedError: another process (or backend) drives this arm
+            try:
+                self._connect()
+            except BaseException:
+                if lock is not None:
+                    lock.release()
+                raise
+            self._held = lock
             self._state = "open"
 
     def close(self) -> None:
         """Disconnect, leaving the arm holding where it is (idempotent)."""
         if self._state == "open":
-            self._close()
+            try:
+                self._close()
+            finally:
+                if self._held is not None:
+                    self._held.release()
+                    self._held = None
         self._state = "closed"
 
     def __enter__(self) -> Backend:
@@ -163,6 +179,17 @@ class Backend(ABC):
         return self.robot.fk(self.read_joints())
 
     # ------------------------------------------------------------------ to implement
+    def _resource_lock(self) -> ResourceLock | None:
+        """The lock that keeps a second process off this arm, or None (the default: no lock).
+
+        :meth:`connect` takes it before :meth:`_connect` and :meth:`close` releases it after
+        :meth:`_close`; while another process holds it, connecting raises
+        :class:`robokin.locking.LockedError` ("... is in use by PID n"). Return
+        ``robokin.locking.serial_lock(port)`` for a serial port, ``ros_lock(controller)`` for a
+        ROS controller, or a :class:`~robokin.locking.ResourceLock` of your own.
+        """
+        return None
+
     @abstractmethod
     def _connect(self) -> None: ...
 

@@ -7,10 +7,16 @@ the actuators. Physics runs as fast as the computer allows unless ``realtime=Tru
 
 After every command the arm's joints and gripper are saved (:mod:`robokin.backends.state`), so
 that the next ``robokin`` command finds the arm where the last one left it.
+
+Optional extras, off by default: a *scene* around the arm (:data:`SCENES`, e.g. ``"pick-place"``:
+a table and a cube with contacts), a *recorder* called with MuJoCo's tool site at every physics
+step of a move, and *teach mode* (:meth:`SimBackend.set_torque`; with the torque off the arm does
+not execute trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import math
 import threading
@@ -23,9 +29,10 @@ import numpy as np
 
 from robokin.backends.base import Backend, Execution, Progress
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS, TOOL_SITE, mjcf
-from robokin.backends.state import SimState, clear_state, load_state, save_state, state_path
-from robokin.errors import BackendError
+from robokin.backends.state import SimState, clear_state, load_state, remove_orphans, save_state, state_path
+from robokin.errors import BackendError, InputError
 from robokin.geometry import Array
+from robokin.locking import ResourceLock, sim_lock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
 
@@ -39,6 +46,12 @@ SETTLED_POSITION = 2e-5
 SETTLED_VELOCITY = 2e-4
 #: the longest a move may take to settle after its trajectory ends (s of simulated time)
 SETTLE_TIME = 1.0
+#: scene name -> "module:function" that turns the arm's tuned MJCF into the scene's
+SCENES: dict[str, str] = {"pick-place": "robokin.tasks.scene:pick_place_mjcf"}
+
+#: called at every physics step of a move with the trajectory's time (s) and the tool site's
+#: position (3,) in the world (m) at that time
+Recorder = Callable[[float, Array], None]
 
 
 def _mujoco() -> Any:
@@ -116,6 +129,11 @@ class SimBackend(Backend):
         Pace the physics at wall-clock speed instead of as fast as possible.
     timestep : float
         Physics step (s).
+    scene : str, optional
+        A scene around the arm, from :data:`SCENES` (default: the arm alone, contacts off).
+    recorder : callable, optional
+        ``recorder(t, position)`` at every physics step of :meth:`execute` (see :data:`Recorder`);
+        it may also be set later as the ``recorder`` attribute.
     """
 
     name = "sim"
@@ -128,9 +146,18 @@ class SimBackend(Backend):
         state_dir: str | Path | None = None,
         realtime: bool = False,
         timestep: float = DEFAULT_TIMESTEP,
+        scene: str | None = None,
+        recorder: Recorder | None = None,
     ) -> None:
         super().__init__(robot)
+        if scene is not None and scene not in SCENES:
+            raise InputError(f"unknown simulator scene {scene!r}; known scenes: {', '.join(SCENES)}")
+        self.scene = scene
+        self.recorder = recorder
+        self._torque = True
+        self._torque_gripper = True
         self.path = state_path(robot.name, None if state_dir is None else Path(state_dir))
+        self.lock = sim_lock(self.path, robot.name)
         self.realtime = bool(realtime)
         self.timestep = float(timestep)
         self._mj: Any = None
@@ -154,10 +181,16 @@ class SimBackend(Backend):
 
     def _connect(self) -> None:
         """Read where the arm rests. MuJoCo itself is loaded on first use (:meth:`_physics`), so
-        that a command refused while planning never pays for it."""
+        that a command refused while planning never pays for it. :meth:`connect` has taken the
+        arm's lock (:meth:`_resource_lock`) before this runs."""
         if importlib.util.find_spec("mujoco") is None:
             raise BackendError("the sim backend needs MuJoCo: pip install 'robokin[sim]'")
+        remove_orphans(self.path)  # temporary files of writers killed mid-write (we hold the lock)
         self._rest = self._restore()
+
+    def _resource_lock(self) -> ResourceLock:
+        """One process at a time per simulated arm: ``sim-ROBOT.lock`` next to its state."""
+        return self.lock
 
     def _physics(self) -> None:
         """Build the MuJoCo model and put the arm where it rests (once per connection)."""
@@ -165,7 +198,11 @@ class SimBackend(Backend):
         if self._model is not None:
             return
         mj = _mujoco()
-        model = _compile(mj, self.robot, tuned_mjcf(self.robot, timestep=self.timestep))
+        xml = tuned_mjcf(self.robot, timestep=self.timestep)
+        if self.scene is not None:
+            module, function = SCENES[self.scene].split(":")
+            xml = getattr(importlib.import_module(module), function)(self.robot, xml)
+        model = _compile(mj, self.robot, xml)
         self._mj, self._model, self._data = mj, model, mj.MjData(model)
         names = self.robot.joint_names
         self._qadr = np.array([model.joint(n).qposadr[0] for n in names])
@@ -280,17 +317,6 @@ class SimBackend(Backend):
                 return
             self._run(CHECK_EVERY, lambda k: None, lambda: False)
 
-    def execute(
-        self,
-        trajectory: Trajectory,
-        *,
-        progress: Progress | None = None,
-        cancel: threading.Event | None = None,
-    ) -> Execution:
-        """:meth:`Backend.execute`, with the model built first so that its wall time is the run's."""
-        self._physics()
-        return super().execute(trajectory, progress=progress, cancel=cancel)
-
     def _execute(
         self, trajectory: Trajectory, progress: Progress | None, cancelled: Callable[[], bool]
     ) -> tuple[bool, float]:
@@ -300,8 +326,11 @@ class SimBackend(Backend):
         steps = math.ceil(T / dt - 1e-9)
         qref, qdref = trajectory.interpolate((np.arange(steps) + 1.0) * dt)
         apos, avel = self._apos, self._avel
+        record, site = self.recorder, self._site
 
         def before(k: int) -> None:
+            if record is not None and k > 0:  # mj_step's kinematics are those at its start: t = (k - 1) dt
+                record((k - 1) * dt, d.site_xpos[site].copy())
             d.ctrl[apos] = qref[k]
             d.ctrl[avel] = qdref[k]
             if progress is not None and k % CHECK_EVERY == 0:
@@ -321,9 +350,55 @@ class SimBackend(Backend):
     def _halt(self) -> None:
         """Nothing to send: the stepping loop polls the stop flag and holds where the arm is."""
 
+    # ------------------------------------------------------------------ teach mode
+    @property
+    def torque_enabled(self) -> bool:
+        """False in teach mode (see :meth:`set_torque`)."""
+        return self._torque
+
+    def set_torque(self, enabled: bool, *, keep_gripper: bool = False) -> None:
+        """Teach mode: with the torque off the arm executes nothing and is moved by hand
+        (:meth:`guide`); ``keep_gripper`` keeps the gripper driven meanwhile."""
+        self._require_open()
+        self._torque = bool(enabled)
+        self._torque_gripper = bool(enabled) or bool(keep_gripper)
+
+    def guide(self, q: object) -> Array:
+        """Move the arm by hand to joints ``q`` (within the limits) while the torque is off: the
+        simulated stand-in for a person moving a limp arm. Returns the joints."""
+        from robokin.motion.validate import goal_configuration
+
+        self._require_open()
+        if self._torque:
+            raise BackendError("the arm is holding its position; turn the torque off (teach mode) to move it by hand")
+        goal = goal_configuration(self.robot, q)
+        self._physics()
+        d = self._data
+        d.qpos[self._qadr] = goal
+        d.ctrl[self._apos] = goal
+        d.ctrl[self._avel] = 0.0
+        d.qvel[:] = 0.0
+        self._save()
+        return self._read_joints()
+
+    def execute(
+        self,
+        trajectory: Trajectory,
+        *,
+        progress: Progress | None = None,
+        cancel: threading.Event | None = None,
+    ) -> Execution:
+        """:meth:`Backend.execute`, with the model built first so that its wall time is the run's."""
+        if not self._torque:
+            raise BackendError("the torque is off (teach mode); turn it on before the arm can move")
+        self._physics()
+        return Backend.execute(self, trajectory, progress=progress, cancel=cancel)
+
     def _gripper(self, position: float) -> float:
         g = self.robot.gripper
         assert g is not None  # checked by Backend.gripper
+        if not self._torque_gripper:
+            raise BackendError("the gripper's torque is off (teach mode); turn it on, or keep the gripper driven")
         self._physics()
         d, dt = self._data, self.timestep
         start = float(d.ctrl[self._fa[0]])

@@ -5,13 +5,16 @@ The directory is ``$ROBOKIN_STATE_DIR`` when set, else ``$XDG_STATE_HOME/robokin
 
     {"format": 1, "robot": "omx", "joints": ["joint1", ...], "q": [...], "gripper": 0.0}
 
-It is written atomically (a temporary file in the same directory, then ``os.replace``), so a
-reader never sees half a file; when two commands run at once the last one to finish wins.
+It is written atomically (a temporary file in the same directory, flushed to disk, then
+``os.replace``), so a reader never sees half a file, even when the writer is killed mid-write; a
+corrupt file is reported with how to start over. Only one process drives a simulated arm at a time
+(:func:`robokin.locking.sim_lock`, taken by the simulator backend when it connects).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import tempfile
@@ -49,27 +52,33 @@ def state_path(robot_name: str, directory: Path | None = None) -> Path:
 
 
 def load_state(path: Path) -> SimState | None:
-    """The state in ``path``, or None when there is none yet; BackendError if it is unreadable."""
+    """The state in ``path``, or None when there is none yet; BackendError if it is unreadable
+    or corrupt (not JSON, not this format, joint values that are not finite numbers, one per joint)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         return None
     except OSError as e:
         raise BackendError(f"cannot read the simulator state {path}: {e.strerror}") from None
     try:
-        data = json.loads(text)
+        data = json.loads(raw.decode("utf-8"))
         if data.get("format") != FORMAT:
             raise ValueError("unknown format")
         gripper = data.get("gripper")
-        return SimState(
+        state = SimState(
             str(data["robot"]),
             tuple(str(j) for j in data["joints"]),
             tuple(float(v) for v in data["q"]),
             None if gripper is None else float(gripper),
         )
-    except (ValueError, KeyError, TypeError, AttributeError):
+        if len(state.q) != len(state.joints) or not all(math.isfinite(v) for v in state.q):
+            raise ValueError("not one finite value per joint")
+        if state.gripper is not None and not math.isfinite(state.gripper):
+            raise ValueError("gripper not finite")
+        return state
+    except (ValueError, KeyError, TypeError, AttributeError, RecursionError):
         raise BackendError(
-            f"the simulator state {path} is not a robokin state file; run `robokin sim reset` to start over"
+            f"the simulator state {path} is not a robokin state file (corrupt); run `robokin sim reset` to start over"
         ) from None
 
 
@@ -87,14 +96,31 @@ def save_state(path: Path, state: SimState) -> None:
         fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as f:
-                json.dump(data, f, indent=1)
+                json.dump(data, f, indent=1, allow_nan=False)
                 f.write("\n")
+                f.flush()
+                os.fsync(f.fileno())  # the data is on disk before the name points at it
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
     except OSError as e:
         raise BackendError(f"cannot write the simulator state {path}: {e.strerror}") from None
+    except ValueError:  # allow_nan=False: never persist a state the next load would refuse
+        raise BackendError(f"not saving the simulator state {path}: its joint values are not finite") from None
+
+
+def remove_orphans(path: Path) -> int:
+    """Delete the temporary files that writers of ``path`` killed mid-write left behind (call it
+    holding the simulator's lock, so that no writer is running); returns how many."""
+    count = 0
+    for tmp in path.parent.glob(path.name + ".*.tmp"):
+        try:
+            tmp.unlink()
+            count += 1
+        except OSError:
+            pass
+    return count
 
 
 def clear_state(path: Path) -> bool:

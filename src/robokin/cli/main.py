@@ -1,7 +1,8 @@
 """The ``robokin`` command: parse, call the library, format. Errors become one line and an exit code.
 
 Exit codes (also in the README): 0 success; 1 internal error; 2 bad input or usage; 3 target
-unreachable; 4 joint limit; 5 robot file or unknown robot; 6 backend failure; 130 interrupted.
+unreachable; 4 joint limit; 5 robot file or unknown robot; 6 backend failure; 130 interrupted
+(Ctrl-C); 143 terminated (SIGTERM: a move stops and holds, as with Ctrl-C).
 """
 
 from __future__ import annotations
@@ -9,29 +10,68 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from types import FrameType
 from typing import NoReturn
 
 from robokin.errors import InputError, RobokinError
 
 #: modules that add subcommands; each has ``register(subparsers)``
-COMMAND_MODULES = ("robokin.cli.kinematics", "robokin.cli.motion", "robokin.cli.hardware", "robokin.cli.viz")
+COMMAND_MODULES = (
+    "robokin.cli.kinematics",
+    "robokin.cli.motion",
+    "robokin.cli.hardware",
+    "robokin.cli.viz",
+    "robokin.cli.tasks",
+)
+#: which module registers each command, so that one command loads only its own module
+COMMANDS = {
+    **dict.fromkeys(("fk", "ik", "explain", "models"), "robokin.cli.kinematics"),
+    **dict.fromkeys(("move", "joints", "home", "state", "gripper", "sim", "shell"), "robokin.cli.motion"),
+    "scan": "robokin.cli.hardware",
+    **dict.fromkeys(("plot", "workspace", "view"), "robokin.cli.viz"),
+    **dict.fromkeys(("draw", "demo", "teach", "replay"), "robokin.cli.tasks"),
+}
+#: global options and how many values each takes
+_GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3}
 
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error in one line instead of a usage block."""
 
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        one_line = " ".join(message.split())
+        sys.stderr.write(f"{self.prog}: error: {one_line} (see {self.prog} --help)\n")
         raise SystemExit(EXIT_USAGE)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_word(argv: Sequence[str]) -> str | None:
+    """The subcommand named in ``argv`` (after the global options), or None."""
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _GLOBAL_OPTIONS:
+            i += 1 + _GLOBAL_OPTIONS[a]
+        elif a.startswith("--") and a.split("=", 1)[0] in _GLOBAL_OPTIONS:
+            i += 1
+        elif a.startswith("-"):
+            return None  # --help or something unknown: build the whole parser
+        else:
+            return a
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``robokin`` parser. Given ``argv``, only the module of the command it names is loaded
+    (faster start); without, or when the command is unknown, every command is registered."""
     parser = _Parser(
         prog="robokin",
         description="Make a robot arm go where you point. Units: metres and radians unless --mm / --deg.",
@@ -44,7 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name in COMMAND_MODULES:
+    word = None if argv is None else _command_word(argv)
+    for name in (COMMANDS[word],) if word in COMMANDS else COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
 
@@ -68,9 +109,40 @@ def _protect_negative_numbers(argv: Sequence[str]) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    terminated: list[int] = []
+    installed, previous_term = False, None
+
+    def on_sigterm(signum: int, frame: FrameType | None) -> None:
+        """SIGTERM during a move stops it like Ctrl-C (the arm holds where it is and its state is
+        saved); at any other time it ends robokin (clean-up included: backends close, the lock
+        goes). Either way the exit code says terminated (128 + 15)."""
+        terminated.append(signum)
+        handler = signal.getsignal(signal.SIGINT)
+        if callable(handler) and handler is not signal.default_int_handler:
+            handler(signal.SIGINT, frame)  # a move's handler: cancel it, the arm holds
+        else:
+            raise SystemExit(EXIT_TERMINATED)
+
+    if threading.current_thread() is threading.main_thread():
+        previous_term, installed = signal.signal(signal.SIGTERM, on_sigterm), True
     try:
-        args = parser.parse_args(_protect_negative_numbers(args_in))
+        code = _main(args_in)
+    except SystemExit as e:
+        if not (terminated and e.code == EXIT_TERMINATED):
+            raise
+        sys.stderr.write("robokin: terminated\n")
+        code = EXIT_TERMINATED
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous_term if previous_term is not None else signal.SIG_DFL)
+    return EXIT_TERMINATED if terminated and code in (EXIT_INTERRUPTED, 0) else code
+
+
+def _main(args_in: list[str]) -> int:
+    argv = _protect_negative_numbers(args_in)
+    parser = build_parser(argv)
+    try:
+        args = parser.parse_args(argv)
         code: int = args.run(args)
         return code
     except RobokinError as e:

@@ -1,0 +1,292 @@
+"""``robokin draw``, ``demo pick-place``, ``teach`` and ``replay``: tasks built on the scripting API
+(:mod:`robokin.api`). Each plans and validates everything before the first move; on a problem it
+prints one line and exits non-zero with the arm where it was."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import TYPE_CHECKING, Any
+
+from robokin.cli import output, parse
+from robokin.cli.motion import EXIT_INTERRUPTED, _backend_options, interrupt_cancels, session_for
+from robokin.errors import BackendError, InputError
+
+if TYPE_CHECKING:
+    from robokin.api import Arm
+
+SHAPE_NAMES = ("line", "circle", "square", "rhombus", "heart", "polyline")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "draw",
+        help="draw a shape with the tool: line, circle, square, rhombus, heart, or a polyline file",
+        description="Trace a shape with the tool point: a dense Cartesian path, IK with branch continuity, timed "
+        "from the tool speed and the joints' limits, validated whole before the first move.",
+    )
+    p.add_argument("shape", choices=SHAPE_NAMES, help="what to draw")
+    p.add_argument(
+        "file", nargs="?", default=None, help="polyline only: a text file of 'u v' lines (plane coordinates)"
+    )
+    p.add_argument(
+        "--center", nargs=3, metavar=("X", "Y", "Z"), required=True, help="the shape's centre (m; mm with --mm)"
+    )
+    p.add_argument(
+        "--size",
+        required=True,
+        metavar="S",
+        help="line length, circle diameter, square side, rhombus diagonal, heart width, polyline's larger side (m)",
+    )
+    p.add_argument("--pitch", default=None, help="tool pitch (rad; deg with --deg); default 90° horizontal, 0 vertical")
+    p.add_argument("--plane", default="horizontal", choices=("horizontal", "vertical"), help="the drawing plane")
+    p.add_argument("--speed", default=None, help="tool speed along the shape (m/s; mm/s with --mm; default 0.05 m/s)")
+    p.add_argument("--mm", action="store_true", help="--center, --size and --speed are in millimetres")
+    p.add_argument("--deg", action="store_true", help="--pitch is in degrees")
+    p.add_argument(
+        "--preview", metavar="OUT.png", default=None, help="draw the planned path over the workspace; no move"
+    )
+    p.add_argument("--json", action="store_true", help="print JSON (metres, radians, seconds)")
+    _backend_options(p)
+    p.set_defaults(run=cmd_draw)
+
+    p = sub.add_parser("demo", help="demonstrations in the simulator: pick-place")
+    demos = p.add_subparsers(dest="demo", metavar="pick-place", parser_class=type(p))
+    demos.required = True
+    d = demos.add_parser(
+        "pick-place",
+        help="pick a cube up from the table and place it elsewhere (MuJoCo contact physics)",
+        description="In a MuJoCo scene with a table and a 25 mm cube: approach from above, grip with the "
+        "simulated fingers, lift, carry, place and release. Success: the cube ends within 1 cm of --to.",
+    )
+    d.add_argument("--from", dest="source", nargs=2, metavar=("X", "Y"), required=True, help="where the cube starts")
+    d.add_argument("--to", dest="target", nargs=2, metavar=("X", "Y"), required=True, help="where to put it")
+    d.add_argument("--mm", action="store_true", help="X Y are in millimetres")
+    d.add_argument("--json", action="store_true", help="print JSON (metres)")
+    d.set_defaults(run=cmd_pick_place)
+
+    p = sub.add_parser(
+        "teach",
+        help="record waypoints while the arm is moved by hand (torque off); q saves",
+        description="Teach mode: the joints' torque goes off and each Enter records a waypoint (or --rate records "
+        "continuously); on the simulator, type joint values to move the arm there by hand. q saves the file "
+        "(docs/teach-files.md).",
+    )
+    p.add_argument("-o", "--output", required=True, metavar="FILE.yaml", help="the teach file to write")
+    p.add_argument("--rate", default=None, metavar="HZ", help="record continuously this many times a second")
+    p.add_argument("--keep-gripper", action="store_true", help="keep the gripper's torque on (drive it with 'gripper')")
+    p.add_argument("--deg", action="store_true", help="typed joints are degrees, and the file is written in degrees")
+    _backend_options(p)
+    p.set_defaults(run=cmd_teach)
+
+    p = sub.add_parser(
+        "replay",
+        help="move smoothly through the waypoints of a teach file",
+        description="Read and check the whole teach file, plan a smooth motion within the joints' limits through "
+        "its waypoints (the gripper moved where the file changes it), then run it.",
+    )
+    p.add_argument("file", metavar="FILE.yaml", help="a teach file (docs/teach-files.md)")
+    p.add_argument("--stop", action="store_true", help="stop at every waypoint instead of one smooth motion")
+    p.add_argument("--dry-run", action="store_true", help="check and plan only; do not move")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    _backend_options(p)
+    p.set_defaults(run=cmd_replay)
+
+
+# ---------------------------------------------------------------------- draw
+def _arm_for(session: Any) -> Arm:
+    from robokin.api import Arm
+
+    return Arm(session.robot, session.backend(), owns_backend=False)
+
+
+def cmd_draw(args: argparse.Namespace) -> int:
+    from robokin.tasks.draw import DEFAULT_SPEED, plan_drawing, preview
+    from robokin.tasks.shapes import read_polyline
+
+    k = 1e-3 if args.mm else 1.0
+    unit = "millimetres" if args.mm else "metres"
+    centre = [v * k for v in parse.numbers(args.center, ("X", "Y", "Z"), unit)]
+    size = parse.number(args.size, "--size") * k
+    speed = DEFAULT_SPEED if args.speed is None else parse.number(args.speed, "--speed") * k
+    pitch = None
+    if args.pitch is not None:
+        pitch = parse.number(args.pitch, "--pitch")
+        pitch = math.radians(pitch) if args.deg else pitch
+    if (args.shape == "polyline") != (args.file is not None):
+        raise InputError(
+            "a polyline needs its FILE of 'u v' lines"
+            if args.file is None
+            else f"only a polyline takes a FILE; a {args.shape} is drawn from --center and --size"
+        )
+    points = read_polyline(args.file) if args.file is not None else None
+    with session_for(args) as session:
+        q0 = session.backend().read_joints()
+        drawing = plan_drawing(
+            session.robot,
+            q0,
+            args.shape,
+            centre,
+            size,
+            pitch=pitch,
+            plane=args.plane,
+            speed=speed,
+            points=points,
+        )
+        stroke = drawing.stroke
+        if args.preview is not None:
+            preview(session.robot, drawing, args.preview)
+            if args.json:
+                output.emit_json(_draw_json(session.robot.name, drawing, None, None))
+            else:
+                print(f"wrote {args.preview}: the {args.shape} planned over the workspace (nothing moved)")
+            return 0
+        if not args.json:
+            print(
+                f"drawing a {args.shape}: {stroke.length * 1000:.0f} mm in {stroke.trajectory.duration:.2f} s at up to "
+                f"{speed * 1000:.0f} mm/s, after a {drawing.approach.trajectory.duration:.2f} s approach, on "
+                f"{session.backend().name} (Ctrl-C stops)",
+                flush=True,
+            )
+        arm = _arm_for(session)
+        with interrupt_cancels() as cancel:
+            arm.cancel = cancel
+            result = arm.run_drawing(drawing)
+        end = arm.position
+    completed = result.approach.completed and result.stroke.completed
+    if args.json:
+        output.emit_json(_draw_json(session.robot.name, drawing, result.tracking, completed))
+    else:
+        if not completed:
+            print("stopped before the end")
+        t = result.tracking
+        if t is not None and t.samples:
+            print(
+                f"tracking  {t.path_rms * 1000:.3f} mm RMS from the path (max {t.path_max * 1000:.3f} mm), "
+                f"{t.time_rms * 1000:.3f} mm RMS from the plan at the same instant (MuJoCo's tool site, "
+                f"{t.samples} samples)"
+            )
+        x, y, z = (round(float(v), 4) + 0.0 for v in end)
+        print(f"tool at   ({x:.4f}, {y:.4f}, {z:.4f}) m")
+    return 0 if completed else EXIT_INTERRUPTED
+
+
+def _draw_json(robot: str, drawing: Any, tracking: Any, completed: bool | None) -> dict[str, Any]:
+    s = drawing.stroke
+    return {
+        "robot": robot,
+        "shape": drawing.shape,
+        "points": len(s.points),
+        "length": s.length,
+        "duration": s.trajectory.duration,
+        "approach_duration": drawing.approach.trajectory.duration,
+        "pitch": float(s.pitches[0]),
+        "slowdown": s.slowdown,
+        "completed": completed,
+        "tracking": None if tracking is None else tracking._asdict(),
+    }
+
+
+# ---------------------------------------------------------------------- pick and place
+def cmd_pick_place(args: argparse.Namespace) -> int:
+    from robokin.api import Arm
+    from robokin.backends.sim import SimBackend
+    from robokin.tasks.pickplace import TOLERANCE, pick_and_place
+
+    k = 1e-3 if args.mm else 1.0
+    unit = "millimetres" if args.mm else "metres"
+    source = [v * k for v in parse.numbers(args.source, ("--from X", "--from Y"), unit)]
+    target = [v * k for v in parse.numbers(args.target, ("--to X", "--to Y"), unit)]
+    robot = parse.robot_from(args)
+    with SimBackend(robot, scene="pick-place") as backend, Arm(robot, backend) as arm:
+        report = pick_and_place(arm, source, target)
+    if args.json:
+        output.emit_json(
+            {
+                "robot": robot.name,
+                "start": report.start.tolist(),
+                "goal": report.goal.tolist(),
+                "end": report.end.tolist(),
+                "error": report.error,
+                "lifted": report.lifted,
+                "held": report.held,
+                "success": report.success,
+            }
+        )
+    else:
+        sx, sy, _ = report.start
+        ex, ey, ez = report.end
+        print(f"picked the cube at ({sx:.4f}, {sy:.4f}) m, lifted it {report.lifted * 1000:.1f} mm")
+        print(f"placed it at ({ex:.4f}, {ey:.4f}, {ez:.4f}) m (MuJoCo): {report.error * 1000:.1f} mm from the goal")
+    if not report.success:
+        raise BackendError(
+            f"the cube ended {report.error * 1000:.1f} mm from the goal at height {report.end[2] * 1000:.1f} mm; "
+            f"it should rest within {TOLERANCE * 1000:.0f} mm of it"
+        )
+    return 0
+
+
+# ---------------------------------------------------------------------- teach and replay
+def cmd_teach(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from robokin.tasks.teach import teach
+    from robokin.tasks.teachfile import write_teach_file
+
+    rate = None if args.rate is None else parse.number(args.rate, "--rate")
+    if rate is not None and rate <= 0.0:
+        raise InputError(f"--rate must be a positive number of waypoints per second, got {args.rate.strip()!r}")
+    out = Path(args.output)
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise InputError(f"cannot write {str(out)!r}: the folder {str(out.parent)!r} does not exist")
+    with session_for(args) as session:
+        backend = session.backend()
+        taught = teach(backend, sys.stdin, sys.stdout, rate=rate, keep_gripper=args.keep_gripper, degrees=args.deg)
+        if not taught.waypoints:
+            raise InputError("no waypoint was recorded, so nothing was saved; press Enter to record one")
+        write_teach_file(out, taught, session.robot)
+    print(f"saved {len(taught.waypoints)} waypoint(s) to {out}")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    with session_for(args) as session:
+        arm = _arm_for(session)
+        plan = arm.plan_replay(args.file, stop=args.stop)
+        how = "smooth" if plan.smooth else "stopping at each waypoint"
+        moves = sum(1 for s in plan.steps if s.plan is not None)
+        grips = sum(1 for s in plan.steps if s.gripper is not None)
+        if not args.json:
+            print(
+                f"replay of {plan.waypoints} waypoint(s): {plan.duration:.2f} s of motion ({how}), {moves} move(s), "
+                f"{grips} gripper command(s)"
+                + (" (dry run: nothing moves)" if args.dry_run else f" on {arm.backend.name} (Ctrl-C stops)"),
+                flush=True,
+            )
+        completed = True
+        if not args.dry_run:
+            from robokin.tasks.replay import run_replay
+
+            with interrupt_cancels() as cancel:
+                arm.cancel = cancel
+                results = run_replay(arm, plan)
+            completed = len(results) == moves and all(r.completed for r in results)
+        q = arm.joints
+    if args.json:
+        output.emit_json(
+            {
+                "robot": session.robot.name,
+                "waypoints": plan.waypoints,
+                "smooth": plan.smooth,
+                "duration": plan.duration,
+                "moves": moves,
+                "gripper_commands": grips,
+                "moved": not args.dry_run,
+                "completed": completed,
+                "q": [float(v) for v in q],
+            }
+        )
+    elif not args.dry_run:
+        print(("done" if completed else "stopped before the end") + f": joints {output.fmt_q(list(q), False)}")
+    return 0 if completed else EXIT_INTERRUPTED

@@ -1,0 +1,152 @@
+"""Pick and place a cube in the simulator, by contact physics.
+
+The sequence, every move planned and validated before it runs: open the gripper; a joint move
+above the cube (:data:`HOVER` m up, the tool pointing down); a straight line down to
+:data:`GRASP` m above the table; close the gripper (the fingers stop on the cube's faces and
+squeeze it); a line up; a joint move above the goal; a line down; open; a line up. Success is
+judged by MuJoCo's own position of the cube.
+
+>>> import robokin
+>>> from robokin.tasks.pickplace import pick_and_place
+>>> with robokin.connect("sim", scene="pick-place") as arm:     # doctest: +SKIP
+...     report = pick_and_place(arm, (0.2, 0.1), (0.2, -0.1))
+...     report.error < 0.01
+True
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from robokin import validate
+from robokin.errors import BackendError, InputError, JointLimitError, RobokinError, UnreachableError
+from robokin.geometry import Array
+from robokin.tasks.scene import CUBE, CUBE_HALF
+
+if TYPE_CHECKING:
+    from robokin.api import Arm
+    from robokin.backends.sim import SimBackend
+
+#: the tool point's height above the table while carrying (m)
+HOVER = 0.08
+#: the tool point's (the fingertips') height above the table when gripping (m)
+GRASP = 0.007
+#: the tool pitch throughout: pointing down
+PITCH = math.pi / 2.0
+#: a placed cube within this distance (m) of the goal counts as a success
+TOLERANCE = 0.01
+
+
+class PickPlaceReport(NamedTuple):
+    """What happened.
+
+    Attributes
+    ----------
+    start, goal : (3,) arrays
+        The cube's centre before, and where it was asked to go (m).
+    end : (3,) array
+        The cube's centre at the end, by MuJoCo (m).
+    error : float
+        Horizontal distance (m) of ``end`` from the goal.
+    lifted : float
+        How high (m) above its start the cube was while carried.
+    held : float
+        The gripper's position (m) while it held the cube (the fingers stop on the cube).
+    success : bool
+        ``error`` within :data:`TOLERANCE` and the cube resting on the table.
+    """
+
+    start: Array
+    goal: Array
+    end: Array
+    error: float
+    lifted: float
+    held: float
+    success: bool
+
+
+def _sim(arm: Arm) -> SimBackend:
+    from robokin.backends.sim import SimBackend
+
+    b = arm.backend
+    if not isinstance(b, SimBackend) or b.scene != "pick-place":
+        raise BackendError(
+            "pick and place runs in the simulator's pick-place scene: connect('sim', scene='pick-place')"
+        )
+    return b
+
+
+def cube_position(arm: Arm) -> Array:
+    """``(3,)`` the cube's centre by MuJoCo (m)."""
+    sim = _sim(arm)
+    adr = sim.model.joint(CUBE).qposadr[0]
+    out: Array = sim.data.qpos[adr : adr + 3].copy()
+    return out
+
+
+def place_cube(arm: Arm, xy: object) -> Array:
+    """Put the cube at rest on the table at ``xy`` (m), turned to face joint 1's axis; returns
+    its centre."""
+    sim = _sim(arm)
+    x, y = (float(v) for v in validate.finite_array(xy, "the cube's position").reshape(2))
+    m, d = sim.model, sim.data
+    axis = arm.robot.chain.joints[0].origin[:3, 3]
+    yaw = math.atan2(y - axis[1], x - axis[0])
+    adr = m.joint(CUBE).qposadr[0]
+    vadr = m.joint(CUBE).dofadr[0]
+    d.qpos[adr : adr + 7] = [x, y, CUBE_HALF, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    d.qvel[vadr : vadr + 6] = 0.0
+    import mujoco
+
+    mujoco.mj_forward(m, d)
+    return cube_position(arm)
+
+
+def _xy(value: object, what: str) -> Array:
+    a = validate.finite_array(value, what)
+    if a.shape != (2,):
+        raise InputError(f"{what} is two numbers (x, y) in metres, got {a.size}")
+    return a
+
+
+def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = True) -> PickPlaceReport:
+    """Move the cube from ``source`` to ``target`` (x, y on the table, m); see the module.
+
+    The cube is first put at ``source``. Every Cartesian point of the task (above, at and below
+    both places) is checked reachable before anything moves. Raises
+    :class:`~robokin.UnreachableError` / :class:`~robokin.JointLimitError` for a place the arm
+    cannot reach, and :class:`~robokin.RobokinError` when the cube slips.
+    """
+    a, b = _xy(source, "--from"), _xy(target, "--to")
+    robot = arm.robot
+    for where, (x, y) in (("--from", a), ("--to", b)):
+        for z in (HOVER, GRASP):
+            try:
+                robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
+            except (UnreachableError, JointLimitError) as e:
+                raise type(e)(f"the cube cannot be reached at {where} ({x:.3f}, {y:.3f}) m: {e}") from None
+    start = place_cube(arm, a)
+    arm.gripper("open")
+    arm.move_to([a[0], a[1], HOVER], PITCH)
+    arm.line_to([a[0], a[1], GRASP], PITCH)
+    held = arm.gripper("close")
+    g = robot.gripper
+    assert g is not None
+    if held < g.lower + 0.002:
+        raise RobokinError("the gripper closed on nothing: the cube was not between the fingers")
+    arm.line_to([a[0], a[1], HOVER], PITCH)
+    lifted = float(cube_position(arm)[2] - start[2])
+    arm.move_to([b[0], b[1], HOVER], PITCH)
+    arm.line_to([b[0], b[1], GRASP + 0.001], PITCH)
+    arm.gripper("open")
+    arm.line_to([b[0], b[1], HOVER], PITCH)
+    if home:
+        arm.home()
+    end = cube_position(arm)
+    goal = np.array([b[0], b[1], CUBE_HALF])
+    error = float(np.linalg.norm(end[:2] - goal[:2]))
+    resting = abs(float(end[2]) - CUBE_HALF) < 0.003
+    return PickPlaceReport(start, goal, end, error, lifted, held, error <= TOLERANCE and resting)

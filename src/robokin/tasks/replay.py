@@ -1,0 +1,244 @@
+"""Replay taught waypoints: a smooth motion through them within every joint's limits.
+
+The waypoints are split into runs at every change of the gripper. A run is one trajectory: a
+C2 cubic spline through its waypoints in joint space, at rest at both ends, with segment times
+first estimated from each joint's velocity and acceleration limits and then scaled evenly so that
+the fastest joint just meets its limits (:data:`LIMIT_SHARE` of them): a few passes first fit
+each segment's time to its own joints' limits, then one even scaling makes the whole spline meet
+them. Where the C2 spline would overshoot a joint's position limit between two waypoints, a
+shape-preserving (PCHIP, C1) cubic is used instead, which never passes beyond its waypoints;
+``stop=True`` stops at every waypoint instead (straight joint moves). Between runs the arm rests
+and the gripper moves.
+
+Every trajectory is planned and validated before the first moves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from robokin.errors import JointLimitError
+from robokin.geometry import Array
+from robokin.model import Robot
+from robokin.motion.plan import MotionPlan, plan_joints
+from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate
+from robokin.motion.validate import start_configuration, validate_trajectory
+from robokin.tasks.teachfile import TeachFile
+
+if TYPE_CHECKING:
+    from robokin.api import Arm, MoveResult
+
+#: the share of each joint's velocity and acceleration limits a replay uses at most
+LIMIT_SHARE = 0.95
+#: waypoints closer than this (rad or m, every joint) to the previous one are skipped
+SAME = 1e-5
+#: the shortest time (s) between two waypoints
+MIN_SEGMENT = 0.02
+#: passes that fit each segment's time to its own joints' limits, before the final even scaling
+SWEEPS = 8
+#: points per segment on which the limits are checked while timing
+SEGMENT_SAMPLES = 24
+
+
+class Step(NamedTuple):
+    """One step of a replay: a move (``plan``) or a gripper command (``gripper``, m)."""
+
+    plan: MotionPlan | None
+    gripper: float | None
+
+
+class ReplayPlan(NamedTuple):
+    """Every step of a replay, validated.
+
+    Attributes
+    ----------
+    steps : list of Step
+    smooth : bool
+        True when every run is one smooth spline; False when some stop at each waypoint.
+    waypoints : int
+    duration : float
+        Seconds of arm motion in all.
+    """
+
+    steps: list[Step]
+    smooth: bool
+    waypoints: int
+    duration: float
+
+
+def _distinct(points: list[Array]) -> Array:
+    out = [points[0]]
+    for p in points[1:]:
+        if np.max(np.abs(p - out[-1])) > SAME:
+            out.append(p)
+    return np.array(out)
+
+
+def _knot_velocities(Q: Array, h: Array) -> Array:
+    """``(N, n)`` the C2 cubic spline's velocities at the knots ``Q`` ``(N, n)`` with segment
+    times ``h`` ``(N-1,)``, at rest at both ends."""
+    N = len(Q)
+    m = np.zeros_like(Q)
+    if N <= 2:
+        return m
+    k = N - 2
+    A = np.zeros((k, k))
+    rhs = np.zeros((k, Q.shape[1]))
+    for r in range(k):
+        i = r + 1
+        A[r, r] = 2.0 * (h[i - 1] + h[i])
+        if r > 0:
+            A[r, r - 1] = h[i]
+        if r < k - 1:
+            A[r, r + 1] = h[i - 1]
+        rhs[r] = 3.0 * (h[i] * (Q[i] - Q[i - 1]) / h[i - 1] + h[i - 1] * (Q[i + 1] - Q[i]) / h[i])
+    m[1:-1] = np.linalg.solve(A, rhs)
+    return m
+
+
+def _monotone_velocities(Q: Array, h: Array) -> Array:
+    """``(N, n)`` knot velocities of a shape-preserving (PCHIP) cubic through ``Q``: zero where
+    a joint turns back, so that it never overshoots its waypoints (C1, not C2)."""
+    m = np.zeros_like(Q)
+    if len(Q) <= 2:
+        return m
+    d = np.diff(Q, axis=0) / h[:, None]
+    h0, h1 = h[:-1, None], h[1:, None]
+    w1, w2 = 2.0 * h1 + h0, h1 + 2.0 * h0
+    d0, d1 = d[:-1], d[1:]
+    same = d0 * d1 > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = (w1 + w2) / (w1 / d0 + w2 / d1)
+    m[1:-1] = np.where(same, mean, 0.0)
+    return m
+
+
+def _evaluate(Q: Array, m: Array, h: Array, t: Array) -> tuple[Array, Array, Array]:
+    """Positions, velocities and accelerations of the Hermite spline at times ``t``."""
+    knots = np.concatenate([[0.0], np.cumsum(h)])
+    i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(h) - 1)
+    hh = h[i][:, None]
+    u = np.clip((t - knots[i])[:, None] / hh, 0.0, 1.0)
+    p0, p1, m0, m1 = Q[i], Q[i + 1], m[i] * hh, m[i + 1] * hh
+    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+    q = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
+    d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
+    qd = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / hh
+    e00, e10, e01, e11 = 12 * u - 6, 6 * u - 4, -12 * u + 6, 6 * u - 2
+    qdd = (e00 * p0 + e10 * m0 + e01 * p1 + e11 * m1) / hh**2
+    return q, qd, qdd
+
+
+def smooth_through(robot: Robot, points: list[Array], *, rate: float = DEFAULT_RATE) -> Trajectory | None:
+    """A validated spline trajectory through ``points`` (the first is where the arm is): the C2
+    cubic spline, or where it would leave a joint's position limits between two waypoints the
+    shape-preserving (C1) one; None only when neither stays within them."""
+    for knots in (_knot_velocities, _monotone_velocities):
+        traj = _spline(robot, points, knots, check_rate(rate))
+        if traj is not None:
+            return traj
+    return None
+
+
+def _spline(
+    robot: Robot, points: list[Array], knot_velocities: Callable[[Array, Array], Array], hz: float
+) -> Trajectory | None:
+    Q = _distinct(points)
+    if len(Q) == 1:
+        return Trajectory(np.zeros(1), Q[:1].copy(), np.zeros((1, Q.shape[1])))
+    v = robot.velocity_limits * LIMIT_SHARE
+    a = robot.acceleration_limits * LIMIT_SHARE
+    span = np.abs(np.diff(Q, axis=0))
+    h = np.maximum(np.max(np.maximum(1.5 * span / v, np.sqrt(6.0 * span / a)), axis=1), MIN_SEGMENT)
+    u = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
+    for sweep in range(SWEEPS + 3):
+        m = knot_velocities(Q, h)
+        knots = np.concatenate([[0.0], np.cumsum(h)])
+        fine = (knots[:-1, None] + u[None, :] * h[:, None]).ravel()
+        _, qd, qdd = _evaluate(Q, m, h, fine)
+        need = np.maximum(np.abs(qd) / v, np.sqrt(np.abs(qdd) / a)).max(axis=1).reshape(len(h), -1).max(axis=1)
+        if sweep < SWEEPS:  # each segment towards its own limit (this changes the spline: repeat)
+            h = np.maximum(h * np.clip(need, 0.5, 2.0) ** 0.8, MIN_SEGMENT)
+        else:  # then evenly, which keeps the path: velocity ~ 1/k, acceleration ~ 1/k^2
+            h = h * float(np.max(need)) * 1.005
+    m = knot_velocities(Q, h)
+    T = float(np.sum(h))
+    t = np.linspace(0.0, T, max(2, math.ceil(T * hz - 1e-9) + 1))
+    q, qd, _ = _evaluate(Q, m, h, t)
+    q[0], q[-1] = Q[0], Q[-1]
+    qd[0] = qd[-1] = 0.0
+    if np.any(q < robot.lower - 1e-9) or np.any(q > robot.upper + 1e-9):
+        return None
+    traj = Trajectory(t, q, qd)
+    validate_trajectory(robot, traj, start=Q[0])
+    return traj
+
+
+def plan_replay(
+    robot: Robot, start: object, taught: TeachFile, *, stop: bool = False, rate: float = DEFAULT_RATE
+) -> ReplayPlan:
+    """Plan the replay of ``taught`` (in rad and m) from the arm's joints ``start``.
+
+    Parameters
+    ----------
+    robot : Robot
+    start : (n,) array_like
+        The joints now; the replay first goes to the first waypoint.
+    taught : TeachFile
+        As :func:`robokin.tasks.teachfile.read_teach_file` returns it (SI, checked).
+    stop : bool
+        Stop at every waypoint (straight joint moves) instead of one smooth motion.
+    rate : float
+        Samples per second.
+    """
+    q0 = start_configuration(robot, start)
+    if not taught.waypoints:
+        raise JointLimitError("the teach file has no waypoints to replay")
+    runs: list[tuple[float | None, list[Array]]] = []
+    gripper: float | None = None
+    for wp in taught.waypoints:
+        if wp.gripper is not None and (gripper is None or abs(wp.gripper - gripper) > 1e-6) and runs:
+            runs.append((wp.gripper, [runs[-1][1][-1]]))
+        elif not runs:
+            runs.append((wp.gripper, []))
+        if wp.gripper is not None:
+            gripper = wp.gripper
+        runs[-1][1].append(np.asarray(wp.q, dtype=float))
+    steps: list[Step] = []
+    smooth = True
+    here = q0
+    for i, (grip, points) in enumerate(runs):
+        if grip is not None:
+            steps.append(Step(None, grip))
+        path = [here, *points] if i == 0 else points
+        traj = None if stop else smooth_through(robot, path, rate=rate)
+        if traj is not None:
+            steps.append(Step(MotionPlan(traj, traj.goal, robot.fk(traj.goal), "joint", None), None))
+        else:
+            smooth = smooth and stop
+            prev = path[0]
+            for p in path[1:]:
+                plan = plan_joints(robot, prev, p, rate=rate)
+                steps.append(Step(plan, None))
+                prev = plan.goal
+        here = points[-1]
+    duration = sum(s.plan.trajectory.duration for s in steps if s.plan is not None)
+    return ReplayPlan(steps, smooth and not stop, len(taught.waypoints), duration)
+
+
+def run_replay(arm: Arm, plan: ReplayPlan) -> list[MoveResult]:
+    """Execute a planned replay step by step; stops early when a move does not complete."""
+    done = []
+    for step in plan.steps:
+        if step.gripper is not None:
+            arm.gripper(step.gripper)
+        if step.plan is not None:
+            result = arm.run(step.plan)
+            done.append(result)
+            if not result.completed:
+                break
+    return done

@@ -1,0 +1,260 @@
+"""Teach: record waypoints while the arm is moved by hand, then save them as a teach file.
+
+A backend that can be taught implements :class:`TeachMode` (the simulator does; a servo backend
+turns its torque off). During a session the torque is off on the joints (and on the gripper
+unless it is kept), and each line typed does one thing:
+
+=====================  ==============================================================
+(Enter)                record a waypoint where the arm is
+``q1 q2 ...``          (simulator) move the arm there "by hand" and record it
+``gripper open``       move the gripper (``open``, ``close`` or a width) when it is kept
+``undo``               forget the last waypoint
+``q`` / ``save``       save and end (end of input saves too)
+``help``               this list
+=====================  ==============================================================
+
+With a ``rate`` the waypoints are instead recorded continuously, ``rate`` times a second,
+until ``q``. The torque is turned back on when the session ends, whatever happens.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable
+from typing import Any, Protocol, TextIO, runtime_checkable
+
+import numpy as np
+
+from robokin.backends.base import Backend
+from robokin.errors import BackendError, InputError, RobokinError
+from robokin.geometry import Array
+from robokin.tasks.teachfile import TeachFile, Waypoint
+
+HELP = (
+    "Enter: record a waypoint | q1 q2 ...: move there by hand (simulator) and record | "
+    "gripper open|close|W: move the gripper (when kept) | undo | q: save and end"
+)
+
+
+@runtime_checkable
+class TeachMode(Protocol):
+    """What a backend needs for ``robokin teach``: switch its torque off and on.
+
+    With the torque off the joints can be moved by hand and :meth:`Backend.read_joints` keeps
+    reading them; ``keep_gripper`` leaves the gripper's torque on (so it can still hold and be
+    commanded). Turning the torque on again must hold the arm where it is (goal = present
+    position first), never jump back to an old goal.
+    """
+
+    @property
+    def torque_enabled(self) -> bool: ...
+
+    def set_torque(self, enabled: bool, *, keep_gripper: bool = False) -> None: ...
+
+
+@runtime_checkable
+class HandGuide(Protocol):
+    """A simulated hand: a backend that can be put at joints while its torque is off."""
+
+    def guide(self, q: object) -> Array: ...
+
+
+class _TorqueSwitch:
+    """:class:`TeachMode` for a backend that only switches every servo's torque together, with
+    ``torque_off()`` and ``torque_on()`` (the DYNAMIXEL backend until it has ``set_torque``)."""
+
+    def __init__(self, backend: Any) -> None:
+        self._backend = backend
+        self._on = True
+
+    @property
+    def torque_enabled(self) -> bool:
+        return self._on
+
+    def set_torque(self, enabled: bool, *, keep_gripper: bool = False) -> None:
+        if enabled:
+            self._backend.torque_on()
+        else:
+            if keep_gripper:
+                raise RobokinError(
+                    f"the {self._backend.name} backend turns every servo's torque off together, so it cannot keep "
+                    "the gripper's; teach without --keep-gripper"
+                )
+            self._backend.torque_off()
+        self._on = bool(enabled)
+
+
+def teach_mode(backend: Backend) -> TeachMode:
+    """``backend`` as a :class:`TeachMode`, or a one-sentence error naming what would work."""
+    if isinstance(backend, TeachMode):
+        return backend
+    if callable(getattr(backend, "torque_off", None)) and callable(getattr(backend, "torque_on", None)):
+        return _TorqueSwitch(backend)
+    raise RobokinError(
+        f"the {backend.name} backend cannot turn its torque off for teaching; teach on the sim or dynamixel backend"
+    )
+
+
+class _Lines:
+    """Lines of input read by a thread, so that continuous recording is not blocked by input."""
+
+    def __init__(self, source: Iterable[str]) -> None:
+        self._queue: queue.Queue[str | None] = queue.Queue()
+        self._thread = threading.Thread(target=self._read, args=(source,), daemon=True)
+        self._thread.start()
+
+    def _read(self, source: Iterable[str]) -> None:
+        try:
+            for line in source:
+                self._queue.put(line)
+        finally:
+            self._queue.put(None)
+
+    def get(self, timeout: float | None) -> str | None:
+        """The next line; None at the end of input; raises queue.Empty after ``timeout``."""
+        return self._queue.get(timeout=timeout)
+
+
+def teach(
+    backend: Backend,
+    source: Iterable[str],
+    out: TextIO,
+    *,
+    rate: float | None = None,
+    keep_gripper: bool = False,
+    degrees: bool = False,
+    parse_gripper: Callable[[str], float] | None = None,
+) -> TeachFile:
+    """Run a teach session on ``backend`` (see the module) and return what was recorded.
+
+    Parameters
+    ----------
+    backend : Backend
+        Connected; must implement :class:`TeachMode`.
+    source : iterable of str
+        The typed lines (e.g. ``sys.stdin``).
+    out : text stream
+        Where the session talks to the user.
+    rate : float, optional
+        Record continuously this many times a second instead of on Enter.
+    keep_gripper : bool
+        Keep the gripper's torque on (it can then be commanded with ``gripper ...``).
+    degrees : bool
+        Typed joint values are in degrees.
+    parse_gripper : callable, optional
+        Turns the word after ``gripper`` into metres (default: open, close or metres).
+    """
+    robot = backend.robot
+    mode = teach_mode(backend)
+    if rate is not None and not (math.isfinite(rate) and rate > 0.0):
+        raise InputError(f"--rate must be a positive number of waypoints per second, got {rate}")
+    recorded: list[Waypoint] = []
+    has_gripper = robot.gripper is not None
+    t0 = time.perf_counter()
+
+    def record() -> Waypoint:
+        wp = Waypoint(backend.read_joints(), backend.read_gripper() if has_gripper else None, time.perf_counter() - t0)
+        recorded.append(wp)
+        return wp
+
+    def say(text: str) -> None:
+        out.write(text + "\n")
+        out.flush()
+
+    def shown(q: Array) -> str:
+        vals = np.degrees(q) if degrees else q
+        return "(" + ", ".join(f"{round(float(v), 3) + 0.0:.3f}" for v in vals) + (")°" if degrees else ") rad")
+
+    mode.set_torque(False, keep_gripper=keep_gripper)
+    try:
+        lines = _Lines(source)  # read only once the torque is off
+        kept = " (the gripper keeps its torque)" if keep_gripper else ""
+        say(f"teach mode on {backend.name}: the torque is off{kept}; move the arm by hand")
+        say(f"continuous recording at {rate:g} Hz; q then Enter ends" if rate else HELP)
+        next_at = time.perf_counter()
+        while True:
+            if rate is not None:
+                wait = max(0.0, next_at - time.perf_counter())
+                try:
+                    line = lines.get(timeout=wait)
+                except queue.Empty:
+                    record()
+                    next_at = max(next_at, time.perf_counter()) + 1.0 / rate  # late: no burst to catch up
+                    continue
+            else:
+                line = lines.get(timeout=None)
+            if line is None:
+                break
+            word = line.strip()
+            low = word.lower()
+            if low in ("q", "quit", "save", "exit"):
+                break
+            try:
+                if low == "":
+                    if rate is None:
+                        wp = record()
+                        say(f"waypoint {len(recorded)}: {shown(wp.q)}")
+                elif low == "help":
+                    say(HELP)
+                elif low == "undo":
+                    if recorded:
+                        recorded.pop()
+                    say(f"{len(recorded)} waypoint(s)")
+                elif low.startswith("gripper"):
+                    if not keep_gripper:
+                        raise InputError("the gripper's torque is off; start teach with --keep-gripper to drive it")
+                    arg = word[len("gripper") :].strip()
+                    value = parse_gripper(arg) if parse_gripper is not None else _gripper_words(backend, arg)
+                    say(f"gripper at {backend.gripper(value) * 1000:.2f} mm")
+                else:
+                    q = _typed_joints(word, robot.dof, degrees)
+                    if not isinstance(backend, HandGuide):
+                        raise InputError("move the arm by hand and press Enter; typed joints only move a simulated arm")
+                    backend.guide(q)
+                    if rate is None:
+                        wp = record()
+                        say(f"waypoint {len(recorded)}: {shown(wp.q)}")
+            except RobokinError as e:
+                say(f"error: {e}")
+    finally:
+        try:
+            mode.set_torque(True)
+        except BackendError as e:
+            say(f"error: {e}")
+    say(f"recorded {len(recorded)} waypoint(s)")
+    return TeachFile(
+        robot.name,
+        robot.joint_names,
+        recorded,
+        "deg" if degrees else "rad",
+        "m",
+        rate,
+    )
+
+
+def _gripper_words(backend: Backend, arg: str) -> float:
+    g = backend.robot.gripper
+    if g is None:
+        raise InputError(f"{backend.robot.name} has no gripper")
+    if arg.lower() == "open":
+        return g.upper
+    if arg.lower() == "close":
+        return g.lower
+    try:
+        return float(arg)
+    except ValueError:
+        raise InputError(f"the gripper takes open, close or a width in metres, got {arg!r}") from None
+
+
+def _typed_joints(word: str, n: int, degrees: bool) -> Array:
+    parts = word.replace(",", " ").split()
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"unknown command {word!r}; type help for the list") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"type {n} finite joint values ({'degrees' if degrees else 'radians'}), got {len(vals)}")
+    return np.radians(vals) if degrees else np.array(vals)

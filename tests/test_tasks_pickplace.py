@@ -1,0 +1,69 @@
+"""Pick and place in MuJoCo's pick-place scene: contact physics (no weld), success judged by
+MuJoCo's cube position, ``robokin demo pick-place``; the default simulator keeps contacts off."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+import robokin
+from robokin.backends.sim import SimBackend
+from robokin.tasks.pickplace import TOLERANCE, cube_position, pick_and_place, place_cube
+
+
+@pytest.fixture
+def scene(omx, tmp_path):
+    with robokin.connect("sim", omx, scene="pick-place", state_dir=tmp_path) as arm:
+        yield arm
+
+
+def test_the_cube_is_carried_by_friction_and_placed_within_a_centimetre(scene):
+    model = scene.backend.model
+    assert model.neq == 0  # no weld or other equality constraint holds the cube
+    assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    report = pick_and_place(scene, (0.2, 0.1), (0.15, -0.12))
+    assert report.success
+    assert report.lifted > 0.06  # it really was carried through the air
+    assert report.held > scene.robot.gripper.lower + 0.005  # the fingers stopped on the cube
+    end = cube_position(scene)
+    assert np.linalg.norm(end[:2] - [0.15, -0.12]) <= TOLERANCE
+    assert end[2] == pytest.approx(0.0125, abs=1e-3)
+
+
+def test_an_empty_grasp_is_reported(scene):
+    place_cube(scene, (0.1, -0.2))
+    scene.gripper("open")
+    scene.move_to([0.2, 0.1, 0.08], 1.5708)
+    scene.line_to([0.2, 0.1, 0.007], 1.5708)
+    assert scene.gripper("close") == pytest.approx(scene.robot.gripper.lower, abs=1e-3)
+
+
+def test_an_unreachable_place_is_refused_before_anything_moves(scene):
+    before = scene.joints
+    with pytest.raises(robokin.UnreachableError, match=r"the cube cannot be reached at --to \(0.400, 0.000\) m"):
+        pick_and_place(scene, (0.2, 0.1), (0.4, 0.0))
+    np.testing.assert_allclose(scene.joints, before)
+
+
+def test_the_default_simulator_keeps_contacts_off_and_has_no_cube(omx, tmp_path):
+    with SimBackend(omx, state_dir=tmp_path) as sim:
+        assert sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+        assert "cube" not in [sim.model.body(i).name for i in range(sim.model.nbody)]
+    with pytest.raises(robokin.InputError, match="unknown simulator scene 'kitchen'; known scenes: pick-place"):
+        SimBackend(omx, scene="kitchen")
+
+
+def test_demo_pick_place_reports_mujocos_cube_position(tmp_path):
+    env = dict(os.environ, ROBOKIN_STATE_DIR=str(tmp_path))
+    cmd = [sys.executable, "-m", "robokin", "demo", "pick-place", "--from", "200", "-100", "--to", "150", "120"]
+    r = subprocess.run([*cmd, "--mm", "--json"], capture_output=True, text=True, timeout=60, env=env)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["success"] and data["error"] <= TOLERANCE
+    np.testing.assert_allclose(data["end"][:2], [0.15, 0.12], atol=TOLERANCE)
