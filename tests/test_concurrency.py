@@ -43,7 +43,7 @@ def test_a_second_process_gets_in_use_by_pid_and_does_not_move_the_arm(tmp_path:
         state = tmp_path / "sim-omx.json"
         before = state.read_bytes() if state.exists() else b""
         for args in (["joints", "0", "0", "0", "0"], ["move", "0.2", "0", "0.1", "90", "--deg"], ["home"],
-                     ["gripper", "open"], ["state", "--json"]):  # fmt: skip
+                     ["gripper", "open"], ["state", "--json"], ["sim", "reset"]):  # fmt: skip
             r = subprocess.run([*EXE, *args], capture_output=True, text=True, timeout=60, env=_env(tmp_path))
             moved = (state.read_bytes() if state.exists() else b"") != before
             _reliability.fault("sim", "second process while a move runs", unexpected_motions=int(moved),

@@ -497,9 +497,16 @@ def cmd_sim_reset(args: argparse.Namespace) -> int:
         robot = shared.robot
     else:
         from robokin.backends.state import clear_state, state_path
+        from robokin.locking import sim_lock
 
         robot = shared.robot if shared is not None else parse.robot_from(args)
-        clear_state(state_path(robot.name))
+        path = state_path(robot.name)
+        lock = sim_lock(path, robot.name)
+        lock.acquire()  # not while another process drives the simulated arm ("in use by PID n")
+        try:
+            clear_state(path)
+        finally:
+            lock.release()
     from robokin.backends.sim import initial_configuration
 
     print(f"simulator reset: {robot.name} stands at {_shown(initial_configuration(robot), False)}")
