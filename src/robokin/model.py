@@ -72,13 +72,14 @@ class Robot:
     source: str = ""
 
     # ------------------------------------------------------------------ facts
-    @property
-    def dof(self) -> int:
-        return self.chain.dof
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
         return self.chain.names
+
+    @cached_property
+    def dof(self) -> int:
+        return self.chain.dof
 
     @cached_property
     def lower(self) -> Array:
@@ -99,6 +100,10 @@ class Robot:
     @cached_property
     def _kernels(self) -> CompiledChain:
         return compile_chain(self.chain)
+
+    @cached_property
+    def _fk_kernel(self) -> Any:
+        return self._kernels.fk
 
     @cached_property
     def _planar(self) -> tuple[PlanarArm | None, str]:
@@ -155,9 +160,17 @@ class Robot:
 
     def fk(self, q: object) -> Array:
         """Tool pose ``T_world_tool``: ``(n,) -> (4, 4)``, ``(..., n) -> (..., 4, 4)``."""
+        if type(q) is np.ndarray and q.shape == (self.dof,) and q.dtype == np.float64:
+            q = q.tolist()
+        if type(q) is list and len(q) == self.dof:  # the common single call, checked inline for speed
+            try:
+                if math.isfinite(math.fsum(q)):  # a finite sum <=> every value is a finite number
+                    return np.array(self._fk_kernel(q, math.cos, math.sin)).reshape(4, 4)
+            except (TypeError, ValueError, OverflowError):
+                pass  # validate.joint_values says what is wrong
         v = validate.joint_values(q, self.joint_names)
         if isinstance(v, list):
-            return np.array(self._kernels.fk(v, math.cos, math.sin)).reshape(4, 4)
+            return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
         return self._batch(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
 
     def fk_frames(self, q: object) -> Array:

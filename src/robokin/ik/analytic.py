@@ -39,7 +39,7 @@ ON_AXIS = 1e-12
 REACH_TOLERANCE = 1e-10
 
 #: targets per chunk in the batched solver
-CHUNK = 8192
+CHUNK = 16384
 
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
