@@ -99,8 +99,6 @@ def test_fuzz_fk_fk_frames_jacobian_check_limits(q: Any) -> None:
        pitch=st.one_of(st.floats(-7, 7), anything), near=st.one_of(st.none(), near_limits, anything))  # fmt: skip
 def test_fuzz_ik_answers_are_within_limits_and_reach_the_target(position: Any, pitch: Any, near: Any) -> None:
     res, e = call("Robot.ik", lambda: OMX.ik(position, pitch, near=near))
-    if e is None and _huge_pitch(pitch):
-        return
     if e is None and res.best is not None:
         T = OMX.fk(res.best)
         np.testing.assert_allclose(T[:3, 3], np.asarray(position, dtype=float), atol=1e-9)
@@ -126,28 +124,21 @@ def test_fuzz_ik_batch(positions: Any, pitches: Any) -> None:
     except Exception:  # call() below reports it
         pass
     out, e = call("Robot.ik_batch", lambda: OMX.ik_batch(positions, pitches))
-    if e is None and _huge_pitch(pitches):
-        return
     if e is None and out.has_best.any():
         T = OMX.fk(out.best[out.has_best])
         np.testing.assert_allclose(T[..., :3, 3], np.asarray(positions, dtype=float)[out.has_best], atol=1e-9)
 
 
-def _huge_pitch(pitch: Any) -> bool:
-    """Open bug (src/robokin/ik, closed form; reaches `robokin ik` and `robokin move`): a finite
-    pitch beyond about 1e15 rad loses every digit in ``pitch - q2 - q3``, and IK returns a "best"
-    solution that misses the target, e.g. ``ik([0, 0, 0], 1e16)``; such answers are not checked."""
-    try:
-        p = np.asarray(pitch, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        return False
-    if p.size and p.dtype.kind == "f" and np.any(np.isfinite(p) & (np.abs(p) > 1e12)):
-        _reliability.known(
-            "`Robot.ik`/`ik_batch` with a finite pitch beyond ~1e15 rad returns a wrong best solution "
-            "(src/robokin/ik closed form; the same bug as `robokin ik 0.1 0 0.1 1e16`)"
-        )
-        return True
-    return False
+def test_a_huge_pitch_is_reduced_exactly_and_the_tool_reaches_the_target() -> None:
+    """A finite pitch of 1e16 rad is a direction like any other: atan2(sin, cos) reduces it."""
+    w = math.atan2(math.sin(1e16), math.cos(1e16))
+    target = OMX.fk([0.0, 0.3, 0.5, w - 0.8])[:3, 3]  # a configuration with that pitch
+    res = OMX.ik(target, 1e16)
+    assert res.best is not None
+    np.testing.assert_allclose(OMX.fk(res.best)[:3, 3], target, atol=1e-9)
+    np.testing.assert_allclose(res.best, OMX.ik(target, w).best, atol=1e-12)
+    batch = OMX.ik_batch([target], [1e16])
+    np.testing.assert_allclose(batch.best[0], res.best, atol=1e-12)
 
 
 #: numbers only: a non-number duration, rate or trajectory hits an open bug (TYPE_MISUSE below)
