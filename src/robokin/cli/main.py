@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "robokin.cli.hardware",
     "robokin.cli.viz",
     "robokin.cli.tasks",
+    "robokin.cli.ros",
 )
 #: which module registers each command, so that one command loads only its own module
 COMMANDS = {
@@ -34,6 +35,7 @@ COMMANDS = {
     "scan": "robokin.cli.hardware",
     **dict.fromkeys(("plot", "workspace", "view"), "robokin.cli.viz"),
     **dict.fromkeys(("draw", "demo", "teach", "replay"), "robokin.cli.tasks"),
+    "ros": "robokin.cli.ros",
 }
 #: global options and how many values each takes
 _GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3}

@@ -1,0 +1,252 @@
+"""Kinematics as ROS 1 services, as the original project offered them: ``robokin ros kinematics --ros1``.
+
+Two services of the original ``robot_kinematics/Transform`` type (``float64[] input`` ->
+``float64[] output``), answered by robokin's solvers:
+
+- ``/kinematics/inverse_transformation``: ``input`` is ``(x, y, z, pitch)`` in metres and radians
+  (pitch +pi/2 = tool pointing down), optionally followed by one value per joint to stay near;
+  ``output`` is the joint values of the allowed solution nearest those (default: the ``home`` pose);
+- ``/kinematics/forward_transformation``: ``input`` is one value per joint (radians); ``output`` is
+  the tool's ``(x, y, z, pitch)``.
+
+A request that cannot be answered (a target out of reach, every solution outside the joint
+limits, the wrong number of values, a value that is not finite) fails on the client's side with a
+``rospy.ServiceException`` whose message ends in one sentence saying why (in ASCII: rospy's client
+shows the message as ``b'...'``, escaping anything else).
+
+No package ships ``robot_kinematics``, so the service class is built at run time from its fields
+with ``genmsg`` and ``genpy`` (as :mod:`robokin.ros.open_manipulator` builds ROBOTIS's); the MD5 sum
+follows from the fields, so the original project's clients call these services unchanged.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import signal
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from robokin.errors import BackendError, InputError, RobokinError
+from robokin.model import Robot
+
+#: the original project's package and service type
+PACKAGE = "robot_kinematics"
+SERVICE_TYPE = f"{PACKAGE}/Transform"
+#: ``robot_kinematics/srv/Transform.srv``: request, ``---``, response
+TRANSFORM_REQUEST = "float64[] input\n"
+TRANSFORM_RESPONSE = "float64[] output\n"
+
+#: the original project's service names
+INVERSE_SERVICE = "/kinematics/inverse_transformation"
+FORWARD_SERVICE = "/kinematics/forward_transformation"
+#: the node's name (made unique per process)
+NODE_NAME = "robokin_kinematics"
+#: seconds to wait for the master
+DEFAULT_TIMEOUT = 5.0
+
+_TARGET = ("x", "y", "z", "pitch")
+
+
+@functools.cache
+def transform_service() -> Any:
+    """The ``robot_kinematics/Transform`` service class for ``rospy`` (built once).
+
+    It has what ``rospy.Service`` and ``rospy.ServiceProxy`` need: ``_type``, ``_md5sum``,
+    ``_request_class`` and ``_response_class``.
+    """
+    try:
+        import genmsg  # type: ignore[import-not-found,import-untyped,unused-ignore]
+        import genmsg.gentools  # type: ignore[import-not-found,import-untyped,unused-ignore]
+        import genmsg.msg_loader  # type: ignore[import-not-found,import-untyped,unused-ignore]
+        from genpy.dynamic import generate_dynamic  # type: ignore[import-not-found,import-untyped,unused-ignore]
+    except ImportError:
+        raise BackendError(
+            "the kinematics services need genmsg and genpy: apt-get install python3-genmsg python3-genpy"
+        ) from None
+    context = genmsg.msg_loader.MsgContext.create_default()
+    spec = genmsg.msg_loader.load_srv_from_string(
+        context, TRANSFORM_REQUEST + "---\n" + TRANSFORM_RESPONSE, SERVICE_TYPE
+    )
+    md5 = genmsg.gentools.compute_md5(context, spec)
+    request_type, response_type = SERVICE_TYPE + "Request", SERVICE_TYPE + "Response"
+    request = generate_dynamic(request_type, TRANSFORM_REQUEST)[request_type]
+    response = generate_dynamic(response_type, TRANSFORM_RESPONSE)[response_type]
+    return type(
+        "Transform",
+        (),
+        {"_type": SERVICE_TYPE, "_md5sum": md5, "_request_class": request, "_response_class": response},
+    )
+
+
+# ---------------------------------------------------------------------- the answers (no ROS)
+def _finite(values: Sequence[float], names: Sequence[str], what: str) -> list[float]:
+    out = [float(v) for v in values]
+    for i, v in enumerate(out):
+        if not math.isfinite(v):
+            raise InputError(f"the {what}'s input value {i + 1} ({names[i]}) must be a finite number, got {v}")
+    return out
+
+
+def inverse(robot: Robot, values: Sequence[float]) -> list[float]:
+    """The inverse transformation: ``(x, y, z, pitch[, near...])`` -> the joint values.
+
+    Raises
+    ------
+    InputError
+        For the wrong number of values or one that is not finite.
+    UnreachableError, JointLimitError
+        When no allowed solution reaches the target (the message says why, in one sentence).
+    """
+    n = robot.dof
+    if len(values) not in (4, 4 + n):
+        raise InputError(
+            f"the inverse transformation takes 4 input values (x, y, z in metres, pitch in radians), "
+            f"or {4 + n} with the {n} joint values to stay near, got {len(values)}"
+        )
+    v = _finite(values, (*_TARGET, *(f"near {j}" for j in robot.joint_names)), "inverse transformation")
+    near = v[4:] or None
+    q = robot.ik(v[:3], v[3], near=near).require()
+    return [float(x) for x in q]
+
+
+def forward(robot: Robot, values: Sequence[float]) -> list[float]:
+    """The forward transformation: one value per joint -> ``(x, y, z, pitch)``.
+
+    Raises
+    ------
+    InputError
+        For the wrong number of values or one that is not finite.
+    """
+    n = robot.dof
+    if len(values) != n:
+        raise InputError(
+            f"the forward transformation takes {n} input values (the joints {', '.join(robot.joint_names)} "
+            f"in radians), got {len(values)}"
+        )
+    q = _finite(values, robot.joint_names, "forward transformation")
+    p = robot.fk(q)[:3, 3]
+    return [float(p[0]), float(p[1]), float(p[2]), float(robot.pitch(q))]
+
+
+# ---------------------------------------------------------------------- the node
+class KinematicsServer:
+    """The two services of one robot on this process's ROS 1 node. Use :meth:`start` and :meth:`close`."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        inverse_service: str = INVERSE_SERVICE,
+        forward_service: str = FORWARD_SERVICE,
+        timeout: float = DEFAULT_TIMEOUT,
+    ) -> None:
+        robot._require_planar()  # position + pitch needs the closed form: say so before ROS starts
+        self.robot = robot
+        self.inverse_service = inverse_service
+        self.forward_service = forward_service
+        self.timeout = timeout
+        self._transport: Any = None
+        self._servers: list[Any] = []
+
+    def start(self) -> None:
+        """Start the node (checking the master first) and offer both services."""
+        from robokin.ros.ros1 import open_transport
+
+        self._transport = open_transport(NODE_NAME, self.timeout)
+        try:
+            import rospy  # type: ignore[import-not-found,import-untyped,unused-ignore]
+
+            cls = transform_service()
+            for name, solve in ((self.inverse_service, inverse), (self.forward_service, forward)):
+                self._servers.append(rospy.Service(name, cls, self._handler(rospy, cls, solve)))
+        except BaseException:
+            self.close()
+            raise
+
+    def _handler(
+        self, rospy: Any, cls: Any, solve: Callable[[Robot, Sequence[float]], list[float]]
+    ) -> Callable[[Any], Any]:
+        robot = self.robot
+
+        def answer(req: Any) -> Any:
+            try:
+                output = solve(robot, req.input)
+            except RobokinError as e:
+                # rospy's client shows the message as bytes (b'...'), so anything but ASCII would
+                # reach it escaped: say degrees in letters
+                raise rospy.ServiceException(str(e).replace("\u00b0", " deg")) from None
+            return cls._response_class(output=output)
+
+        return answer
+
+    def close(self) -> None:
+        """Stop offering the services (idempotent)."""
+        servers, self._servers = self._servers, []
+        for server in servers:
+            server.shutdown()
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def describe(self) -> str:
+        """One line saying what is offered where."""
+        return (
+            f"serving {self.robot.name}'s kinematics on ROS 1 ({SERVICE_TYPE}): "
+            f"{self.inverse_service} (x y z pitch [near...] -> joints), "
+            f"{self.forward_service} (joints -> x y z pitch)"
+        )
+
+
+def serve_kinematics(
+    robot: Robot,
+    *,
+    stop: threading.Event | None = None,
+    ready: Callable[[KinematicsServer], None] | None = None,
+    **options: Any,
+) -> None:
+    """Offer ``robot``'s kinematics services on ROS 1 until ``stop`` is set.
+
+    Parameters
+    ----------
+    robot : Robot
+        An arm with a closed-form position + pitch IK (yaw + three parallel pitch joints).
+    stop : threading.Event, optional
+        Set it to end serving (default: serve until the process ends).
+    ready : callable, optional
+        Called with the :class:`KinematicsServer` once both services are offered.
+    **options
+        ``inverse_service``, ``forward_service``, ``timeout``, as :class:`KinematicsServer` takes them.
+    """
+    server = KinematicsServer(robot, **options)
+    try:
+        server.start()
+        if ready is not None:
+            ready(server)
+        (stop or threading.Event()).wait()
+    finally:
+        server.close()
+
+
+def serve_kinematics_until_signal(robot: Robot, **options: Any) -> int:
+    """Serve ``robot``'s kinematics on ROS 1 until SIGINT (Ctrl-C) or SIGTERM; print one line
+    saying what is offered once it is ready. Returns 0 (the exit code) when stopped.
+
+    ``options`` are :func:`serve_kinematics`'s. Call it from the main thread (it sets signal
+    handlers for its duration). Raises :class:`~robokin.errors.RobokinError` when serving cannot start.
+    """
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        serve_kinematics(
+            robot, stop=stop, ready=lambda s: print(f"{s.describe()} (Ctrl-C stops)", flush=True), **options
+        )
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
