@@ -162,6 +162,10 @@ def _move_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", metavar="S", help="seconds (default: the shortest within the joints' limits)")
     p.add_argument("--profile", default="quintic", choices=("quintic", "trapezoid"), help="velocity profile")
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
+    p.add_argument("--gif", metavar="FILE", help="also write an animation of the planned move (needs robokin[viz])")
+    p.add_argument(
+        "--plot", metavar="FILE", help="also write the joints' angles and velocities against time, with their limits"
+    )
     _backend_options(p)
 
 
@@ -301,6 +305,7 @@ def run_plan(
     if session.verbose and not args.json:
         show_plan(robot, plan, target, deg)
     traj = plan.trajectory
+    _write_pictures(robot, plan, args)  # before moving: a bad path is refused and nothing moves
     with interrupt_cancels() as cancel:
         if not args.json:
             print(
@@ -317,6 +322,27 @@ def run_plan(
     else:
         _print_move(robot, backend, plan, result, end, deg)
     return 0 if result.completed else EXIT_INTERRUPTED
+
+
+def _write_pictures(robot: Robot, plan: MotionPlan, args: argparse.Namespace) -> None:
+    """``--gif`` and ``--plot``: pictures of the planned trajectory (what the backend will be sent)."""
+    gif, plot = getattr(args, "gif", None), getattr(args, "plot", None)
+    if gif is None and plot is None:
+        return
+    try:
+        from robokin import viz
+    except ImportError as e:  # pragma: no cover - the viz extra is missing
+        raise RobokinError(f"--gif and --plot need matplotlib ({e}): pip install 'robokin[viz]'") from None
+    traj = plan.trajectory
+    if traj.duration <= 0.0:
+        raise InputError("the arm is already there: there is no move to draw for --gif or --plot")
+    note = sys.stderr if args.json else sys.stdout
+    if gif is not None:
+        viz.animate(robot, traj.t, traj.q, gif)
+        print(f"wrote {gif} (the planned move)", file=note)
+    if plot is not None:
+        viz.plot_joints(robot, traj.t, traj.q, plot, qd=traj.qd)
+        print(f"wrote {plot} (joint angles and velocities with their limits)", file=note)
 
 
 @contextlib.contextmanager
