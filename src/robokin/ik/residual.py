@@ -54,34 +54,31 @@ def near_pi_axis(m: Sequence[float], c: float, v: Sequence[float]) -> tuple[floa
     return a[0], a[1], a[2]
 
 
+def _error_rotation(out: Sequence[Any], t: Any) -> tuple[Any, ...]:
+    """The 9 entries (row-major) of ``R_t R^T``: the target's rotation (``t[3:12]``) times the
+    transpose of the kernel's (``out``, a 4x4 row-major); floats or arrays alike."""
+    r00, r01, r02, _, r10, r11, r12, _, r20, r21, r22 = out[:11]
+    t00, t01, t02, t10, t11, t12, t20, t21, t22 = t[3:12]
+    return (
+        t00 * r00 + t01 * r01 + t02 * r02,
+        t00 * r10 + t01 * r11 + t02 * r12,
+        t00 * r20 + t01 * r21 + t02 * r22,
+        t10 * r00 + t11 * r01 + t12 * r02,
+        t10 * r10 + t11 * r11 + t12 * r12,
+        t10 * r20 + t11 * r21 + t12 * r22,
+        t20 * r00 + t21 * r01 + t22 * r02,
+        t20 * r10 + t21 * r11 + t22 * r12,
+        t20 * r20 + t21 * r21 + t22 * r22,
+    )
+
+
 def pose(out: Sequence[float], t: Sequence[float], w: float) -> tuple[list[float], float, float]:
     """Residual ``(w (p_t - p), log(R_t R^T))``, position error (m) and angle (rad) of one pose.
 
     ``t`` is the target: position (3) then rotation (9, row-major).
     """
     px, py, pz = t[0] - out[3], t[1] - out[7], t[2] - out[11]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-        out[0],
-        out[1],
-        out[2],
-        out[4],
-        out[5],
-        out[6],
-        out[8],
-        out[9],
-        out[10],
-    )
-    t00, t01, t02, t10, t11, t12, t20, t21, t22 = t[3:12]
-    # Re = R_t R^T
-    e00 = t00 * r00 + t01 * r01 + t02 * r02
-    e01 = t00 * r10 + t01 * r11 + t02 * r12
-    e02 = t00 * r20 + t01 * r21 + t02 * r22
-    e10 = t10 * r00 + t11 * r01 + t12 * r02
-    e11 = t10 * r10 + t11 * r11 + t12 * r12
-    e12 = t10 * r20 + t11 * r21 + t12 * r22
-    e20 = t20 * r00 + t21 * r01 + t22 * r02
-    e21 = t20 * r10 + t21 * r11 + t22 * r12
-    e22 = t20 * r20 + t21 * r21 + t22 * r22
+    e00, e01, e02, e10, e11, e12, e20, e21, e22 = _error_rotation(out, t)
     vx, vy, vz = e21 - e12, e02 - e20, e10 - e01
     c = (e00 + e11 + e22 - 1.0) * 0.5
     s = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -117,27 +114,7 @@ def position_pitch(
 def pose_batch(out: Sequence[Any], t: Array, w: float) -> tuple[list[Array], Array, Array]:
     """:func:`pose` on a batch: ``out`` holds kernel outputs of shape (N,), ``t`` is (12, N)."""
     px, py, pz = t[0] - out[3], t[1] - out[7], t[2] - out[11]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-        out[0],
-        out[1],
-        out[2],
-        out[4],
-        out[5],
-        out[6],
-        out[8],
-        out[9],
-        out[10],
-    )
-    t00, t01, t02, t10, t11, t12, t20, t21, t22 = t[3:12]
-    e00 = t00 * r00 + t01 * r01 + t02 * r02
-    e01 = t00 * r10 + t01 * r11 + t02 * r12
-    e02 = t00 * r20 + t01 * r21 + t02 * r22
-    e10 = t10 * r00 + t11 * r01 + t12 * r02
-    e11 = t10 * r10 + t11 * r11 + t12 * r12
-    e12 = t10 * r20 + t11 * r21 + t12 * r22
-    e20 = t20 * r00 + t21 * r01 + t22 * r02
-    e21 = t20 * r10 + t21 * r11 + t22 * r12
-    e22 = t20 * r20 + t21 * r21 + t22 * r22
+    e00, e01, e02, e10, e11, e12, e20, e21, e22 = _error_rotation(out, t)
     vx, vy, vz = e21 - e12, e02 - e20, e10 - e01
     c = (e00 + e11 + e22 - 1.0) * 0.5
     s = 0.5 * np.sqrt(vx * vx + vy * vy + vz * vz)
