@@ -10,14 +10,12 @@ import sys
 
 import numpy as np
 import pytest
+import sympy
 
 import robokin
+from robokin import explain
 from robokin.chain import Chain
 from tests.conftest import DATA
-
-sympy = pytest.importorskip("sympy")
-
-from robokin import explain  # noqa: E402
 
 BOX = set("⎡⎢⎣⎤⎥⎦│─╱╲")
 
