@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _rosmaster import free_port, start_master  # benchmarks/ is this script's folder
 
 import robokin
 from robokin.backends.ros.base import RosBackend
@@ -44,35 +45,6 @@ from robokin.motion import plan_joint_move
 WARM_UP = 20
 #: a joint state counts as "moving" once joint1 is this far (rad) from where it was
 MOVED = 1e-5
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def start_master(env: dict[str, str]) -> subprocess.Popen[bytes]:
-    from robokin.errors import BackendError
-    from robokin.ros.ros1 import check_master
-
-    uri = env["ROS_MASTER_URI"]
-    master = subprocess.Popen(
-        ["rosmaster", "--core", "-p", uri.rsplit(":", 1)[1]],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    deadline = time.monotonic() + 20.0
-    while True:
-        try:
-            check_master(uri, 0.5)
-            return master
-        except BackendError:
-            if time.monotonic() > deadline:
-                master.kill()
-                raise
-            time.sleep(0.05)  # the master is starting: ask again, until the deadline
 
 
 def start_server(version: int, state_dir: str, rate: float) -> subprocess.Popen[str]:

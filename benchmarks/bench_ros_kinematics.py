@@ -21,7 +21,6 @@ import json
 import os
 import queue
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -33,41 +32,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _rosmaster import free_port, start_master  # benchmarks/ is this script's folder
 
 import robokin
 
 #: calls left out of the timing (connections opening, caches warming)
 WARM_UP = 20
 CLI = "import sys; from robokin.cli.main import main; sys.exit(main(sys.argv[1:]))"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def start_master(env: dict[str, str]) -> subprocess.Popen[bytes]:
-    from robokin.errors import BackendError
-    from robokin.ros.ros1 import check_master
-
-    uri = env["ROS_MASTER_URI"]
-    master = subprocess.Popen(
-        ["rosmaster", "--core", "-p", uri.rsplit(":", 1)[1]],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    deadline = time.monotonic() + 20.0
-    while True:
-        try:
-            check_master(uri, 0.5)
-            return master
-        except BackendError:
-            if time.monotonic() > deadline:
-                master.kill()
-                raise
-            time.sleep(0.05)  # the master is starting: ask again, until the deadline
 
 
 def start_node(env: dict[str, str]) -> subprocess.Popen[str]:

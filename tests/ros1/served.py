@@ -30,6 +30,29 @@ def enabled(version: str) -> bool:
     return os.environ.get("ROBOKIN_ROS_TESTS") == version
 
 
+def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str | None:
+    """The first line starting "serving " that ``process`` prints on stdout (robokin's servers
+    print one when ready), or None when it ends or says nothing ready within ``timeout`` s. The
+    rest of its stdout is drained in a thread so that it never blocks on a full pipe."""
+    lines: queue.Queue[str | None] = queue.Queue()
+
+    def read() -> None:
+        assert process.stdout is not None
+        for raw in process.stdout:
+            lines.put(raw.strip())
+        lines.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            return None
+        if line is None or line.startswith("serving "):
+            return line
+
+
 class Served:
     """``python -m robokin.ros.serve`` in a child process, ready once it prints its ready line."""
 
@@ -40,29 +63,11 @@ class Served:
         command = [sys.executable, "-m", "robokin.ros.serve", f"--ros{version}", "--robot", robot]
         command += ["--rate", str(rate), "--state-dir", str(state_dir)]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
-        self._lines: queue.Queue[str | None] = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-        self.ready_line = self._wait_ready()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._lines.put(line.strip())
-        self._lines.put(None)
-
-    def _wait_ready(self) -> str:
-        deadline = time.monotonic() + READY_TIMEOUT
-        while True:
-            try:
-                line = self._lines.get(timeout=max(0.0, deadline - time.monotonic()))
-            except queue.Empty:
-                self.stop()
-                raise RuntimeError(f"the served simulator said nothing in {READY_TIMEOUT} s; see {self.log}") from None
-            if line is None:
-                self.stop()
-                raise RuntimeError(f"the served simulator ended: {self.log.read_text()}")
-            if line.startswith("serving "):
-                return line
+        line = wait_for_ready_line(self.process, READY_TIMEOUT)
+        if line is None:
+            self.stop()
+            raise RuntimeError(f"the served simulator said nothing ready in {READY_TIMEOUT} s: {self.log.read_text()}")
+        self.ready_line = line
 
     def stderr(self) -> str:
         self._stderr.flush()

@@ -4,11 +4,9 @@
 
 from __future__ import annotations
 
-import queue
 import signal
 import subprocess
 import sys
-import threading
 import time
 import xmlrpc.client
 
@@ -17,6 +15,7 @@ import pytest
 
 import robokin
 from robokin.ros.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, SERVICE_TYPE, transform_service
+from tests.ros1.served import wait_for_ready_line
 
 #: seconds the node may take to say it is ready
 READY_TIMEOUT = 60.0
@@ -29,29 +28,11 @@ class KinematicsNode:
     def __init__(self, env: dict[str, str], *args: str) -> None:
         command = [sys.executable, "-c", CLI, "ros", "kinematics", "--ros1", *args]
         self.process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self._lines: queue.Queue[str | None] = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-        self.ready_line = self._wait_ready()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._lines.put(line.strip())
-        self._lines.put(None)
-
-    def _wait_ready(self) -> str:
-        deadline = time.monotonic() + READY_TIMEOUT
-        while True:
-            try:
-                line = self._lines.get(timeout=max(0.0, deadline - time.monotonic()))
-            except queue.Empty:
-                self.process.kill()
-                raise RuntimeError(f"the kinematics node said nothing in {READY_TIMEOUT} s") from None
-            if line is None:
-                _, err = self.process.communicate(timeout=10)
-                raise RuntimeError(f"the kinematics node ended: {err}")
-            if line.startswith("serving "):
-                return line
+        line = wait_for_ready_line(self.process, READY_TIMEOUT)
+        if line is None:
+            code, err = self.stop(signal.SIGKILL)
+            raise RuntimeError(f"the kinematics node was not ready in {READY_TIMEOUT} s (exit {code}): {err}")
+        self.ready_line = line
 
     def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
         if self.process.poll() is None:
