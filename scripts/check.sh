@@ -23,10 +23,18 @@ echo "== ruff format --check"
 ruff format --check src tests benchmarks examples scripts
 echo "== mypy (strict) over src/"
 mypy
+# every test run records its fuzzed inputs and injected faults (tests/_reliability.py) here;
+# docs/reliability.md is rendered from them at the end
+export ROBOKIN_RELIABILITY_COUNTS="$PWD/build/reliability"
+rm -rf "$ROBOKIN_RELIABILITY_COUNTS"
+
 echo "== pytest"
 # under CI=true a skipped test fails the run (tests/conftest.py)
 python -m pytest
-deactivate
 
 echo "== ROS 1 and ROS 2 tests (their own environments; ROS 2 in a loopback-only network namespace)"
 bash scripts/test-ros.sh
+
+echo "== docs/reliability.md from this run's counts (fails on any traceback, unexpected motion or corrupt state)"
+python scripts/reliability_report.py --counts "$ROBOKIN_RELIABILITY_COUNTS" --command "bash scripts/check.sh"
+deactivate
