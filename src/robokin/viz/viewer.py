@@ -375,7 +375,7 @@ class Viewer:
         self.gizmo: Any = None
         if robot.has_closed_form:
             with gui.add_folder("Target (closed-form IK)"):
-                self.pitch_slider = gui.add_slider("pitch (°)", min=-180.0, max=180.0, step=0.5, initial_value=0.0)
+                self.pitch_slider: Any = gui.add_slider("pitch (°)", min=-180.0, max=180.0, step=0.5, initial_value=0.0)
                 self.pitch_slider.on_update(self._on_pitch)
                 self.follow = gui.add_checkbox("arm follows the target", initial_value=True)
                 self.choice = gui.add_dropdown("solution", (NEAREST, *BRANCHES), initial_value=NEAREST)
@@ -476,25 +476,56 @@ class Viewer:
             finally:
                 self._quiet = was
 
+    def _refused(self, e: RobokinError) -> None:
+        """A value from the browser that cannot be used: say so, and put the controls back where
+        the viewer's state is (nothing else changes)."""
+        with self._lock:
+            shown = _display(self.robot, self.q)
+
+            def restore() -> None:
+                for s, x in zip(self.sliders, shown, strict=True):
+                    s.value = round(float(min(max(x, s.min), s.max)), 4)
+                if self.gizmo is not None and self.target is not None:
+                    self.gizmo.position = tuple(float(v) for v in self.target[0])
+                    self.pitch_slider.value = round(math.degrees(self.target[1]), 6)
+                    self._square_gizmo()
+
+            self._quietly(restore)
+        self.status.content = f"**ignored:** {e}"
+
     def _on_slider(self, _: Any) -> None:
         if self._quiet:
             return
-        with self._lock:
-            self.q = _from_display(self.robot, [float(s.value) for s in self.sliders])
-            self._redraw_arm()
+        try:
+            with self._lock:
+                values = [validate.finite_scalar(s.value, s.label) for s in self.sliders]
+                self.q = _from_display(self.robot, values)
+                self._redraw_arm()
+        except RobokinError as e:
+            self._refused(e)
 
     def _on_pitch(self, _: Any) -> None:
         if self._quiet or self.gizmo is None:
             return
-        p = np.array(self.gizmo.position, dtype=float)
-        self.set_target(p, math.radians(float(self.pitch_slider.value)))
+        try:
+            pitch = math.radians(validate.finite_scalar(self.pitch_slider.value, "pitch"))
+            p = self.target[0] if self.target is not None else np.array(self.gizmo.position, dtype=float)
+            self.set_target(p, pitch)
+        except RobokinError as e:
+            self._refused(e)
 
     def _on_gizmo(self, event: Any) -> None:
         """A drag in the browser: a turn changes the pitch, a move keeps it; at the end of the drag
         the gizmo is squared up again (x along the tool, y the pitch axis)."""
         g = event.target
-        p = np.array(g.position, dtype=float)
-        wxyz = np.array(g.wxyz, dtype=float)
+        try:
+            p = np.array(validate.position(g.position), dtype=float)
+            wxyz = np.array([validate.finite_scalar(v, "the gizmo's orientation") for v in g.wxyz], dtype=float)
+            if wxyz.shape != (4,) or not 1e-6 < math.hypot(*wxyz) < 1e6:
+                raise InputError(f"the gizmo's orientation is not a rotation quaternion (w, x, y, z): {tuple(g.wxyz)}")
+        except (RobokinError, TypeError, ValueError) as e:
+            self._refused(e if isinstance(e, RobokinError) else InputError(f"the gizmo sent {e}"))
+            return
         with self._lock:
             turned = not np.allclose(wxyz, self._last_wxyz, atol=1e-6)
             self._last_wxyz = wxyz

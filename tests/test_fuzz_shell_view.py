@@ -1,0 +1,309 @@
+"""Fuzz ``robokin shell`` line by line and ``robokin view``'s controls, on the real simulator.
+
+The shell: random and adversarial lines (the original project's words, every robokin command,
+broken quoting, NaN, text, unicode, flags twice) typed into one open shell, as a user would. Each
+line must end in an answer or one error line, the shell must stay open, and a refused line must
+leave the arm's measured joints exactly where they were.
+
+The viewer: a real viser server on 127.0.0.1 with the simulator behind its "send" button; its
+sliders, gizmo, branch choice and send are driven with random values (what a browser, or a client
+speaking viser's protocol, could send). Callbacks must never raise, the public methods raise only
+a ``RobokinError``, and nothing outside the joint limits ever reaches the simulator.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import re
+from collections.abc import Iterator
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from prompt_toolkit.history import InMemoryHistory
+from prompt_toolkit.input import create_pipe_input
+from prompt_toolkit.output import DummyOutput
+
+import robokin
+from robokin.backends.state import SimState, load_state, save_state
+from robokin.cli.motion import Session
+from robokin.cli.shell import Shell
+from tests import _reliability
+from tests.test_fuzz_cli import DURATIONS, FLAGS, NUMBERS
+
+OMX = robokin.load("omx")
+START = (0.1, -0.9, 0.8, 0.2)
+#: one line of error output from the shell (its own words) or from a robokin command's parser
+SHELL_ERROR = re.compile(r"\A(error: |robokin( [a-z]+)*: error: )[^\n]+\n\Z")
+#: first words a user may type; not the ones that block on purpose (view, sim serve, teach wait
+#: for Ctrl-C or keys; setPos alone asks for values, covered in test_shell.py)
+HEADS = ["setPos", "SETPOS", "position", "getPos", "g", "home", "verbose", "v", "clc", "help", "?", "move",
+         "joints", "state", "gripper", "sim", "fk", "ik", "explain", "models", "shell", "--robot", "-x",
+         "nosuch", "'", '"', "\\", "é", "\x00", "move\tjoints"]  # fmt: skip
+WORDS = ["reset", "mjcf", "open", "close", "home", "zero", "nosuch", "--realtime-not", "'a b'", '"', "'", "\\"]
+
+
+def _limits_ok(q: np.ndarray) -> bool:
+    lo, hi = OMX.lower, OMX.upper
+    return bool(np.all(np.isfinite(q)) and np.all(q >= lo - 1e-6) and np.all(q <= hi + 1e-6))
+
+
+# ---------------------------------------------------------------------- the shell
+@pytest.fixture(scope="module")
+def shell(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Shell, Session, Path]]:
+    d = tmp_path_factory.mktemp("shell-fuzz")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROBOKIN_STATE_DIR", str(d))
+        mp.delenv("ROBOKIN_DEBUG", raising=False)
+        mp.setenv("COLUMNS", "120")
+        save_state(d / "sim-omx.json", SimState("omx", OMX.joint_names, START, 0.0))
+        session = Session(OMX)
+        with create_pipe_input() as keys:
+            sh = Shell(session, input=keys, output=DummyOutput(), history=InMemoryHistory())
+            session.backend()  # open the arm now, as the first move would
+            try:
+                yield sh, session, d
+            finally:
+                session.close()
+
+
+def _line(head: str, args: list[str], quote: int) -> str:
+    out: list[str] = []
+    i = 0
+    while i < len(args):  # bounded durations: the fuzz is about input, not hour-long moves
+        if args[i] == "--duration":
+            out += ["--duration", DURATIONS[(i + quote) % len(DURATIONS)]]
+            i += 2
+            continue
+        if args[i] not in ("--realtime", "-o", "--samples"):
+            out.append(args[i])
+        i += 1
+    if head.lower() in ("setpos", "position") and not out:
+        out = ["nan"]  # setPos alone asks for values (test_shell.py)
+    words = [head, *out]
+    if quote == 1:
+        return " ".join(f"'{w}'" for w in words)
+    if quote == 2:
+        return " ".join(words) + ' "'
+    return " ".join(words)
+
+
+def _type(sh: Shell, line: str) -> tuple[bool, str, str, str | None]:
+    """One line into the shell: (keeps running, stdout, stderr, the exception it let out)."""
+    out, err = io.StringIO(), io.StringIO()
+    escaped = None
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            keep = sh.handle(line)
+        except SystemExit as e:  # a command must not end the shell
+            escaped, keep = f"SystemExit({e.code})", True
+        except Exception as e:  # any escape is what this test looks for
+            escaped, keep = f"{type(e).__name__}: {e}", True
+    return keep, out.getvalue(), err.getvalue(), escaped
+
+
+shell_token = st.one_of(
+    st.sampled_from(NUMBERS),
+    st.sampled_from(FLAGS),
+    st.sampled_from(WORDS),
+    st.floats(min_value=-4, max_value=4).map(lambda v: f"{v:.3f}"),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=5),
+)
+
+
+@settings(max_examples=400, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
+@given(head=st.sampled_from(HEADS), args=st.lists(shell_token, max_size=7), quote=st.integers(0, 4))
+def test_fuzz_shell_lines_answer_or_refuse_in_one_line_and_never_move_on_refusal(
+    shell: tuple[Shell, Session, Path], head: str, args: list[str], quote: int
+) -> None:
+    sh, session, d = shell
+    line = _line(head, args, quote)
+    backend = session.backend()
+    before = np.array(backend.read_joints(), dtype=float)
+    keep, out, err, escaped = _type(sh, line)
+    after = np.array(session.backend().read_joints(), dtype=float)
+    bad = []
+    if escaped is not None:
+        bad.append(f"escaped the shell: {escaped}")
+    if "Traceback" in out + err or "internal error" in err:
+        bad.append(f"traceback: {err[-300:]!r}")
+    elif err and not SHELL_ERROR.match(err):
+        bad.append(f"not one error line: {err!r}")
+    if not keep:
+        bad.append("the shell left on a line that does not ask it to")
+    refused = bool(err)
+    moved = refused and not np.array_equal(before, after)
+    unsafe = not _limits_ok(after)
+    corrupt = 0
+    if (d / "sim-omx.json").exists():
+        try:
+            load_state(d / "sim-omx.json")
+        except robokin.BackendError:
+            corrupt = 1
+    _reliability.fuzzed("shell (lines)", tracebacks=int(bool(bad)), unexpected_motions=int(moved or unsafe),
+                        corrupt_states=corrupt)  # fmt: skip
+    assert not bad, (line, bad)
+    assert not moved, (line, "the arm moved on a refused line", before, after, err)
+    assert not unsafe, (line, "joints outside the limits", after)
+    assert not corrupt, line
+
+
+@settings(max_examples=12, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
+@given(
+    r=st.floats(min_value=0.12, max_value=0.26),
+    az=st.floats(min_value=-2.5, max_value=2.5),
+    z=st.floats(min_value=0.03, max_value=0.2),
+)
+def test_fuzz_shell_setpos_reaches_the_target_or_refuses(
+    shell: tuple[Shell, Session, Path], r: float, az: float, z: float
+) -> None:
+    """The answers: setPos to random targets (pitch down); the tool ends there, or the line says
+    why not and the arm stays."""
+    sh, session, _ = shell
+    x, y, pitch = r * math.cos(az), r * math.sin(az), math.pi / 2
+    before = np.array(session.backend().read_joints(), dtype=float)
+    keep, _, err, escaped = _type(sh, f"setPos {x!r} {y!r} {z!r} {pitch!r}")
+    after = np.array(session.backend().read_joints(), dtype=float)
+    messy = escaped is not None or bool(err and not SHELL_ERROR.match(err))
+    moved = bool(err) and not np.array_equal(before, after)
+    _reliability.fuzzed("shell setPos (answers)", tracebacks=int(messy), unexpected_motions=int(moved))
+    assert keep and escaped is None, escaped
+    if err:
+        assert SHELL_ERROR.match(err), err
+        assert np.array_equal(before, after)
+        assert OMX.ik([x, y, z], pitch, near=before).best is None, "refused a target IK can reach"
+    else:
+        np.testing.assert_allclose(OMX.fk(after)[:3, 3], [x, y, z], atol=1e-3)
+        assert _limits_ok(after)
+
+
+# ---------------------------------------------------------------------- the viewer
+class _Recording:
+    """The viewer's send callback on the real simulator, with a tap on what reaches it: every q
+    the viewer asked for, and every trajectory the backend really ran (its ``_execute``, after
+    the backend's own checks)."""
+
+    def __init__(self) -> None:
+        from robokin.viz.viewer import BackendLink
+
+        self.link = BackendLink("sim", OMX)
+        self.asked: list[np.ndarray] = []
+        self.ran: list[np.ndarray] = []
+        backend = self.link.backend
+        real = backend._execute
+
+        def tapped(trajectory: Any, *args: Any, **kwargs: Any) -> Any:
+            self.ran.append(np.array(trajectory.q, dtype=float))
+            return real(trajectory, *args, **kwargs)
+
+        backend._execute = tapped
+
+    def __call__(self, q: np.ndarray) -> np.ndarray | None:
+        self.asked.append(np.array(q, dtype=float))
+        return self.link.send(q)
+
+
+@pytest.fixture(scope="module")
+def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, _Recording]]:
+    from robokin.viz.viewer import Viewer
+
+    d = tmp_path_factory.mktemp("view-fuzz")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROBOKIN_STATE_DIR", str(d))
+        save_state(d / "sim-omx.json", SimState("omx", OMX.joint_names, START, 0.0))
+        send = _Recording()
+        v = Viewer(OMX, port=0, send=send, backend_name="sim", q=send.link.joints())
+        try:
+            yield v, send
+        finally:
+            v.stop()
+            send.link.close()
+
+
+VALUES = st.one_of(
+    st.floats(min_value=-400, max_value=400),
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -0.0, 5e-324]),
+)
+ACTION = st.one_of(
+    st.tuples(st.just("slider"), st.integers(0, 3), VALUES),
+    st.tuples(st.just("gizmo"), st.lists(VALUES.map(lambda v: v / 1000), min_size=3, max_size=3),
+              st.lists(VALUES, min_size=4, max_size=4), st.sampled_from(["update", "end"])),
+    st.tuples(st.just("pitch"), VALUES),
+    st.tuples(st.just("choice"), st.sampled_from(["nearest allowed", "front/elbow up", "front/elbow down",
+                                                  "back/elbow up", "back/elbow down", "nosuch"])),
+    st.tuples(st.just("set_target"),
+              st.one_of(st.lists(VALUES.map(lambda v: v / 1000), max_size=4), st.text(max_size=3)),
+              st.one_of(st.none(), VALUES, st.text(max_size=2))),
+    st.tuples(st.just("set_joints"),
+              st.one_of(st.lists(VALUES.map(lambda v: v / 100), max_size=5), st.text(max_size=3))),
+    st.tuples(st.just("send")),
+)  # fmt: skip
+
+
+def _act(v: Any, action: tuple[Any, ...]) -> str | None:
+    """Do one thing to the viewer as its browser or its Python user would; the exception that
+    should not have escaped, if any."""
+    kind = action[0]
+    try:
+        if kind == "slider":
+            v._quietly(lambda: setattr(v.sliders[action[1]], "value", action[2]))
+            v._on_slider(None)
+        elif kind == "gizmo":
+            g = SimpleNamespace(position=tuple(action[1]), wxyz=tuple(action[2]))
+            v._on_gizmo(SimpleNamespace(target=g, phase=action[3]))
+        elif kind == "pitch":
+            v._quietly(lambda: setattr(v.pitch_slider, "value", action[1]))
+            v._on_pitch(None)
+        elif kind == "choice":
+            if action[1] in v.choice.options:
+                v._quietly(lambda: setattr(v.choice, "value", action[1]))
+                v._solve()
+        elif kind in ("set_target", "set_joints"):
+            with contextlib.suppress(robokin.RobokinError):  # how the public methods refuse: fine
+                getattr(v, kind)(*action[1:])
+        else:
+            v.send()
+    except Exception as e:  # what this test looks for
+        return f"{kind}: {type(e).__name__}: {e}"
+    return None
+
+
+@settings(max_examples=150, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
+@given(actions=st.lists(ACTION, min_size=1, max_size=6))
+def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
+    viewer: tuple[Any, _Recording], actions: list[tuple[Any, ...]]
+) -> None:
+    v, send = viewer
+    for action in actions:
+        asked, ran = len(send.asked), len(send.ran)
+        arm_before = np.array(send.link.joints(), dtype=float)
+        escaped = _act(v, action)
+        arm_after = np.array(send.link.joints(), dtype=float)
+        runs = send.ran[ran:]
+        unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(arm_after)
+        moved = not runs and not np.array_equal(arm_before, arm_after)
+        _reliability.fuzzed(f"view ({action[0]})", tracebacks=int(escaped is not None),
+                            unexpected_motions=int(unsafe or moved))  # fmt: skip
+        assert escaped is None, (action, escaped)
+        assert not moved, (action, "the arm moved without a send")
+        assert not unsafe, (action, "a trajectory outside the limits reached the simulator", arm_after)
+        for q in send.asked[asked:]:
+            if _limits_ok(q):  # an allowed send goes there; a refused one leaves the arm and says why
+                assert runs, (action, q, v.status.content)
+                np.testing.assert_allclose(arm_after, q, atol=2e-3)
+            else:
+                assert not runs and "send failed" in v.status.content, (action, q, v.status.content)
+        # the drawing is the viewer's q, finite, and its readout names broken limits
+        assert np.all(np.isfinite(v.q)), (action, v.q)
+        if OMX.check_limits(v.q):
+            assert "breaks" in v.readout.content
