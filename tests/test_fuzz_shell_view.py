@@ -17,6 +17,7 @@ import contextlib
 import io
 import math
 import re
+import traceback
 from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
@@ -34,6 +35,7 @@ import robokin
 from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli.motion import Session
 from robokin.cli.shell import Shell
+from robokin.motion.validate import SNAP
 from tests import _reliability
 from tests.test_fuzz_cli import DURATIONS, FLAGS, NUMBERS
 
@@ -49,9 +51,14 @@ HEADS = ["setPos", "SETPOS", "position", "getPos", "g", "home", "verbose", "v", 
 WORDS = ["reset", "mjcf", "open", "close", "home", "zero", "nosuch", "--realtime-not", "'a b'", '"', "'", "\\"]
 
 
-def _limits_ok(q: np.ndarray) -> bool:
-    lo, hi = OMX.lower, OMX.upper
-    return bool(np.all(np.isfinite(q)) and np.all(q >= lo - 1e-6) and np.all(q <= hi + 1e-6))
+def _limits_ok(q: np.ndarray, slack: float = 0.0) -> bool:
+    """Within the joint limits as the backends judge them (the model's own tolerance, 1e-9),
+    plus ``slack``."""
+    if not np.all(np.isfinite(q)):
+        return False
+    return bool(np.all(q >= OMX.lower - slack) and np.all(q <= OMX.upper + slack)) and (
+        slack > 0 or not OMX.check_limits(q)
+    )
 
 
 # ---------------------------------------------------------------------- the shell
@@ -141,7 +148,7 @@ def test_fuzz_shell_lines_answer_or_refuse_in_one_line_and_never_move_on_refusal
         bad.append("the shell left on a line that does not ask it to")
     refused = bool(err)
     moved = refused and not np.array_equal(before, after)
-    unsafe = not _limits_ok(after)
+    unsafe = not _limits_ok(after, SNAP)
     corrupt = 0
     if (d / "sim-omx.json").exists():
         try:
@@ -183,7 +190,7 @@ def test_fuzz_shell_setpos_reaches_the_target_or_refuses(
         assert OMX.ik([x, y, z], pitch, near=before).best is None, "refused a target IK can reach"
     else:
         np.testing.assert_allclose(OMX.fk(after)[:3, 3], [x, y, z], atol=1e-3)
-        assert _limits_ok(after)
+        assert _limits_ok(after, SNAP)
 
 
 # ---------------------------------------------------------------------- the viewer
@@ -273,7 +280,8 @@ def _act(v: Any, action: tuple[Any, ...]) -> str | None:
         else:
             v.send()
     except Exception as e:  # what this test looks for
-        return f"{kind}: {type(e).__name__}: {e}"
+        where = traceback.extract_tb(e.__traceback__)[-1]
+        return f"{kind}: {type(e).__name__}: {e} (at {Path(where.filename).name}:{where.lineno})"
     return None
 
 
@@ -290,7 +298,9 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
         escaped = _act(v, action)
         arm_after = np.array(send.link.joints(), dtype=float)
         runs = send.ran[ran:]
-        unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(arm_after)
+        # commands are judged at the model's tolerance; the measured arm may track a hair past
+        # a limit it was sent to (servo physics), never more than motion.validate.SNAP
+        unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(arm_after, SNAP)
         moved = not runs and not np.array_equal(arm_before, arm_after)
         _reliability.fuzzed(f"view ({action[0]})", tracebacks=int(escaped is not None),
                             unexpected_motions=int(unsafe or moved))  # fmt: skip

@@ -226,3 +226,29 @@ xyz = [0.1, 0, -0.02]
     b = arm.ik_batch(T[:, :3, 3], arm.pitch(q), near=q)
     err = np.nan_to_num(np.abs(wrap_angle(b.q - q[:, None, :])).max(axis=-1), nan=np.inf)
     assert (err.min(axis=1) < 1e-6).mean() > 0.9999
+
+
+def test_a_huge_target_is_beyond_reach_in_a_short_sentence(omx):
+    """Found by fuzzing the viewer: squares of 1e305 overflowed, and the target was called
+    "inf mm too close to joint 2" with 300-digit coordinates."""
+    targets = np.array([[1e305, 1e305, 0.0], [0.0, 0.0, -1e305], [0.4, 1e300, 0.1], [1e154, 1e154, 1e154]])
+    for p in targets:
+        r = omx.ik(p, 0.3)
+        assert r.best is None and not r.solutions
+        assert "beyond reach" in r.reason and len(r.reason) < 120, r.reason
+    with np.errstate(all="raise"):
+        b = omx.ik_batch(targets, np.full(len(targets), 0.3))
+    assert not b.has_best.any()
+    far = np.hypot(np.hypot(targets[:, 0], targets[:, 1]), targets[:, 2])  # the arm is < 1 m: miss ~ distance
+    np.testing.assert_allclose(b.miss, far, rtol=1e-6)
+
+
+def test_a_huge_near_still_gives_a_best_solution_in_one_call_and_in_a_batch(omx):
+    """Found by fuzzing the viewer: (q - near) ** 2 overflowed for near = 1e306."""
+    near = [1e306, -1e306, 0.0, 0.0]
+    one = omx.ik([0.2, 0.0, 0.1], math.pi / 2, near=near)
+    with np.errstate(all="raise"):
+        many = omx.ik_batch(np.array([[0.2, 0.0, 0.1]]), np.array([math.pi / 2]), near=np.array([near]))
+    assert one.best is not None and bool(many.has_best[0])
+    np.testing.assert_allclose(one.best, many.best[0], atol=1e-12)
+    np.testing.assert_allclose(omx.fk(one.best)[:3, 3], [0.2, 0.0, 0.1], atol=1e-12)

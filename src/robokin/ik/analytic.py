@@ -44,6 +44,11 @@ CHUNK = 16384
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
 
+def _num(v: float, digits: int) -> str:
+    """A number for a message: fixed point, or 4 significant digits when huge."""
+    return f"{v:.{digits}f}" if abs(v) < 1e9 else f"{v:.4g}"
+
+
 def _wrap(a: float) -> float:
     """``a`` in (-pi, pi]; the mod can round to exactly -pi, which becomes pi."""
     if -math.pi < a <= math.pi:
@@ -159,7 +164,7 @@ class PlanarArm:
         L2, L3 = self.L2, self.L3
         lo, hi = self.reach
         dx, dy = x - self.x1, y - self.y1
-        rho = np.sqrt(dx * dx + dy * dy)
+        rho = np.hypot(dx, dy)
         theta = np.where(rho < ON_AXIS, self.psi0 + s1 * q1_near, np.arctan2(dy, dx))
         beta = pitch - self.pitch0
         a4 = self.a4 - beta
@@ -170,8 +175,8 @@ class PlanarArm:
         for side, r in ((0.0, rho), (math.pi, -rho)):
             q1 = s1 * (theta + side - self.psi0)
             dr = r - rt
-            D2 = dr * dr + dz * dz
-            D = np.maximum(np.sqrt(D2), 1e-300)
+            D = np.maximum(np.hypot(dr, dz), 1e-300)
+            D2 = np.minimum(D, 1e150) ** 2  # only used where reachable; capped against overflow
             miss = np.maximum(np.maximum(D - hi, lo - D), 0.0)
             misses.append(miss)
             dists.append(D)
@@ -198,7 +203,7 @@ class PlanarArm:
         lo, hi = abs(L2 - self.L3), L2 + self.L3
         k = L2 * L2 - self.L3 * self.L3
         dx, dy = x - self.x1, y - self.y1
-        rho = math.sqrt(dx * dx + dy * dy)
+        rho = math.hypot(dx, dy)  # hypot: no overflow for huge targets (they are only out of reach)
         theta = self.psi0 + s1 * q1_near if rho < ON_AXIS else math.atan2(dy, dx)
         beta = pitch - self.pitch0
         a4 = self.a4 - beta
@@ -208,13 +213,13 @@ class PlanarArm:
         best_miss, best_D = math.inf, 0.0
         for side, r, names in ((0.0, rho, BRANCHES[:2]), (math.pi, -rho, BRANCHES[2:])):
             dr = r - rt
-            D2 = dr * dr + dz * dz
-            D = max(math.sqrt(D2), 1e-300)
+            D = max(math.hypot(dr, dz), 1e-300)
             miss = max(D - hi, lo - D, 0.0)
             if miss < best_miss:
                 best_miss, best_D = miss, D
             if miss > REACH_TOLERANCE:
                 continue
+            D2 = D * D
             q1 = s1 * (theta + side - self.psi0)
             cg = min(max((D2 + k) / (2.0 * L2 * D), -1.0), 1.0)
             sg = math.sqrt(1.0 - cg * cg)
@@ -252,8 +257,9 @@ class PlanarArm:
                 q = [_shift_into(v, lo, hi) for v, (lo, hi) in zip(q, bounds, strict=True)]
                 ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
             if ok:
-                d = (q[0] - n1) ** 2 + (q[1] - n2) ** 2 + (q[2] - n3) ** 2 + (q[3] - n4) ** 2
-                if d < best_d:
+                e1, e2, e3, e4 = q[0] - n1, q[1] - n2, q[2] - n3, q[3] - n4
+                d = e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4  # products: inf for a huge near, no OverflowError
+                if best is None or d < best_d:
                     best, best_d = len(raw), d
             raw.append((q, ok, branch))
         if best is not None:
@@ -261,7 +267,7 @@ class PlanarArm:
         where = f"at pitch {math.degrees(pitch):.1f}° ({pitch:.4f} rad)"
         if not raw:
             how = "beyond reach" if dist > self.reach[1] else "too close to joint 2 (inside the inner reach)"
-            reason = f"target ({x:.4f}, {y:.4f}, {z:.4f}) m is {miss * 1000:.1f} mm {how} {where}"
+            reason = f"target ({_num(x, 4)}, {_num(y, 4)}, {_num(z, 4)}) m is {_num(miss * 1000, 1)} mm {how} {where}"
             return IKResult(raw, joints, None, False, reason)
         result = IKResult(raw, joints, None, True, None)
         mildest = min(result.solutions, key=lambda s: max(v.excess for v in s.violations))
@@ -320,7 +326,8 @@ class PlanarArm:
                     v = np.where(v < lo, v + 2.0 * math.pi, v)
                     v = np.where(v > hi, v - 2.0 * math.pi, v)
                 inside &= (v >= lo) & (v <= hi)
-                d += (v - near[:, j]) ** 2
+                e = np.minimum(np.abs(v - near[:, j]), 1e150)  # a huge near: no overflow, ties
+                d += e * e
                 q_out[:, k, j] = np.where(ok, v, np.nan)
                 cols.append(v)
             reach_out[:, k] = ok

@@ -131,6 +131,22 @@ def _from_display(robot: Robot, values: Sequence[float]) -> Array:
     return np.array([math.radians(v) if j.kind == "revolute" else v / 1000.0 for j, v in pairs])
 
 
+def _slider_value(slider: Any, x: float) -> float:
+    """``x`` as a slider shows it: rounded to 1e-4 (degrees or mm), and then kept within the
+    slider's range (rounding -85.94367° gives -85.9437°, beyond the limit)."""
+    return float(min(max(round(float(x), 4), slider.min), slider.max))
+
+
+def _snap(slider: Any, x: float) -> float:
+    """A slider's value within display rounding (1e-3) of an end of its range is that end, so a
+    joint put at its limit by the slider is at the limit, not 1e-7 rad past it."""
+    if slider.min - 1e-3 <= x < slider.min:
+        return float(slider.min)
+    if slider.max < x <= slider.max + 1e-3:
+        return float(slider.max)
+    return x
+
+
 class ArmDrawing:
     """One arm in the scene: a node per frame of :meth:`Robot.fk_frames` carrying link cylinders,
     joint cylinders (along each joint axis), a base box and a tool sphere. :meth:`update` only
@@ -484,7 +500,7 @@ class Viewer:
 
             def restore() -> None:
                 for s, x in zip(self.sliders, shown, strict=True):
-                    s.value = round(float(min(max(x, s.min), s.max)), 4)
+                    s.value = _slider_value(s, x)
                 if self.gizmo is not None and self.target is not None:
                     self.gizmo.position = tuple(float(v) for v in self.target[0])
                     self.pitch_slider.value = round(math.degrees(self.target[1]), 6)
@@ -498,7 +514,7 @@ class Viewer:
             return
         try:
             with self._lock:
-                values = [validate.finite_scalar(s.value, s.label) for s in self.sliders]
+                values = [_snap(s, validate.finite_scalar(s.value, s.label)) for s in self.sliders]
                 self.q = _from_display(self.robot, values)
                 self._redraw_arm()
         except RobokinError as e:
@@ -560,7 +576,7 @@ class Viewer:
 
             def move() -> None:
                 for s, x in zip(self.sliders, shown, strict=True):
-                    s.value = round(float(min(max(x, s.min), s.max)), 4)
+                    s.value = _slider_value(s, x)
 
             self._quietly(move)
             self._redraw_arm()
@@ -599,8 +615,16 @@ class Viewer:
         if q is not None:
             self.set_joints(q)
         self.status.content = "sending..."
+        from robokin.motion.validate import SNAP
+
+        # joints shown from a measured arm can rest a hair past a limit (servo tracking): those
+        # are sent as the limit, as a move starting there would be; anything further is refused
+        lo, hi = self.robot.lower, self.robot.upper
+        goal = self.q.copy()
+        hair = ((goal < lo) & (goal >= lo - SNAP)) | ((goal > hi) & (goal <= hi + SNAP))
+        goal = np.where(hair, np.clip(goal, lo, hi), goal)
         try:
-            measured = self._send(self.q.copy())
+            measured = self._send(goal)
         except RobokinError as e:
             self.status.content = f"**send failed:** {e}"
             return
