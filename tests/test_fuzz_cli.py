@@ -46,8 +46,8 @@ FLAGS = ["--deg", "--mm", "--json", "--all", "--line", "--near", "--duration", "
          "--help", "-h", "--bogus", "-x", "--robot", "ur5e"]  # fmt: skip
 GLOBALS = [[], [], [], ["--robot", "ur5e"], ["--robot", "nosuch"], ["--base", "0", "0", "0"],
            ["--base", "nan", "0", "0"], ["--base", "0", "0"], ["--tool", "x"], ["--robot", ""]]  # fmt: skip
-#: --duration values the fuzz may draw (huge and tiny ones hit an open bug: see KNOWN_DURATION)
-DURATIONS = ["0.5", "2", "3", "0", "-1", "nan", "inf", "x", "", "0.05", "1e-3"]
+#: --duration values the fuzz may draw (bounded above: a valid 10-minute move would be simulated)
+DURATIONS = ["0.5", "2", "3", "0", "-1", "nan", "inf", "x", "", "0.05", "1e-3", "1e9", "1e-300", "5e-324"]
 
 COMMANDS: dict[str, tuple[list[str], int]] = {  # argv prefix, hypothesis examples
     "fk": (["fk"], 300),
@@ -124,14 +124,6 @@ def check(entry: str, argv: list[str], d: Path) -> tuple[int, str, str]:
     code, out, err = invoke(argv)
     after = _snapshot(d)
     bad = problems(code, out, err)
-    if bad and code == 2 and any("\n" in a or "\r" in a for a in argv) and err.endswith("--help)\n"):
-        # open bug, src/robokin/cli/main.py _Parser.error: argparse echoes an argument with a line
-        # break, so the error spans lines (exit code and no motion are right)
-        _reliability.known(
-            "an argument with a line break makes argparse's usage error span two lines "
-            "(src/robokin/cli/main.py `_Parser.error` writes `message` unescaped)"
-        )
-        bad = []
     moved = (code != 0 or entry in STILL) and after != before
     corrupt = 0
     for name in after:
@@ -248,41 +240,22 @@ def test_fuzz_flags_twice_and_help_everywhere(state_dir: Path) -> None:
             assert code == 0, argv
 
 
-#: an open bug (src/robokin/motion/trajectory.py plan_joint_move / profile.check_duration): a
-#: --duration that is finite and positive but huge or tiny is not refused as bad input
-KNOWN_DURATION = [("1e9", "MemoryError"), ("1e-300", "ZeroDivisionError")]
+def test_a_huge_pitch_is_reduced_exactly_or_refused_never_a_wrong_answer(state_dir: Path) -> None:
+    """Once a bug: a finite pitch beyond ~1e15 rad lost all precision in ``pitch - q2 - q3`` and
+    `move` went somewhere else, exit 0. Now the pitch is reduced exactly first."""
+    for pitch in ("1e16", "-1e300", "1e308", str(2**60)):
+        code, out, err = check("ik (answers)", ["ik", "0.1", "0", "0.1", pitch, "--json"], state_dir)
+        assert code in (0, 3, 4), (pitch, err)
+        best = json.loads(out)["best"]
+        if code == 0:
+            np.testing.assert_allclose(robokin.load("omx").fk(best)[:3, 3], [0.1, 0, 0.1], atol=1e-9)
 
 
-def test_known_open_bug_a_huge_pitch_moves_the_arm_where_it_was_not_asked(state_dir: Path) -> None:
-    """Open bug (src/robokin/ik closed form): a finite pitch beyond ~1e15 rad loses all precision
-    in ``pitch - q2 - q3``; IK then returns a "best" solution that misses the target and `move`
-    goes there and exits 0. Reported in docs/reliability.md until it is fixed."""
-    _place(state_dir)
-    code, out, _ = invoke(["ik", "0.1", "0", "0.1", "1e16", "--json"])
-    if code == 0:
-        end = robokin.load("omx").fk(json.loads(out)["best"])[:3, 3]
-        if np.linalg.norm(end - [0.1, 0, 0.1]) > 1e-6:
-            _reliability.known(
-                "`robokin ik 0.1 0 0.1 1e16` exits 0 with a solution whose tool is at "
-                f"({end[0]:.3f}, {end[1]:.3f}, {end[2]:.3f}), and `robokin move 0.1 0 0.1 1e16` moves the arm "
-                "there: a pitch beyond ~1e15 rad loses all precision in the closed form (src/robokin/ik; fix: "
-                "reduce the pitch modulo 2 pi first, or refuse |pitch| > 1e6 rad as bad input)"
-            )
-
-
-def test_known_open_bug_huge_or_tiny_durations_are_internal_errors(state_dir: Path) -> None:
-    """Kept out of the fuzz pools, reported in docs/reliability.md; the arm must not move."""
-    for value, _ in KNOWN_DURATION:
-        _place(state_dir)
-        before = _snapshot(state_dir)
-        code, _, err = invoke(["joints", "0", "-1", "1", "0.1", "--duration", value])
-        assert _snapshot(state_dir) == before
-        if problems(code, "", err):
-            _reliability.known(
-                f"`robokin joints 0 -1 1 0.1 --duration {value}`: {err.strip()[:90]}... "
-                "(src/robokin/motion/profile.py check_duration accepts it; exit 1 instead of 2)"
-            )
-        _reliability.fuzzed("joints", unexpected_motions=int(_snapshot(state_dir) != before))
+def test_huge_or_tiny_durations_are_refused_as_bad_input(state_dir: Path) -> None:
+    """Once a bug: ``--duration 1e9`` ran out of memory and ``1e-300`` divided by zero (exit 1)."""
+    for value in ("1e9", "1e-300", "1e308", "5e-324"):
+        code, _, err = check("joints", ["joints", "0", "-1", "1", "0.1", "--duration", value], state_dir)
+        assert code == 2 and "duration" in err, (value, code, err)
 
 
 # ---------------------------------------------------------------------- real processes
