@@ -16,8 +16,8 @@ API for backends (the simulator uses :func:`sim_lock`)::
     ...                                       # raises LockedError (a BackendError, exit code 6)
     lock.release()                            #   when another process holds it
 
-    with ros_lock("/arm_controller"):         # ROS: one lock per controller name
-        ...
+    with ros_lock("/arm_controller", graph="ROS_DOMAIN_ID 0"):   # ROS: one lock per controller
+        ...                                                      #   name and ROS graph
 
     ResourceLock(path, "what it protects")    # any other resource: a lock file at ``path``
 
@@ -194,10 +194,16 @@ def serial_lock(port: str, directory: Path | None = None) -> ResourceLock:
     return ResourceLock(_lock_dir(directory) / f"serial-{_safe(real)}.lock", f"the serial port {port}")
 
 
-def ros_lock(controller: str, directory: Path | None = None) -> ResourceLock:
-    """The lock of a ROS controller (or action server) name on this machine."""
+def ros_lock(controller: str, directory: Path | None = None, *, graph: str | None = None) -> ResourceLock:
+    """The lock of a ROS controller (or action server) name on this machine; ``graph`` names the
+    ROS graph it belongs to ("the master http://127.0.0.1:11311", "ROS_DOMAIN_ID 0"), so that the
+    same name on two graphs has two locks."""
     name = "/" + controller.strip("/")
-    return ResourceLock(_lock_dir(directory) / f"ros-{_safe(name)}.lock", f"the ROS controller {name}")
+    if not graph:
+        return ResourceLock(_lock_dir(directory) / f"ros-{_safe(name)}.lock", f"the ROS controller {name}")
+    return ResourceLock(
+        _lock_dir(directory) / f"ros-{_safe(graph)}-{_safe(name)}.lock", f"the ROS controller {name} on {graph}"
+    )
 
 
 __all__ = ["LockedError", "ResourceLock", "read_holder", "ros_lock", "serial_lock", "sim_lock"]

@@ -44,34 +44,41 @@ def ros_env(tmp_path_factory) -> dict[str, str]:
         "ROS_HOSTNAME": "127.0.0.1",
         "ROS_HOME": str(home),
         "ROS_LOG_DIR": str(home / "log"),
+        # the locks of the ROS controllers (and the simulator's state) of this run, shared by its processes
+        "ROBOKIN_STATE_DIR": str(tmp_path_factory.mktemp("robokin-state")),
     }
     os.environ.update(env)
+    os.environ.pop("ROBOKIN_DEBUG", None)
     return dict(os.environ)
 
 
-@pytest.fixture(scope="session")
-def master(ros_env, tmp_path_factory):
+def start_master(env: dict[str, str], log_path: Path) -> subprocess.Popen[bytes]:
+    """``rosmaster`` at ``env``'s ROS_MASTER_URI (127.0.0.1), once it answers."""
     from robokin.errors import BackendError
     from robokin.ros.ros1 import check_master
 
-    uri = ros_env["ROS_MASTER_URI"]
+    uri = env["ROS_MASTER_URI"]
     port = uri.rsplit(":", 1)[1]
-    log = (tmp_path_factory.mktemp("master") / "rosmaster.log").open("w")
-    process = subprocess.Popen(["rosmaster", "--core", "-p", port], env=ros_env, stdout=log, stderr=log)
+    with log_path.open("w") as log:
+        process = subprocess.Popen(["rosmaster", "--core", "-p", port], env=env, stdout=log, stderr=log)
     deadline = time.monotonic() + MASTER_TIMEOUT
     while True:
         try:
             check_master(uri, 0.5)
-            break
+            return process
         except BackendError:
             if process.poll() is not None or time.monotonic() > deadline:
                 process.kill()
                 raise
             time.sleep(0.05)  # the master is starting: ask again, until the deadline
-    yield uri
+
+
+@pytest.fixture(scope="session")
+def master(ros_env, tmp_path_factory):
+    process = start_master(ros_env, tmp_path_factory.mktemp("master") / "rosmaster.log")
+    yield ros_env["ROS_MASTER_URI"]
     process.terminate()
     process.wait(10)
-    log.close()
 
 
 @pytest.fixture(scope="session")

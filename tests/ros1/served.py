@@ -54,15 +54,24 @@ def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str |
 
 
 class Served:
-    """``python -m robokin.ros.serve`` in a child process, ready once it prints its ready line."""
+    """``python -m robokin.ros.serve`` in a child process, ready once it prints its ready line
+    (with this process's environment, or ``env``)."""
 
-    def __init__(self, version: int, state_dir: Path, *, robot: str = "omx", rate: float = 100.0) -> None:
+    def __init__(
+        self,
+        version: int,
+        state_dir: Path,
+        *,
+        robot: str = "omx",
+        rate: float = 100.0,
+        env: dict[str, str] | None = None,
+    ) -> None:
         self.log = state_dir / f"serve-ros{version}.log"
         state_dir.mkdir(parents=True, exist_ok=True)
         self._stderr = self.log.open("w")
         command = [sys.executable, "-m", "robokin.ros.serve", f"--ros{version}", "--robot", robot]
         command += ["--rate", str(rate), "--state-dir", str(state_dir)]
-        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True, env=env)
         line = wait_for_ready_line(self.process, READY_TIMEOUT)
         if line is None:
             self.stop()

@@ -19,7 +19,9 @@ from robokin.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoin
 from robokin.ros.open_manipulator import SET_JOINT_POSITION_MD5, set_joint_position
 from robokin.ros.ros1 import check_master
 from robokin.ros.transport import open_transport
+from tests import _reliability
 from tests.ros1.conftest import free_port
+from tests.ros1.faults import not_one_sentence_error
 from tests.ros1.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
 
 OMX_NAMES = ("joint1", "joint2", "joint3", "joint4", "gripper")
@@ -175,6 +177,9 @@ def test_a_missing_master_is_one_sentence_within_the_timeout(ros_env):
         "    print(e)\n"
     )
     done, took = run_python(code, env, timeout=30.0)
+    tracebacks = int(done.returncode != 0 or done.stderr != "") + not_one_sentence_error(done.stdout)
+    _reliability.fault("ros1", "no master (connect)", tracebacks=tracebacks)
+    assert tracebacks == 0
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().startswith(f"no ROS master answers at {env['ROS_MASTER_URI']} within 1 s")
     assert "roscore" in done.stdout
@@ -185,9 +190,12 @@ def test_a_missing_master_is_one_sentence_within_the_timeout(ros_env):
 def test_check_master_gives_up_within_its_timeout_on_a_silent_port():
     with socket_listening() as port:  # accepts connections, never answers
         t0 = time.monotonic()
-        with pytest.raises(BackendError, match="no ROS master answers"):
+        with pytest.raises(BackendError, match="no ROS master answers") as e:
             check_master(f"http://127.0.0.1:{port}", 0.5)
         assert time.monotonic() - t0 < 0.5 + SLACK
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros1", "a master port that never answers", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 class socket_listening:
@@ -205,18 +213,24 @@ class socket_listening:
 
 def test_no_joint_states_is_one_sentence_within_the_timeout(master, omx):
     t0 = time.monotonic()
-    with pytest.raises(BackendError, match=r"^no joint states on /nobody/joint_states; .*\(waited 1 s\)$"):
+    with pytest.raises(BackendError, match=r"^no joint states on /nobody/joint_states; .*\(waited 1 s\)$") as e:
         Ros1Backend(omx, joint_states="/nobody/joint_states", timeout=1.0).connect()
     assert time.monotonic() - t0 < 1.0 + SLACK
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros1", "no joint states (connect)", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_joint_states_without_the_robots_joints_say_which_names_they_have(transport, omx):
     fake = FakeJointStates(transport, "/partial/joint_states", ("a", "b"), (0.0, 0.0))
     try:
-        with pytest.raises(BackendError, match=r"name a, b but not every one of joint1, joint2, joint3, joint4"):
+        with pytest.raises(BackendError, match=r"name a, b but not every one of joint1, joint2, joint3, joint4") as e:
             Ros1Backend(omx, joint_states="/partial/joint_states", timeout=1.0).connect()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros1", "joint states without the robot's joints", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 @pytest.mark.parametrize(
@@ -230,11 +244,14 @@ def test_no_controller_is_one_sentence_within_the_timeout(transport, omx, option
     fake = FakeJointStates(transport, "/lonely/joint_states", OMX_NAMES, (0.0, -1.0, 1.0, 0.0, 0.0))
     try:
         t0 = time.monotonic()
-        with pytest.raises(BackendError, match=message):
+        with pytest.raises(BackendError, match=message) as e:
             Ros1Backend(omx, joint_states="/lonely/joint_states", timeout=1.0, **options).connect()
         assert time.monotonic() - t0 < 1.0 + 1.0 + SLACK  # the joint states, then the controller
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros1", f"no controller ({options['command']} mode, connect)", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transport, omx):
@@ -252,12 +269,17 @@ def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transpo
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.1, -1.0, 1.0, 0.0])
             t0 = time.monotonic()
-            with pytest.raises(BackendError, match=r"did not reach its goal within 0.5 s .*joint1 is 0.1000 from it"):
+            with pytest.raises(
+                BackendError, match=r"did not reach its goal within 0.5 s .*joint1 is 0.1000 from it"
+            ) as e:
                 b.execute(traj)
             assert time.monotonic() - t0 < traj.duration + 0.5 + SLACK
             assert received.is_set()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros1", "a controller that does not move the arm", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transport, omx):
@@ -274,13 +296,16 @@ def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transpor
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.5, -1.0, 1.0, 0.0])
             t0 = time.monotonic()
-            with pytest.raises(BackendError, match=r"joint states on /dying/joint_states stopped"):
+            with pytest.raises(BackendError, match=r"joint states on /dying/joint_states stopped") as e:
                 b.execute(traj)
             assert time.monotonic() - t0 < 0.5 + SLACK
-            with pytest.raises(BackendError, match="stopped"):
+            with pytest.raises(BackendError, match="stopped") as again:
                 b.read_joints()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value)) + not_one_sentence_error(str(again.value))
+    _reliability.fault("ros1", "joint states stopping mid-move", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_importing_robokin_and_its_ros_modules_does_not_import_rospy(ros_env):

@@ -36,7 +36,15 @@ def pytest_configure(config) -> None:
 @pytest.fixture(scope="session")
 def ros_env(tmp_path_factory) -> dict[str, str]:
     home = tmp_path_factory.mktemp("ros-home")
-    os.environ.update({"ROS_HOME": str(home), "ROS_LOG_DIR": str(home / "log")})
+    os.environ.update(
+        {
+            "ROS_HOME": str(home),
+            "ROS_LOG_DIR": str(home / "log"),
+            # the locks of the ROS controllers (and the simulator's state) of this run, shared by its processes
+            "ROBOKIN_STATE_DIR": str(tmp_path_factory.mktemp("robokin-state")),
+        }
+    )
+    os.environ.pop("ROBOKIN_DEBUG", None)
     return dict(os.environ)
 
 

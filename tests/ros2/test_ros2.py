@@ -16,6 +16,8 @@ from robokin.backends.ros.ros2 import Ros2Backend
 from robokin.motion import plan_joint_move
 from robokin.ros.messages import TrajectoryMsg, TrajectoryPoint
 from robokin.ros.transport import open_transport
+from tests import _reliability
+from tests.ros1.faults import not_one_sentence, not_one_sentence_error
 from tests.ros1.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
 
 OMX_NAMES = ("joint1", "joint2", "joint3", "joint4", "gripper_left_joint", "gripper_right_joint")
@@ -142,9 +144,12 @@ def test_joint_names_come_from_the_hardware_ros_table(ros_env, tmp_path):
 # ---------------------------------------------------------------------- failures: one sentence, in time
 def test_no_joint_states_is_one_sentence_within_the_timeout(ros_env, omx):
     t0 = time.monotonic()
-    with pytest.raises(BackendError, match=r"^no joint states on /nobody/joint_states; .*\(waited 1 s\)$"):
+    with pytest.raises(BackendError, match=r"^no joint states on /nobody/joint_states; .*\(waited 1 s\)$") as e:
         Ros2Backend(omx, joint_states="/nobody/joint_states", timeout=1.0).connect()
     assert time.monotonic() - t0 < 1.0 + SLACK
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros2", "no joint states (connect)", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_no_joint_states_from_the_command_line_is_one_line_and_exit_code_6(ros_env, tmp_path):
@@ -152,6 +157,9 @@ def test_no_joint_states_from_the_command_line_is_one_line_and_exit_code_6(ros_e
     robot_file.write_text(omx_with_ros_table('[hardware.ros]\njoint_states = "/nobody/joint_states"\ntimeout = 1.0\n'))
     t0 = time.monotonic()
     done = run_cli(["--robot", str(robot_file), "state", "--backend", "ros2"], ros_env, timeout=60.0)
+    tracebacks = not_one_sentence(done.stderr)
+    _reliability.fault("ros2", "no joint states (robokin state)", tracebacks=tracebacks)
+    assert tracebacks == 0
     assert done.returncode == 6
     assert done.stderr.startswith("robokin: error: no joint states on /nobody/joint_states; ")
     assert done.stderr.count("\n") == 1
@@ -161,23 +169,29 @@ def test_no_joint_states_from_the_command_line_is_one_line_and_exit_code_6(ros_e
 def test_joint_states_without_the_robots_joints_say_which_names_they_have(transport, omx):
     fake = FakeJointStates(transport, "/partial/joint_states", ("a", "b"), (0.0, 0.0))
     try:
-        with pytest.raises(BackendError, match=r"name a, b but not every one of joint1, joint2, joint3, joint4"):
+        with pytest.raises(BackendError, match=r"name a, b but not every one of joint1, joint2, joint3, joint4") as e:
             Ros2Backend(omx, joint_states="/partial/joint_states", timeout=DISCOVERY).connect()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros2", "joint states without the robot's joints", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_no_controller_is_one_sentence_within_the_timeout(transport, omx):
     fake = FakeJointStates(transport, "/lonely/joint_states", OMX_NAMES, HOME_STATE)
     try:
         t0 = time.monotonic()
-        with pytest.raises(BackendError, match=r"^nothing subscribes to /lonely/arm after 5 s; "):
+        with pytest.raises(BackendError, match=r"^nothing subscribes to /lonely/arm after 5 s; ") as e:
             Ros2Backend(
                 omx, joint_states="/lonely/joint_states", trajectory_topic="/lonely/arm", timeout=DISCOVERY
             ).connect()
         assert time.monotonic() - t0 < 2 * DISCOVERY + SLACK  # the joint states, then the controller
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros2", "no controller (connect)", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transport, omx):
@@ -194,12 +208,17 @@ def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transpo
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.1, -1.0, 1.0, 0.0])
             t0 = time.monotonic()
-            with pytest.raises(BackendError, match=r"did not reach its goal within 0.5 s .*joint1 is 0.1000 from it"):
+            with pytest.raises(
+                BackendError, match=r"did not reach its goal within 0.5 s .*joint1 is 0.1000 from it"
+            ) as e:
                 b.execute(traj)
             assert time.monotonic() - t0 < traj.duration + 0.5 + SLACK
             assert received.is_set()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value))
+    _reliability.fault("ros2", "a controller that does not move the arm", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transport, omx):
@@ -215,13 +234,16 @@ def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transpor
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.5, -1.0, 1.0, 0.0])
             t0 = time.monotonic()
-            with pytest.raises(BackendError, match=r"joint states on /dying/joint_states stopped"):
+            with pytest.raises(BackendError, match=r"joint states on /dying/joint_states stopped") as e:
                 b.execute(traj)
             assert time.monotonic() - t0 < 0.5 + SLACK
-            with pytest.raises(BackendError, match="stopped"):
+            with pytest.raises(BackendError, match="stopped") as again:
                 b.read_joints()
     finally:
         fake.stop()
+    tracebacks = not_one_sentence_error(str(e.value)) + not_one_sentence_error(str(again.value))
+    _reliability.fault("ros2", "joint states stopping mid-move", tracebacks=tracebacks)
+    assert tracebacks == 0
 
 
 def test_the_ros2_backend_refuses_ros1_only_options(omx):

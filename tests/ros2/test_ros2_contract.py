@@ -23,6 +23,10 @@ class TestRos2ThroughTrajectoryTopic(BackendContract):
     def backend(self, robot, make_backend):
         b = make_backend(robot)
         b.connect()
-        start_fresh(b)
+        try:
+            start_fresh(b)
+        except BaseException:
+            b.close()  # and its lock: the next test's backend may connect
+            raise
         yield b
         b.close()

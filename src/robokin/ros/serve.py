@@ -34,6 +34,7 @@ import numpy as np
 import robokin
 from robokin.errors import RobokinError
 from robokin.model import Robot
+from robokin.motion.profile import MIN_DURATION
 from robokin.motion.trajectory import plan_joint_move
 from robokin.ros.config import RosConfig, ros_config
 from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
@@ -199,7 +200,8 @@ class RosServer:
             goal[self._columns[n]] = x
         try:
             fastest = plan_joint_move(self.robot, start, goal)
-            if req.path_time > fastest.duration:
+            # a path_time below the shortest duration a plan may be given (a nearly null move): the fastest plan
+            if req.path_time > max(fastest.duration, MIN_DURATION):
                 self.arm.run(plan_joint_move(self.robot, start, goal, duration=req.path_time))
             else:
                 self.arm.run(fastest)

@@ -17,12 +17,22 @@ goal and still. Nothing waits forever: connecting gives up after ``timeout`` s w
 joint states or a controller, and every later wait after ``state_timeout`` s without joint states
 or ``settle_timeout`` s of not arriving, each with a :class:`~robokin.errors.BackendError` that
 says what to check.
+
+One process at a time drives a controller: connecting takes the lock of the arm's controller on
+its ROS graph (:func:`robokin.locking.ros_lock` through :meth:`RosBackend._resource_lock`; ROS 1:
+the master's URI and the ``joint_path_service`` or ``trajectory_topic``, ROS 2: ``ROS_DOMAIN_ID``
+and the ``trajectory_topic``), so a second robokin process on this machine gets a
+:class:`~robokin.locking.LockedError` ("... is in use by PID n", exit code 6) instead of
+interleaving its motion with the first one's. The lock is per command target: the service and
+the topic of ROS 1 are two controllers. A ``read_only=True`` backend takes no lock, only reads
+the joint states and commands nothing (for watching an arm that another process drives).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from abc import abstractmethod
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -32,6 +42,7 @@ from robokin.backends.base import Backend, Progress
 from robokin.backends.ros.states import JointStates, Sample
 from robokin.errors import BackendError, InputError
 from robokin.geometry import Array
+from robokin.locking import ResourceLock, ros_lock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
 from robokin.ros.config import RosConfig, ros_config
@@ -84,6 +95,10 @@ class RosBackend(Backend):
     realtime : bool
         Accepted for the command line's ``--realtime`` and ignored: an arm behind ROS always
         moves in real time.
+    read_only : bool
+        Only read the joint states: take no lock (so it works while another process drives the
+        arm), wait for no controller, and refuse every command (moves and the gripper) with a
+        BackendError; :meth:`stop` sends nothing.
     **names
         ROS names and the command mode, as :func:`robokin.ros.config.ros_config` takes them
         (``joints``, ``joint_states``, ``trajectory_topic``, ``gripper_topic``, ``command``, ...).
@@ -102,10 +117,12 @@ class RosBackend(Backend):
         state_timeout: float = STATE_TIMEOUT,
         still_band: float = STILL_BAND,
         realtime: bool = True,
+        read_only: bool = False,
         **names: Any,
     ) -> None:
         super().__init__(robot)
         self.config: RosConfig = ros_config(robot, self.version, timeout=timeout, **names)
+        self.read_only = bool(read_only)
         self.goal_tolerance = _positive(goal_tolerance, "goal_tolerance")
         self.settle_timeout = _positive(settle_timeout, "settle_timeout")
         self.still_band = _positive(still_band, "still_band")
@@ -117,10 +134,25 @@ class RosBackend(Backend):
         self._tool: JointPathHandler | None = None
         #: ``time.monotonic()`` when the last command was sent (for measurements)
         self.sent_at = 0.0
+        #: the lock taken when connecting (None when read-only); see the module's notes
+        self.lock: ResourceLock | None = None if self.read_only else ros_lock(self.controller, graph=self.graph())
 
     @property
     def uses_service(self) -> bool:
         return self.config.command == "service"
+
+    @property
+    def controller(self) -> str:
+        """The ROS name the arm is commanded on: the joint-path service or the trajectory topic."""
+        return self.config.joint_path_service if self.uses_service else self.config.trajectory_topic
+
+    @abstractmethod
+    def graph(self) -> str:
+        """The ROS graph this backend's node joins, as the lock names it (see the subclasses)."""
+
+    def _resource_lock(self) -> ResourceLock | None:
+        """One process at a time per controller and ROS graph; no lock when read-only."""
+        return self.lock
 
     # ------------------------------------------------------------------ lifecycle
     def _connect(self) -> None:
@@ -128,6 +160,9 @@ class RosBackend(Backend):
         self._transport = t = open_transport(self.version, c.node_name, c.timeout)
         try:
             t.subscribe_joint_states(c.joint_states, self.states.receive)
+            if self.read_only:
+                self.states.wait_first(c.timeout)
+                return
             if not self.uses_service:
                 self._arm = t.trajectory_publisher(c.trajectory_topic)
                 if c.gripper_joint is not None:
@@ -214,8 +249,17 @@ class RosBackend(Backend):
             self.sent_at = time.monotonic()
             self._arm.publish(message)
 
+    def _refuse_if_read_only(self, what: str) -> None:
+        if self.read_only:
+            raise BackendError(
+                f"this {self.name} backend is read-only (read_only=True) and sends no {what}; "
+                "open one without read_only to drive the arm"
+            )
+
     def _halt(self) -> None:
         c = self.config
+        if self.read_only:
+            return  # nothing of ours moves
         if self.uses_service:
             if self._joint_path is not None:
                 q = self.states.fresh().q
@@ -252,6 +296,7 @@ class RosBackend(Backend):
     def _execute(
         self, trajectory: Trajectory, progress: Progress | None, cancelled: Callable[[], bool]
     ) -> tuple[bool, float]:
+        self._refuse_if_read_only("moves")
         if len(trajectory.t) == 1:
             return True, 0.0
         T = trajectory.duration
@@ -291,6 +336,7 @@ class RosBackend(Backend):
 
     # ------------------------------------------------------------------ gripper
     def _gripper(self, position: float) -> float:
+        self._refuse_if_read_only("gripper commands")
         c, g = self.config, self.robot.gripper
         assert g is not None and c.gripper_joint is not None
         start = self._read_gripper()

@@ -10,11 +10,34 @@ By default it commands the arm through ROBOTIS's ``/goal_joint_space_path`` and
 ``/usr/bin/python3``: use a venv made from it with ``--system-site-packages``. One process has one
 ROS 1 node, on one master (``ROS_MASTER_URI``); it listens on 127.0.0.1 unless ``ROS_HOSTNAME``
 or ``ROS_IP`` says otherwise.
+
+One process at a time drives a controller of a master: the lock is keyed by the master's URI
+(``localhost`` counts as ``127.0.0.1``, the port defaults to 11311) and the controller's name
+(the ``joint_path_service``, or the ``trajectory_topic`` with ``command="topic"``).
 """
 
 from __future__ import annotations
 
+from urllib.parse import urlsplit
+
 from robokin.backends.ros.base import RosBackend
+
+#: the port of a ROS_MASTER_URI that gives none
+DEFAULT_MASTER_PORT = 11311
+
+
+def master_key(uri: str) -> str:
+    """``uri`` in one spelling per master: ``http://localhost:11311/`` -> ``http://127.0.0.1:11311``
+    (anything that is not an ``http://host:port`` address is kept as it is)."""
+    try:
+        parts = urlsplit(uri.strip())
+        host, port = (parts.hostname or "").lower(), parts.port or DEFAULT_MASTER_PORT
+    except ValueError:
+        return uri
+    if parts.scheme != "http" or not host:
+        return uri
+    host = "127.0.0.1" if host == "localhost" else host
+    return f"http://[{host}]:{port}" if ":" in host else f"http://{host}:{port}"
 
 
 class Ros1Backend(RosBackend):
@@ -22,3 +45,9 @@ class Ros1Backend(RosBackend):
 
     name = "ros1"
     version = 1
+
+    def graph(self) -> str:
+        """``"the master http://HOST:PORT"``: the master this process's node uses (ROS_MASTER_URI)."""
+        from robokin.ros.ros1 import master_uri  # no rospy: that is imported when the node starts
+
+        return f"the master {master_key(master_uri())}"

@@ -9,11 +9,23 @@ ROBOTIS's ``/arm_controller/follow_joint_trajectory`` action and ``/gripper_cont
 (``control_msgs``) are not used: no wheel of ``control_msgs`` exists. A gripper driven by
 ROBOTIS's ``GripperActionController`` therefore needs a ``joint_trajectory_controller`` for the
 gripper joint instead (``robokin sim serve --ros2`` offers one).
+
+One process at a time drives a controller of a ROS 2 domain: the lock is keyed by
+``ROS_DOMAIN_ID`` (0 when unset) and the ``trajectory_topic``.
 """
 
 from __future__ import annotations
 
+import os
+
 from robokin.backends.ros.base import RosBackend
+
+
+def domain_id() -> str:
+    """This process's ``ROS_DOMAIN_ID`` as ROS 2 reads it: ``"0"`` when unset or empty, a number
+    without leading zeros or blanks (anything else as it is)."""
+    raw = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    return str(int(raw)) if raw.isdigit() else (raw or "0")
 
 
 class Ros2Backend(RosBackend):
@@ -21,3 +33,7 @@ class Ros2Backend(RosBackend):
 
     name = "ros2"
     version = 2
+
+    def graph(self) -> str:
+        """``"ROS_DOMAIN_ID n"``: the domain this process's nodes join."""
+        return f"ROS_DOMAIN_ID {domain_id()}"
