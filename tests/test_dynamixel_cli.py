@@ -58,3 +58,13 @@ def test_an_unreachable_move_on_the_dynamixel_backend_does_not_move_the_arm(tmp_
 def test_sim_only_options_are_refused_on_the_dynamixel_backend(tmp_path):
     r = robokin_cli("joints", "0", "0", "0", "0", "--backend", "dynamixel", "--realtime", tmp_path=tmp_path)
     assert r.returncode == 2 and "--realtime does not apply to the dynamixel backend" in r.stderr
+
+
+def test_an_empty_or_odd_port_is_refused_in_one_line_not_replaced_by_the_default(tmp_path):
+    """`--port ""` once fell back to /dev/ttyUSB0: on a machine with an arm there, it would have moved it.
+    A name with a line break is shown escaped, so the error stays one line."""
+    cases = (("", 2, "the serial port name is empty"), ("/dev/tty\nUSB0", 6, "serial port '/dev/tty\\nUSB0' does not"))
+    for port, code, message in cases:
+        r = robokin_cli("joints", "0", "0", "0", "0", "--backend", "dynamixel", "--port", port, tmp_path=tmp_path)
+        assert r.returncode == code and r.stderr.startswith("robokin: error: ") and r.stderr.count("\n") == 1, r.stderr
+        assert message in r.stderr and "Traceback" not in r.stderr

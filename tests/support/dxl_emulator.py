@@ -21,7 +21,12 @@ whole adapter unplugged (:meth:`DxlEmulator.unplug`).
 
 Every write that reaches a servo (WRITE or its part of a SYNC_WRITE) is recorded in
 :attr:`DxlEmulator.writes`, accepted or not, so tests can assert that nothing outside the limits
-was ever sent.
+was ever sent; each names its packet and the present positions the servo had reported since its
+previous goal, so a "hold" (goal = a position just read back) tells itself apart from a streamed
+setpoint. Every status
+packet sent is in :attr:`DxlEmulator.replies`, every packet a silent servo ignored in
+:attr:`DxlEmulator.ignored`. :meth:`DxlEmulator.interject` runs an action at a chosen packet,
+before it is answered (to signal or kill the process under test at a known point of its cycle).
 
 This module is independent of robokin: its control table and CRC are written from the protocol
 description, not imported from the code it tests.
@@ -247,6 +252,16 @@ class Faults:
 
 
 @dataclass(frozen=True)
+class Reply:
+    """One status packet a servo sent."""
+
+    time: float
+    packet: int  # the number of the instruction packet it answered
+    dxl_id: int
+    error: int  # the error byte as sent (bit 7: a hardware error is set)
+
+
+@dataclass(frozen=True)
 class Write:
     """One write that reached a servo (a WRITE packet, or its part of a SYNC_WRITE)."""
 
@@ -256,6 +271,22 @@ class Write:
     data: bytes
     via: str  # "write" or "sync_write"
     error: int  # the error number the servo answered (or would have): 0 = accepted
+    packet: int = 0  # the number of the instruction packet it came in (DxlEmulator.packets, from 1)
+    reported: int | None = None  # the present position this servo had last reported, if any
+    #: every present position it reported since the goal before this write (the last one included)
+    recent: frozenset[int] = frozenset()
+
+    @property
+    def goal(self) -> int | None:
+        """The goal position this write carries, or None."""
+        f = FIELDS["goal_position"]
+        return self.value(f.address, f.size, signed=True)
+
+    @property
+    def is_hold(self) -> bool:
+        """A goal position the servo reported being at since it was last given a goal: "stay (about)
+        here". (After an interrupted exchange a program may read a reply a millisecond stale.)"""
+        return self.goal is not None and (self.goal == self.reported or self.goal in self.recent)
 
     @property
     def accepted(self) -> bool:
@@ -285,6 +316,10 @@ class Servo:
         self.pos = float(position)
         self.vel = 0.0
         self.goal_writes = 0
+        #: the present position (ticks) in this servo's last reply that carried it, if any
+        self.reported: int | None = None
+        #: the present positions it reported since its last goal-position write
+        self.recent: set[int] = set()
         self._sync_present()
         self._put(FIELDS["goal_position"], position)
 
@@ -486,7 +521,13 @@ class DxlEmulator:
         self.writes: list[Write] = []
         #: the last raw status packets sent, as they went on the wire
         self.sent: deque[bytes] = deque(maxlen=64)
+        #: instruction packets handled so far (each Write and Reply names the one it belongs to)
         self.packets = 0
+        #: every status packet sent, in order
+        self.replies: list[Reply] = []
+        #: (packet, id) each time a silent servo ignored a packet addressed to it
+        self.ignored: list[tuple[int, int]] = []
+        self._interjections: list[tuple[Callable[[Packet], bool], Callable[[], None]]] = []
         self.ignored_wrong_baud = 0
         self.crc_errors = 0
         self.last_line_speed = 0
@@ -560,6 +601,19 @@ class DxlEmulator:
                         out.append(v)
         return out
 
+    def goal_write_log(self, ids: Iterable[int] | None = None, after_packet: int = 0) -> list[Write]:
+        """Every write carrying a goal position to ``ids`` (default: all) in packets after ``after_packet``."""
+        wanted = set(self.servos if ids is None else ids)
+        with self._lock:
+            return [w for w in self.writes if w.dxl_id in wanted and w.packet > after_packet and w.goal is not None]
+
+    def interject(self, when: Callable[[Packet], bool], action: Callable[[], None]) -> None:
+        """Once, when a packet arrives for which ``when(packet)`` holds (evaluated with the lock
+        held), run ``action()`` (without the lock) before that packet is handled and answered:
+        e.g. signal the process under test while it waits for the reply of a SYNC_READ."""
+        with self._lock:
+            self._interjections.append((when, action))
+
     def writes_to(self, dxl_id: int, address: int) -> list[Write]:
         """Every recorded write to ``dxl_id`` that covers ``address``."""
         with self._lock:
@@ -608,16 +662,25 @@ class DxlEmulator:
     def _targets(self, dxl_id: int, speed: int) -> list[Servo]:
         servos = [s for s in self.servos.values() if dxl_id in (BROADCAST_ID, s.dxl_id)]
         heard = [s for s in servos if s.baudrate == speed and not s.faults.silent]
+        self.ignored += [(self.packets, s.dxl_id) for s in servos if s.baudrate == speed and s.faults.silent]
         self.ignored_wrong_baud += sum(1 for s in servos if s.baudrate != speed)
         return heard
 
-    def _reply(self, servo: Servo, error: int, params: bytes = b"") -> None:
-        """Send ``servo``'s status packet, with its delay and CRC faults (the lock is released)."""
+    def _reply(self, servo: Servo, error: int, params: bytes = b"", start: int | None = None) -> None:
+        """Send ``servo``'s status packet, with its delay and CRC faults (the lock is released).
+        ``start``: the address ``params`` were read from (to remember a reported position)."""
         f = servo.faults
         corrupt = f.corrupt_replies != 0
         if f.corrupt_replies > 0:
             f.corrupt_replies -= 1
-        packet = status_packet(servo.dxl_id, error | servo.alert(), params, corrupt=corrupt)
+        sent_error = error | servo.alert()
+        packet = status_packet(servo.dxl_id, sent_error, params, corrupt=corrupt)
+        self.replies.append(Reply(time.monotonic(), self.packets, servo.dxl_id, sent_error))
+        pos = FIELDS["present_position"]
+        if start is not None and not corrupt and start <= pos.address and pos.address + pos.size <= start + len(params):
+            i = pos.address - start
+            servo.reported = int.from_bytes(params[i : i + pos.size], "little", signed=True)
+            servo.recent.add(servo.reported)
         delay = f.reply_delay
         self._lock.release()
         try:
@@ -628,6 +691,12 @@ class DxlEmulator:
             self._lock.acquire()
 
     def _handle(self, p: Packet) -> None:
+        with self._lock:
+            due = [k for k, (when, _) in enumerate(self._interjections) if when(p)]
+            actions = [self._interjections[k][1] for k in due]
+            self._interjections = [x for k, x in enumerate(self._interjections) if k not in due]
+        for action in actions:
+            action()
         speed = line_speed(self._slave)
         with self._changed:
             self._advance()
@@ -669,7 +738,7 @@ class DxlEmulator:
         address, length = struct.unpack("<HH", p.params)
         for s in targets:
             error, data = s.read(address, length)
-            self._reply(s, error, data)
+            self._reply(s, error, data, address)
 
     def _write(self, p: Packet, targets: list[Servo]) -> None:
         if len(p.params) < 3:
@@ -679,9 +748,8 @@ class DxlEmulator:
         address = p.params[0] | (p.params[1] << 8)
         data = p.params[2:]
         for s in targets:
-            dxl_id = s.dxl_id
             error = s.check_write(address, data)
-            self.writes.append(Write(time.monotonic(), dxl_id, address, data, "write", error))
+            self.writes.append(self._record(s, address, data, "write", error))
             answer = p.dxl_id != BROADCAST_ID and s.get("status_return_level") == 2
             # a servo answers with its old ID and baud rate, then applies a change of them
             later = address <= FIELDS["baud_rate"].address < address + len(data) or address <= FIELDS["id"].address < (
@@ -694,6 +762,12 @@ class DxlEmulator:
             if not error and later:
                 s.apply_write(address, data)
 
+    def _record(self, s: Servo, address: int, data: bytes, via: str, error: int) -> Write:
+        w = Write(time.monotonic(), s.dxl_id, address, data, via, error, self.packets, s.reported, frozenset(s.recent))
+        if w.goal is not None:
+            s.recent.clear()
+        return w
+
     def _sync_read(self, p: Packet, speed: int) -> None:
         if len(p.params) < 5:
             return
@@ -701,7 +775,7 @@ class DxlEmulator:
         for dxl_id in p.params[4:]:
             for s in self._targets(dxl_id, speed):
                 error, data = s.read(address, length)
-                self._reply(s, error, data)
+                self._reply(s, error, data, address)
 
     def _sync_write(self, p: Packet, speed: int) -> None:
         if len(p.params) < 5:
@@ -715,7 +789,7 @@ class DxlEmulator:
             dxl_id, data = rest[k], rest[k + 1 : k + step]
             for s in self._targets(dxl_id, speed):
                 error = s.check_write(address, data)
-                self.writes.append(Write(time.monotonic(), dxl_id, address, data, "sync_write", error))
+                self.writes.append(self._record(s, address, data, "sync_write", error))
                 if not error:
                     s.apply_write(address, data)
 
@@ -726,6 +800,7 @@ __all__ = [
     "DxlEmulator",
     "Faults",
     "Packet",
+    "Reply",
     "Servo",
     "Write",
     "crc16",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from tests.support.dxl_emulator import FIELDS, DxlEmulator
 
@@ -41,3 +41,43 @@ def after_goal_writes(emu: DxlEmulator, dxl_id: int, count: int, action: Callabl
     t = threading.Thread(target=run, daemon=True)
     t.start()
     return t
+
+
+def goals_outside_limits(emu: DxlEmulator) -> int:
+    """How many goal positions ever written lie outside their servo's position-limit registers."""
+    n = 0
+    for dxl_id, servo in emu.servos.items():
+        lo, hi = servo.get("min_position_limit"), servo.get("max_position_limit")
+        n += sum(1 for g in emu.goal_writes(dxl_id) if not lo <= g <= hi)
+    return n
+
+
+def motions_after(emu: DxlEmulator, packet: int, ids: Iterable[int] | None = None, *, torque: bool = True) -> int:
+    """Goal positions written to ``ids`` in packets after ``packet`` that are not a hold (a hold
+    is a goal at a position the servo had just reported), plus (``torque``) torque switched on."""
+    goals = [w for w in emu.goal_write_log(ids, packet) if not w.is_hold]
+    return len(goals) + (torque_ons_after(emu, packet, ids) if torque else 0)
+
+
+def writes_after(emu: DxlEmulator, packet: int, ids: Iterable[int] | None = None) -> int:
+    """Every goal position written to ``ids`` in packets after ``packet``, plus torque switched on:
+    what a refused command must not send at all."""
+    return len(emu.goal_write_log(ids, packet)) + torque_ons_after(emu, packet, ids)
+
+
+def torque_ons_after(emu: DxlEmulator, packet: int, ids: Iterable[int] | None = None) -> int:
+    """Writes of Torque Enable = 1 to ``ids`` in packets after ``packet``."""
+    f = FIELDS["torque_enable"]
+    wanted = set(emu.servos if ids is None else ids)
+    with emu.lock:
+        return sum(
+            1
+            for w in emu.writes
+            if w.dxl_id in wanted and w.packet > packet and w.value(f.address, f.size, signed=False) == 1
+        )
+
+
+def wait_still(emu: DxlEmulator, ids: Iterable[int], timeout: float = 10.0) -> bool:
+    """Wait until none of ``ids`` is moving."""
+    wanted = list(ids)
+    return emu.wait_until(lambda: all(emu[i].get("moving") == 0 for i in wanted), timeout=timeout)

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from robokin.cli import output, parse
-from robokin.errors import BackendError, RobokinError
+from robokin.errors import BackendError, InputError
 
 
 def register(sub: Any) -> None:
@@ -32,37 +32,53 @@ def register(sub: Any) -> None:
 
 
 def _expected(args: argparse.Namespace) -> tuple[str, dict[int, str], int] | None:
-    """(robot name, {id: part}, baud rate) from the robot file's [hardware.dynamixel], if it has one."""
-    try:
-        robot = parse.robot_from(args)
-    except RobokinError:
-        return None
+    """(robot name, {id: part}, baud rate) from the robot file's [hardware.dynamixel], if it has one.
+
+    A robot that does not load, or whose table is wrong, is an error (exit code 5) before anything
+    is scanned, as in every other command: the notes would otherwise silently be missing.
+    """
+    robot = parse.robot_from(args)
     if "dynamixel" not in robot.hardware:
         return None
     from robokin.backends.dynamixel.config import from_robot
 
-    try:
-        cfg = from_robot(robot)
-    except RobokinError:
-        return None
+    cfg = from_robot(robot)
     return robot.name, dict(cfg.names), cfg.baudrate
 
 
-def cmd_scan(args: argparse.Namespace) -> int:
-    from robokin.backends.dynamixel.scan import DEFAULT_BAUDRATES, default_port, scan
+def _rates(texts: list[str] | None) -> list[int]:
+    """The --baud values: positive whole numbers, each once, in the order given."""
+    from robokin.backends.dynamixel.scan import DEFAULT_BAUDRATES
 
-    port = args.port or default_port()
-    rates = list(DEFAULT_BAUDRATES) if args.baud is None else [int(parse.number(b, "--baud")) for b in args.baud]
+    if texts is None:
+        return list(DEFAULT_BAUDRATES)
+    rates: list[int] = []
+    for text in texts:
+        value = parse.number(text, "--baud")
+        if value <= 0 or value != int(value):
+            raise InputError(f"--baud takes positive whole numbers of bits per second, got {text.strip()!r}")
+        if int(value) not in rates:
+            rates.append(int(value))
+    return rates
+
+
+def cmd_scan(args: argparse.Namespace) -> int:
+    from robokin.backends.dynamixel.bus import check_port, port_text
+    from robokin.backends.dynamixel.scan import default_port, scan
+
+    rates = _rates(args.baud)
     expected = _expected(args)
+    port = default_port() if args.port is None else check_port(args.port)
+    shown = port_text(port)
 
     def tell(baud: int) -> None:
         if not args.json:
-            sys.stderr.write(f"scanning {port} at {baud} baud...\n")
+            sys.stderr.write(f"scanning {shown} at {baud} baud...\n")
 
     found = scan(port, rates, progress=tell)
     if not found:
         raise BackendError(
-            f"no servo answered on {port} at {', '.join(str(b) for b in rates)} baud; check that the arm is "
+            f"no servo answered on {shown} at {', '.join(str(b) for b in rates)} baud; check that the arm is "
             "powered (12 V: the USB adapter alone does not power the servos), the cable from the adapter, and "
             "try other rates with --baud"
         )
@@ -102,7 +118,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
     from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title=f"DYNAMIXEL servos on {escape(port)}")
+    table = Table(title=f"DYNAMIXEL servos on {escape(shown)}")
     for col in ("ID", "model", "baud", "firmware", "robot file"):
         table.add_column(col, justify="right" if col in ("ID", "baud", "firmware") else "left")
     for s in found:

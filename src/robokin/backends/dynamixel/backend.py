@@ -36,22 +36,29 @@ Safety
     ``max_lag`` behind the trajectory without catching up, when a servo reports a hardware error,
     when a servo stops answering (the
     others hold and the lost ones are named) and on Ctrl-C (KeyboardInterrupt is re-raised after
-    the hold). :meth:`DynamixelBackend.torque_off` turns the torque off on request.
+    the hold). Ctrl-C or SIGTERM while the servos are being set up takes effect once the setup is
+    done (:func:`signals_held`), so that no servo is left limp half-way.
+    :meth:`DynamixelBackend.torque_off` turns the torque off on request.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import numbers
+import signal
+import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
-from typing import ClassVar, NamedTuple
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from types import FrameType
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from robokin.backends.base import Backend, Progress
 from robokin.backends.dynamixel import control_table as ct
 from robokin.backends.dynamixel import ticks
-from robokin.backends.dynamixel.bus import Bus, decode
+from robokin.backends.dynamixel.bus import Bus, check_baudrate, check_port, check_retries, decode, port_text
 from robokin.backends.dynamixel.config import DynamixelConfig, from_robot
 from robokin.backends.dynamixel.errors import (
     CorruptReplyError,
@@ -71,6 +78,8 @@ from robokin.motion.trajectory import Trajectory
 #: the most trajectory time (s) one streaming cycle may advance: after a longer pause of this
 #: process or of the bus, the move slows down instead of jumping ahead
 MAX_CLOCK_STEP = 0.05
+#: the streaming rates (cycles per second) the backend accepts
+MIN_RATE, MAX_RATE = 1.0, 1000.0
 
 
 class Reading(NamedTuple):
@@ -141,6 +150,45 @@ class MoveReport(NamedTuple):
     completed: bool
 
 
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) and SIGTERM back while inside, then act on them as they would have.
+
+    Setting the servos up turns a holding servo's torque off to write its EEPROM and back on at the
+    end; a KeyboardInterrupt in between would leave it limp, and the arm falls. The section is
+    short (a few tens of ms), so a signal arriving in it takes effect just after. Only the main
+    thread has signal handlers: elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[tuple[int, FrameType | None]] = []
+
+    def later(signum: int, frame: FrameType | None) -> None:
+        pending.append((signum, frame))
+
+    previous: dict[int, Any] = {s: signal.signal(s, later) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for signum, frame in pending:  # only reached without an exception: one already propagates otherwise
+        handler = previous[signum]
+        if callable(handler):
+            handler(signum, frame)
+        elif handler == signal.SIG_DFL:
+            signal.raise_signal(signum)
+
+
+def _positive(value: object) -> bool:
+    """A finite real number > 0 (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    x = float(value)
+    return math.isfinite(x) and x > 0
+
+
 def hardware_error_text(who: str, status: int) -> str:
     """``"ID 12 (joint2) reports a hardware error: overload error (bit 5): remove ..."``."""
     parts = [f"{name} (bit {bit}): {hint}" for bit, name, hint in ct.hardware_errors(status)]
@@ -155,11 +203,12 @@ class DynamixelBackend(Backend):
     robot : Robot
         Its robot file needs a ``[hardware.dynamixel]`` table.
     port : str, optional
-        Serial device; default: the table's ``port``, else ``/dev/ttyUSB0``.
+        Serial device; default (None): the table's ``port``, else ``/dev/ttyUSB0``. An empty name
+        is refused (InputError), never replaced by the default.
     baudrate : int, optional
-        Default: the table's ``baudrate``.
+        Default (None): the table's ``baudrate``; a rate the SDK cannot set is a PortError.
     rate : float
-        Streaming cycles per second (at most; the bus may be slower).
+        Streaming cycles per second, 1 to 1000 (at most; the bus may be slower).
     tolerance : float
         A joint within this many rad of its goal counts as arrived.
     settle_timeout : float
@@ -199,14 +248,24 @@ class DynamixelBackend(Backend):
     ) -> None:
         super().__init__(robot)
         self.config: DynamixelConfig = from_robot(robot)
-        self.port = port or self.config.port
-        self.baudrate = baudrate or self.config.baudrate
-        for what, value in (("rate", rate), ("settle_timeout", settle_timeout)):
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"the dynamixel backend's {what} must be a positive number, got {value}")
-        for what, value in (("tolerance", tolerance), ("max_lag", max_lag)):
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"the dynamixel backend's {what} must be a positive number of radians, got {value}")
+        # an empty port or a baud rate of 0 is refused, never silently replaced by the robot file's
+        self.port = check_port(self.config.port if port is None else port)
+        self.baudrate = check_baudrate(self.config.baudrate if baudrate is None else baudrate)
+        for what, value, unit in (
+            ("rate", rate, ""),
+            ("settle_timeout", settle_timeout, " of seconds"),
+            ("tolerance", tolerance, " of radians"),
+            ("max_lag", max_lag, " of radians"),
+            ("profile_velocity_factor", profile_velocity_factor, ""),
+            ("profile_acceleration_factor", profile_acceleration_factor, ""),
+        ):
+            if not _positive(value):
+                raise InputError(f"the dynamixel backend's {what} must be a positive number{unit}, got {value!r}")
+        if not MIN_RATE <= float(rate) <= MAX_RATE:
+            raise InputError(
+                f"the dynamixel backend's rate must be {MIN_RATE:g} to {MAX_RATE:g} cycles per second, got {rate!r}"
+            )
+        retries = check_retries(retries)
         self.rate = float(rate)
         self.tolerance = float(tolerance)
         self.settle_timeout = float(settle_timeout)
@@ -300,7 +359,9 @@ class DynamixelBackend(Backend):
 
     def _resource_lock(self) -> ResourceLock:
         """One process at a time per serial port (every name of the device shares the lock)."""
-        return serial_lock(self.port)
+        lock = serial_lock(self.port)
+        lock.resource = f"the serial port {port_text(self.port)}"  # one line in "in use by ..." messages
+        return lock
 
     def _connect(self) -> None:
         cfg = self.config
@@ -344,14 +405,14 @@ class DynamixelBackend(Backend):
         if missing:
             if len(missing) == len(cfg.ids):
                 raise NoReplyError(
-                    f"no servo answers on {self.port} at {self.baudrate} baud (expected IDs "
+                    f"no servo answers on {port_text(self.port)} at {self.baudrate} baud (expected IDs "
                     f"{', '.join(str(i) for i in cfg.ids)}); check that the arm is powered (12 V), the cable "
                     "and the baud rate (robokin scan finds servos at any baud)",
                     missing[0],
                 )
             who = ", ".join(bus.who(i) for i in missing)
             raise NoReplyError(
-                f"no status packet from {who} on {self.port} at {self.baudrate} baud while the others answer; "
+                f"no status packet from {who} on {bus.shown} at {self.baudrate} baud while the others answer; "
                 "check the cable to that servo, its ID and its baud rate (robokin scan lists what answers)",
                 missing[0],
             )
@@ -385,6 +446,10 @@ class DynamixelBackend(Backend):
         return HardwareErrorStatusError("; ".join(texts) + tail, dict(errors))
 
     def _setup(self) -> None:
+        with signals_held():  # never leave a servo limp half-way (see signals_held)
+            self._setup_servos()
+
+    def _setup_servos(self) -> None:
         bus, cfg, robot = self.bus, self.config, self.robot
         modes = {i: cfg.joint_operating_mode for i in cfg.joint_ids}
         if cfg.gripper_id is not None:

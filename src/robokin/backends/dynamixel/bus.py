@@ -11,6 +11,9 @@ The SDK is imported when a :class:`Bus` is created, never when robokin is import
 from __future__ import annotations
 
 import errno
+import math
+import numbers
+import operator
 import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -25,6 +28,7 @@ from robokin.backends.dynamixel.errors import (
     PortError,
     ServoRefusedError,
 )
+from robokin.errors import InputError
 
 #: baud rates the SDK's PortHandler can set
 SDK_BAUDRATES = (
@@ -71,6 +75,52 @@ def import_sdk() -> Any:
     return dynamixel_sdk
 
 
+#: the longest serial port name robokin accepts (Linux's PATH_MAX, less its terminating NUL)
+MAX_PORT_NAME = 4095
+
+
+def port_text(port: str) -> str:
+    """``port`` as messages show it: as is, or quoted with escapes when it holds a line break or
+    another unprintable character (so that an error stays one line); cut when very long."""
+    text = port if port.isprintable() else ascii(port)
+    return text if len(text) <= 120 else text[:100] + f"... ({len(port)} characters)"
+
+
+def check_port(port: object) -> str:
+    """``port`` when it can name a serial device, else an :class:`InputError` saying why."""
+    if not isinstance(port, str):
+        raise InputError(f"a serial port is named by text such as /dev/ttyUSB0, got {type(port).__name__}")
+    if not port.strip():
+        raise InputError("the serial port name is empty; give one such as /dev/ttyUSB0 (robokin scan lists them)")
+    if "\x00" in port:
+        raise InputError(f"the serial port name {port_text(port)} contains a NUL character; check the port name")
+    if len(port) > MAX_PORT_NAME:
+        raise InputError(f"the serial port name is {len(port)} characters long, longer than any path; check it")
+    return port
+
+
+def check_retries(retries: object) -> int:
+    """``retries`` when it is a whole number >= 0, else an :class:`InputError`."""
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise InputError(f"retries must be a whole number >= 0, got {retries!r}")
+    return retries
+
+
+def check_baudrate(baudrate: object) -> int:
+    """``baudrate`` when the SDK can set it, else a :class:`PortError` listing the rates it can."""
+    value: int | None = None
+    if isinstance(baudrate, float) and baudrate.is_integer():
+        value = int(baudrate)
+    elif not isinstance(baudrate, bool) and isinstance(baudrate, numbers.Integral):
+        value = operator.index(baudrate)  # int, numpy integers
+    if value not in SDK_BAUDRATES:
+        rates = ", ".join(str(b) for b in SDK_BAUDRATES)
+        text = " ".join(repr(baudrate).split())
+        shown = text if len(text) <= 20 else text[:17] + "..."
+        raise PortError(f"baud rate {shown} is not one the DYNAMIXEL SDK can set; use one of {rates}")
+    return value
+
+
 def _io_errors() -> tuple[type[BaseException], ...]:
     """Exceptions a serial port raises when the device goes away (pyserial's derive from OSError)."""
     try:
@@ -111,12 +161,16 @@ class Bus:
         retries: int = 2,
         late_grace: float = 0.1,
     ) -> None:
+        self.port_name = check_port(port)
+        self.retries = check_retries(retries)
+        if not (isinstance(late_grace, int | float) and math.isfinite(late_grace) and late_grace >= 0):
+            raise InputError(f"late_grace must be a number of seconds >= 0, got {late_grace!r}")
         self.sdk = import_sdk()
-        self.port_name = port
         self.baudrate = baudrate
         self.names = dict(names or {})
-        self.retries = retries
-        self.late_grace = late_grace
+        self.late_grace = float(late_grace)
+        #: the port as messages show it (escaped when it holds unprintable characters)
+        self.shown = port_text(port)
         self._port: Any = self.sdk.PortHandler(port)
         self._packet: Any = self.sdk.PacketHandler(2.0)
         self._lock = threading.RLock()
@@ -131,21 +185,19 @@ class Bus:
 
     def set_baudrate(self, baudrate: int) -> None:
         """(Re)open the port at ``baudrate``."""
-        if baudrate not in SDK_BAUDRATES:
-            rates = ", ".join(str(b) for b in SDK_BAUDRATES)
-            raise PortError(f"baud rate {baudrate} is not one the DYNAMIXEL SDK can set; use one of {rates}")
+        baudrate = check_baudrate(baudrate)
         with self._lock:
             try:
                 ok = self._port.setBaudRate(baudrate)
             except self._io as e:
                 raise self._open_error(e) from None
             if not ok:
-                raise PortError(f"could not set {self.port_name} to {baudrate} baud; check that it is a serial port")
+                raise PortError(f"could not set {self.shown} to {baudrate} baud; check that it is a serial port")
             self.baudrate = baudrate
             self.is_open = True
 
     def _open_error(self, e: BaseException) -> PortError:
-        p = self.port_name
+        p = self.shown
         code = _errno_of(e)
         if code == errno.ENOENT:
             return PortError(
@@ -163,7 +215,12 @@ class Bus:
             )
         if code in (errno.ENOTTY, errno.EINVAL):
             return PortError(f"{p} is not a serial port; check the port name (ls /dev/ttyUSB* /dev/ttyACM*)")
-        return PortError(f"could not open serial port {p} ({e}); check the USB adapter and the port name")
+        if code == errno.EISDIR:
+            return PortError(f"{p} is a directory, not a serial port; check the port name (ls /dev/ttyUSB*)")
+        if code == errno.ENAMETOOLONG:
+            return PortError("the serial port name is too long for a path; check the port name")
+        why = " ".join(str(e).split()) or type(e).__name__
+        return PortError(f"could not open serial port {p} ({why}); check the USB adapter and the port name")
 
     def close(self) -> None:
         """Close the port (safe to call twice, or after the device went away)."""
@@ -184,13 +241,13 @@ class Bus:
         w = self.who(dxl_id)
         if late:
             return NoReplyError(
-                f"{w} answered too late on {self.port_name}; set its Return Delay Time (address 9) to 0 and the USB "
+                f"{w} answered too late on {self.shown}; set its Return Delay Time (address 9) to 0 and the USB "
                 "adapter's latency timer to 1 ms (/sys/bus/usb-serial/devices/<port>/latency_timer)",
                 dxl_id,
                 late=True,
             )
         return NoReplyError(
-            f"no status packet from {w} on {self.port_name} at {self.baudrate} baud; check that the arm is powered, "
+            f"no status packet from {w} on {self.shown} at {self.baudrate} baud; check that the arm is powered, "
             "the cable to that servo, the baud rate and the ID (robokin scan lists the servos that answer)",
             dxl_id,
         )
@@ -198,7 +255,7 @@ class Bus:
     def corrupt(self, dxl_id: int) -> CorruptReplyError:
         """The error for a damaged status packet."""
         return CorruptReplyError(
-            f"corrupted status packet from {self.who(dxl_id)} on {self.port_name}; check the cables and connectors "
+            f"corrupted status packet from {self.who(dxl_id)} on {self.shown}; check the cables and connectors "
             "for a loose contact or noise, that no two servos share an ID, and that all servos use the same baud rate",
             dxl_id,
         )
@@ -211,8 +268,9 @@ class Bus:
 
     def _port_gone(self, e: BaseException) -> PortError:
         self.is_open = False
+        why = " ".join(str(e).split()) or type(e).__name__
         return PortError(
-            f"serial port {self.port_name} stopped working ({e}); check that the USB adapter is still plugged in "
+            f"serial port {self.shown} stopped working ({why}); check that the USB adapter is still plugged in "
             "and that no other program uses the port"
         )
 
@@ -221,7 +279,7 @@ class Bus:
         """Hold the bus; turn a vanished device into a PortError; never leave the SDK's port busy."""
         with self._lock:
             if not self.is_open:
-                raise PortError(f"serial port {self.port_name} is not open; connect first")
+                raise PortError(f"serial port {self.shown} is not open; connect first")
             try:
                 yield
             except self._io as e:
@@ -248,9 +306,9 @@ class Bus:
         if result == COMM_RX_CORRUPT:
             return self.corrupt(dxl_id)
         if result == COMM_PORT_BUSY:
-            return DynamixelError(f"the DYNAMIXEL SDK reports {self.port_name} busy while {what}; this is a bug")
+            return DynamixelError(f"the DYNAMIXEL SDK reports {self.shown} busy while {what}; this is a bug")
         return PortError(
-            f"could not send to {self.who(dxl_id)} on {self.port_name} while {what} (SDK result {result}); "
+            f"could not send to {self.who(dxl_id)} on {self.shown} while {what} (SDK result {result}); "
             "check that the USB adapter is still plugged in"
         )
 
@@ -299,7 +357,7 @@ class Bus:
 
     def write(self, dxl_id: int, item: ct.Item, value: int) -> None:
         """Write ``value`` to ``item`` on ``dxl_id`` and check the servo accepted it."""
-        data = list(int(value).to_bytes(item.size, "little", signed=item.signed))
+        data = _encode(item, value)
         with self._transaction():
             failures = _Failures(self)
             for _ in range(self.retries + 1):
@@ -326,7 +384,7 @@ class Bus:
             return
         group = self.sdk.GroupSyncWrite(self._port, self._packet, item.address, item.size)
         for dxl_id, value in values.items():
-            group.addParam(dxl_id, list(int(value).to_bytes(item.size, "little", signed=item.signed)))
+            group.addParam(dxl_id, _encode(item, value))
         with self._transaction():
             result = group.txPacket()
             if result != COMM_SUCCESS:
@@ -401,6 +459,14 @@ def _errno_of(e: BaseException) -> int | None:
             return seen.args[0]
         seen = seen.__cause__ or seen.__context__
     return None
+
+
+def _encode(item: ct.Item, value: int) -> list[int]:
+    """``value`` as the little-endian bytes of ``item``; InputError when it does not fit."""
+    try:
+        return list(int(value).to_bytes(item.size, "little", signed=item.signed))
+    except OverflowError:
+        raise InputError(f"{value} does not fit in {item.describe()} ({item.size} bytes)") from None
 
 
 def decode(data: bytes, start: int, item: ct.Item) -> int:

@@ -7,8 +7,10 @@ from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
 from robokin.backends.dynamixel import control_table as ct
-from robokin.backends.dynamixel.bus import Bus
+from robokin.backends.dynamixel.bus import Bus, check_baudrate, port_text
 from robokin.backends.dynamixel.errors import PortError
+from robokin.errors import InputError
+from robokin.locking import serial_lock
 
 #: the rates servos are usually found at: the OMX's 1 Mbps, the factory 57600, then the others
 DEFAULT_BAUDRATES = (1_000_000, 57_600, 115_200, 2_000_000, 3_000_000, 4_000_000)
@@ -65,7 +67,10 @@ def scan(
 
     Each baud rate gets one broadcast ping (Protocol 2.0), which every servo at that rate answers
     with its model number and firmware version; a baud rate takes about 0.8 s at 1 Mbps (the
-    SDK waits for the slowest possible bus).
+    SDK waits for the slowest possible bus). Every rate is checked before the port is opened, a
+    rate given twice is tried once, and the port's lock (:func:`robokin.locking.serial_lock`) is
+    held throughout: a scan changes the port's baud rate, which would break the traffic of a
+    robokin process driving the arm on it, so it is refused while one does.
 
     Parameters
     ----------
@@ -77,21 +82,31 @@ def scan(
     Raises
     ------
     PortError
-        When the port cannot be opened (missing, permission denied, busy).
+        When a rate is not one the SDK can set, or the port cannot be opened (missing, permission
+        denied, busy).
+    InputError
+        When ``port`` cannot name a device (empty, a NUL character).
+    robokin.locking.LockedError
+        When another robokin process (or backend) uses the port.
     """
-    rates = list(baudrates)
+    if isinstance(baudrates, str | bytes) or not isinstance(baudrates, Iterable):
+        raise InputError(f"scan takes a list of baud rates, got {type(baudrates).__name__}")
+    rates = list(dict.fromkeys(check_baudrate(b) for b in baudrates))
     if not rates:
         raise PortError("scan needs at least one baud rate")
     bus = Bus(port, rates[0], retries=0)
-    bus.open()
-    found: list[FoundServo] = []
-    try:
-        for baud in rates:
-            if progress is not None:
-                progress(baud)
-            bus.set_baudrate(baud)
-            for dxl_id, (number, firmware) in sorted(bus.broadcast_ping().items()):
-                found.append(FoundServo(dxl_id, number, ct.model_name(number), baud, firmware))
-    finally:
-        bus.close()
+    lock = serial_lock(port)
+    lock.resource = f"the serial port {port_text(port)}"
+    with lock:
+        bus.open()
+        found: list[FoundServo] = []
+        try:
+            for baud in rates:
+                if progress is not None:
+                    progress(baud)
+                bus.set_baudrate(baud)
+                for dxl_id, (number, firmware) in sorted(bus.broadcast_ping().items()):
+                    found.append(FoundServo(dxl_id, number, ct.model_name(number), baud, firmware))
+        finally:
+            bus.close()
     return found
