@@ -185,3 +185,15 @@ def test_sigint_of_the_holder_during_its_move_then_the_next_command_runs(tmp_pat
     r = subprocess.run([*EXE, "joints", "0", "-1", "1", "0", "--json"], capture_output=True, text=True, timeout=60,
                        env=_env(tmp_path))  # fmt: skip
     assert r.returncode == 0, r.stderr
+
+
+def test_a_very_long_port_name_gets_its_own_lock_file_of_a_legal_length(tmp_path):
+    """Found by fuzzing: a 300-character port path made the lock file name too long."""
+    from robokin.locking import serial_lock
+
+    a = serial_lock("/tmp/" + "y" * 300, tmp_path)
+    b = serial_lock("/tmp/" + "y" * 299 + "z", tmp_path)
+    with a:
+        assert len(a.path.name) < 255
+        with b:  # a different port: a different lock
+            assert a.path != b.path

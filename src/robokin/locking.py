@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import os
 import re
 import sys
@@ -54,7 +55,12 @@ class LockedError(BackendError):
 
 
 def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", name).strip("._") or "resource"
+    """``name`` as a file name: odd characters replaced, and a long one cut and made unique with
+    a hash (a file name has at most 255 bytes)."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", name).strip("._") or "resource"
+    if len(safe) <= 100:
+        return safe
+    return f"{safe[:60]}-{hashlib.sha256(name.encode('utf-8', 'surrogateescape')).hexdigest()[:16]}"
 
 
 def _alive(pid: int) -> bool:
