@@ -5,8 +5,11 @@ prints one line and exits non-zero with the arm where it was."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse
@@ -143,10 +146,11 @@ def cmd_draw(args: argparse.Namespace) -> int:
                 print(f"wrote {args.preview}: the {args.shape} planned over the workspace (nothing moved)")
             return 0
         if not args.json:
+            fast = f"up to {speed * 1000:.0f} mm/s" if speed <= 10.0 else "as fast as the joints' limits allow"
             print(
-                f"drawing a {args.shape}: {stroke.length * 1000:.0f} mm in {stroke.trajectory.duration:.2f} s at up to "
-                f"{speed * 1000:.0f} mm/s, after a {drawing.approach.trajectory.duration:.2f} s approach, on "
-                f"{session.backend().name} (Ctrl-C stops)",
+                f"drawing a {args.shape}: {stroke.length * 1000:.0f} mm in {stroke.trajectory.duration:.2f} s "
+                f"at {fast}, after a {drawing.approach.trajectory.duration:.2f} s approach, "
+                f"on {session.backend().name} (Ctrl-C stops)",
                 flush=True,
             )
         arm = _arm_for(session)
@@ -229,17 +233,16 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- teach and replay
 def cmd_teach(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from robokin.tasks.teach import teach
+    from robokin.tasks.teach import MAX_RATE, MIN_RATE, teach
     from robokin.tasks.teachfile import write_teach_file
 
     rate = None if args.rate is None else parse.number(args.rate, "--rate")
-    if rate is not None and rate <= 0.0:
-        raise InputError(f"--rate must be a positive number of waypoints per second, got {args.rate.strip()!r}")
+    if rate is not None and not MIN_RATE <= rate <= MAX_RATE:
+        raise InputError(
+            f"--rate must be from {MIN_RATE:g} to {MAX_RATE:g} waypoints per second, got {args.rate.strip()!r}"
+        )
     out = Path(args.output)
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"cannot write {str(out)!r}: the folder {str(out.parent)!r} does not exist")
+    _check_writable(out)  # before the session: what is taught is never lost to a file that cannot be written
     with session_for(args) as session:
         backend = session.backend()
         taught = teach(backend, sys.stdin, sys.stdout, rate=rate, keep_gripper=args.keep_gripper, degrees=args.deg)
@@ -248,6 +251,25 @@ def cmd_teach(args: argparse.Namespace) -> int:
         write_teach_file(out, taught, session.robot)
     print(f"saved {len(taught.waypoints)} waypoint(s) to {out}")
     return 0
+
+
+def _check_writable(out: Path) -> None:
+    """InputError, before anything is taught, when the teach file ``out`` cannot be written."""
+    shown = repr(str(out))
+    if not str(out) or str(out) == "." or out.is_dir():
+        raise InputError(f"cannot write {shown}: it is a folder; give a file name like moves.yaml")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"cannot write {shown}: the folder {str(out.parent)!r} does not exist")
+    existed = out.exists()
+    try:
+        with out.open("a", encoding="utf-8"):  # a probe that changes no file's content
+            pass
+    except (OSError, ValueError) as e:
+        raise InputError(f"cannot write {shown}: {getattr(e, 'strerror', None) or e}") from None
+    if not existed:
+        with contextlib.suppress(OSError):
+            os.remove(out)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

@@ -111,13 +111,15 @@ def plan_drawing(
     if plane not in shapes.PLANES:
         raise InputError(f"unknown plane {plane!r}; use one of: {', '.join(shapes.PLANES)}")
     c = np.asarray(validate.position(centre), dtype=float)
-    w = default_pitch(plane) if pitch is None else validate.finite_scalar(pitch, "pitch")
+    # a pitch of many turns is the same direction: reduced first, it keeps its precision
+    w = default_pitch(plane) if pitch is None else validate.angle(pitch, "pitch")
     uv = shapes.shape_points(shape, size, points)
     axis = robot.chain.joints[0].origin[:3, 3] if robot.dof else None
+    first = shapes.place(uv[:1], c, plane, axis)[0]
+    goal = robot.ik(first, w, near=start).require()  # before the dense path: a far shape is refused at once
     P = shapes.resample(shapes.place(uv, c, plane, axis))
     W = np.full(len(P), w)
-    ik = robot.ik(P[0], w, near=start)
-    approach = plan_joints(robot, start, ik.require(), rate=rate)
+    approach = plan_joints(robot, start, goal, rate=rate)
     stroke = time_path(
         robot, P, W, approach.goal, speed=speed, acceleration=acceleration, rate=rate, what=f"the {shape}"
     )

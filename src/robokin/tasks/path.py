@@ -23,10 +23,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from robokin import validate
 from robokin.errors import InputError, JointLimitError, UnreachableError
 from robokin.geometry import Array
 from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
+from robokin.motion.profile import MAX_DURATION
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate
 from robokin.motion.validate import limit_text, start_configuration, validate_trajectory, value_text
 
@@ -40,6 +42,8 @@ DEFAULT_ACCELERATION = 0.5
 LIMIT_SHARE = 0.9
 #: how many times the timing may be slowed down to meet the joint limits
 RETIMES = 6
+#: how far (m) the tool may leave the path between two samples (checked halfway between them)
+SAMPLE_TOLERANCE = 5e-4
 
 
 def _where(P: Array, i: int) -> str:
@@ -184,7 +188,9 @@ def _times(seg: Array, v: Array) -> Array:
     mean = (v[:-1] + v[1:]) / 2.0
     if np.any(mean <= 0.0):
         raise InputError("the path stands still between two of its points; a tool speed must be positive")
-    return np.concatenate([[0.0], np.cumsum(seg / mean)])
+    with np.errstate(over="ignore"):  # a tiny speed: an infinite time, refused by the caller
+        out: Array = np.concatenate([[0.0], np.cumsum(seg / mean)])
+    return out
 
 
 def _progress(t: Array, t_dense: Array, s: Array, v: Array) -> Array:
@@ -231,9 +237,11 @@ def time_path(
     what : str
         How messages name the path.
     """
-    if not (math.isfinite(speed) and speed > 0.0):
+    speed = validate.finite_scalar(speed, "the tool speed")
+    if not speed > 0.0:
         raise InputError(f"the tool speed must be a positive number of m/s, got {speed}")
-    if not (math.isfinite(acceleration) and acceleration > 0.0):
+    acceleration = validate.finite_scalar(acceleration, "the tool acceleration")
+    if not acceleration > 0.0:
         raise InputError(f"the tool acceleration must be a positive number of m/s², got {acceleration}")
     hz = check_rate(rate)
     q0 = start_configuration(robot, start)
@@ -242,10 +250,20 @@ def time_path(
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     v = speed_profile(robot, P, path, speed, acceleration)
+    if not np.all((v[:-1] + v[1:]) / 2.0 > 0.0):  # corners have moving neighbours: a speed that underflows
+        raise InputError(
+            f"{what} would take forever at {speed:.6g} m/s; a path takes at most {MAX_DURATION:g} s: "
+            "make the tool faster"
+        )
     t_dense = _times(seg, v)
     slow = 1.0
     for _ in range(RETIMES):
         T = float(t_dense[-1]) * slow
+        if not T <= MAX_DURATION:
+            raise InputError(
+                f"{what} would take {T:.6g} s at {speed:.6g} m/s; a path takes at most {MAX_DURATION:g} s: "
+                "make the tool faster or the path shorter"
+            )
         t = np.linspace(0.0, T, max(2, math.ceil(T * hz - 1e-9) + 1))
         st = _progress(t, t_dense * slow, s, v / slow)
         guide = np.stack([np.interp(st, s, col) for col in path.T], axis=-1)
@@ -266,9 +284,27 @@ def time_path(
         slow *= need * 1.05
     else:
         raise JointLimitError(f"{what} cannot be timed within the joints' velocity and acceleration limits")
+    stray = _stray(robot, t, q, t_dense * slow, s, v / slow, P)
+    if stray > SAMPLE_TOLERANCE:  # too few samples: the joints' straight steps between them leave the path
+        raise InputError(
+            f"{what} sampled {hz:g} times a second leaves the path by {stray * 1000:.1f} mm between samples "
+            f"(at most {SAMPLE_TOLERANCE * 1000:g} mm): use a higher sample rate, like the default {DEFAULT_RATE:g}"
+        )
     traj = Trajectory(t, q, qd)
     validate_trajectory(robot, traj, start=q0)
     return PathPlan(traj, P, W, path, float(s[-1]), slow)
+
+
+def _stray(robot: Robot, t: Array, q: Array, t_dense: Array, s: Array, v: Array, P: Array) -> float:
+    """The largest distance (m) between the tool halfway between two samples (a backend moves the
+    joints on straight lines between them) and where the path puts the tool at that instant."""
+    if len(t) < 2:
+        return 0.0
+    tm = (t[:-1] + t[1:]) / 2.0
+    sm = _progress(tm, t_dense, s, v)
+    Pm = np.stack([np.interp(sm, s, col) for col in P.T], axis=-1)
+    tool = robot.fk((q[:-1] + q[1:]) / 2.0)[:, :3, 3]
+    return float(np.max(np.linalg.norm(tool - Pm, axis=1)))
 
 
 def _pick(robot: Robot, P: Array, W: Array, guide: Array) -> Array:

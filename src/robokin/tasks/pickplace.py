@@ -112,6 +112,11 @@ def _xy(value: object, what: str) -> Array:
     return a
 
 
+def _m(x: float) -> str:
+    """Metres for a message: millimetre digits, or 4 significant ones for an absurd value."""
+    return f"{x:.3f}" if abs(x) < 1e6 else f"{x:.4g}"
+
+
 def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = True) -> PickPlaceReport:
     """Move the cube from ``source`` to ``target`` (x, y on the table, m); see the module.
 
@@ -127,7 +132,7 @@ def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = Tru
             try:
                 robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
             except (UnreachableError, JointLimitError) as e:
-                raise type(e)(f"the cube cannot be reached at {where} ({x:.3f}, {y:.3f}) m: {e}") from None
+                raise type(e)(f"the cube cannot be reached at {where} ({_m(x)}, {_m(y)}) m: {e}") from None
     start = place_cube(arm, a)
     arm.gripper("open")
     arm.move_to([a[0], a[1], HOVER], PITCH)

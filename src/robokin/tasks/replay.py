@@ -42,6 +42,10 @@ MIN_SEGMENT = 0.02
 SWEEPS = 8
 #: points per segment on which the limits are checked while timing
 SEGMENT_SAMPLES = 24
+#: passes of Jacobi's iteration for the spline's knot velocities (each at least halves the error)
+JACOBI_PASSES = 64
+#: segments evaluated at a time while timing (bounds the memory of a long recording)
+CHUNK = 4096
 
 
 class Step(NamedTuple):
@@ -71,32 +75,38 @@ class ReplayPlan(NamedTuple):
 
 
 def _distinct(points: list[Array]) -> Array:
-    out = [points[0]]
-    for p in points[1:]:
-        if np.max(np.abs(p - out[-1])) > SAME:
+    rows = [np.asarray(p, dtype=float).tolist() for p in points]
+    out = [rows[0]]
+    for p in rows[1:]:
+        last = out[-1]
+        if max(abs(a - b) for a, b in zip(p, last, strict=True)) > SAME:
             out.append(p)
-    return np.array(out)
+    return np.array(out, dtype=float)
 
 
 def _knot_velocities(Q: Array, h: Array) -> Array:
     """``(N, n)`` the C2 cubic spline's velocities at the knots ``Q`` ``(N, n)`` with segment
-    times ``h`` ``(N-1,)``, at rest at both ends."""
+    times ``h`` ``(N-1,)``, at rest at both ends.
+
+    The interior velocities solve a tridiagonal system whose off-diagonal entries sum to exactly
+    half its diagonal, row by row; Jacobi's iteration therefore gains at least a factor 2 per pass,
+    and :data:`JACOBI_PASSES` passes reach the solution to rounding, in O(N) time and memory for
+    any number of waypoints (a dense solve of a long recording would need O(N^2) memory).
+    """
     N = len(Q)
     m = np.zeros_like(Q)
     if N <= 2:
         return m
-    k = N - 2
-    A = np.zeros((k, k))
-    rhs = np.zeros((k, Q.shape[1]))
-    for r in range(k):
-        i = r + 1
-        A[r, r] = 2.0 * (h[i - 1] + h[i])
-        if r > 0:
-            A[r, r - 1] = h[i]
-        if r < k - 1:
-            A[r, r + 1] = h[i - 1]
-        rhs[r] = 3.0 * (h[i] * (Q[i] - Q[i - 1]) / h[i - 1] + h[i - 1] * (Q[i + 1] - Q[i]) / h[i])
-    m[1:-1] = np.linalg.solve(A, rhs)
+    h0, h1 = h[:-1, None], h[1:, None]  # the segment before and after each interior knot
+    diag = 2.0 * (h0 + h1)
+    rhs = 3.0 * (h1 * (Q[1:-1] - Q[:-2]) / h0 + h0 * (Q[2:] - Q[1:-1]) / h1)
+    x = rhs / diag
+    for _ in range(JACOBI_PASSES):
+        near = np.zeros_like(x)
+        near[1:] += h1[1:] * x[:-1]  # the knot before: coefficient h[i]
+        near[:-1] += h0[:-1] * x[1:]  # the knot after: coefficient h[i-1]
+        x = (rhs - near) / diag
+    m[1:-1] = x
     return m
 
 
@@ -133,6 +143,25 @@ def _evaluate(Q: Array, m: Array, h: Array, t: Array) -> tuple[Array, Array, Arr
     return q, qd, qdd
 
 
+def _segment_need(Q: Array, m: Array, h: Array, v: Array, a: Array) -> Array:
+    """``(N-1,)`` for each segment of the Hermite spline, the largest share of a joint's velocity
+    ``v`` or (square root of) acceleration ``a`` limit it needs, on :data:`SEGMENT_SAMPLES` points."""
+    u = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)[None, :, None]
+    d10, d11 = 3 * u**2 - 4 * u + 1, 3 * u**2 - 2 * u
+    d01 = -6 * u**2 + 6 * u
+    e01, e10, e11 = -12 * u + 6, 6 * u - 4, 6 * u - 2
+    out = np.empty(len(h))
+    for lo in range(0, len(h), CHUNK):
+        hi = min(lo + CHUNK, len(h))
+        hh = h[lo:hi, None, None]
+        dp = (Q[lo + 1 : hi + 1] - Q[lo:hi])[:, None, :]  # p1 - p0 (d00 = -d01, e00 = -e01)
+        m0, m1 = m[lo:hi, None, :] * hh, m[lo + 1 : hi + 1, None, :] * hh
+        qd = (d01 * dp + d10 * m0 + d11 * m1) / hh
+        qdd = (e01 * dp + e10 * m0 + e11 * m1) / hh**2
+        out[lo:hi] = np.maximum(np.abs(qd) / v, np.sqrt(np.abs(qdd) / a)).max(axis=(1, 2))
+    return out
+
+
 def smooth_through(robot: Robot, points: list[Array], *, rate: float = DEFAULT_RATE) -> Trajectory | None:
     """A validated spline trajectory through ``points`` (the first is where the arm is): the C2
     cubic spline, or where it would leave a joint's position limits between two waypoints the
@@ -154,13 +183,9 @@ def _spline(
     a = robot.acceleration_limits * LIMIT_SHARE
     span = np.abs(np.diff(Q, axis=0))
     h = np.maximum(np.max(np.maximum(1.5 * span / v, np.sqrt(6.0 * span / a)), axis=1), MIN_SEGMENT)
-    u = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
     for sweep in range(SWEEPS + 3):
         m = knot_velocities(Q, h)
-        knots = np.concatenate([[0.0], np.cumsum(h)])
-        fine = (knots[:-1, None] + u[None, :] * h[:, None]).ravel()
-        _, qd, qdd = _evaluate(Q, m, h, fine)
-        need = np.maximum(np.abs(qd) / v, np.sqrt(np.abs(qdd) / a)).max(axis=1).reshape(len(h), -1).max(axis=1)
+        need = _segment_need(Q, m, h, v, a)
         if sweep < SWEEPS:  # each segment towards its own limit (this changes the spline: repeat)
             h = np.maximum(h * np.clip(need, 0.5, 2.0) ** 0.8, MIN_SEGMENT)
         else:  # then evenly, which keeps the path: velocity ~ 1/k, acceleration ~ 1/k^2
@@ -168,6 +193,11 @@ def _spline(
     m = knot_velocities(Q, h)
     T = float(np.sum(h))
     t = np.linspace(0.0, T, max(2, math.ceil(T * hz - 1e-9) + 1))
+    # every waypoint is a sample, however low the rate: the motion passes through each of them
+    knots = np.cumsum(h)[:-1]
+    i = np.searchsorted(t, knots)  # t[i - 1] < knot <= t[i]
+    gap = np.minimum(t[np.minimum(i, len(t) - 1)] - knots, knots - t[np.maximum(i - 1, 0)])
+    t = np.sort(np.concatenate([t, knots[np.abs(gap) > 1e-6]]))
     q, qd, _ = _evaluate(Q, m, h, t)
     q[0], q[-1] = Q[0], Q[-1]
     qd[0] = qd[-1] = 0.0

@@ -15,7 +15,6 @@ every corner of the polyline.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 from robokin import validate
 from robokin.errors import InputError
 from robokin.geometry import Array
+from robokin.tasks._files import file_name, read_text_file, text_lines
 
 #: the shapes :func:`shape_points` knows (``polyline`` reads its points from a file)
 SHAPES = ("line", "circle", "square", "rhombus", "heart", "polyline")
@@ -34,6 +34,10 @@ PLANES = ("horizontal", "vertical")
 STEP = 1e-3
 #: points of the fine polygon that stands for a smooth curve (circle, heart) before resampling
 CURVE_POINTS = 720
+#: the most points a dense path may have (:data:`STEP` apart: 200 m of path)
+MAX_POINTS = 200_000
+#: the largest polyline file read (bytes)
+MAX_FILE_BYTES = 4_000_000
 
 
 def _closed(points: Array) -> Array:
@@ -87,11 +91,20 @@ def shape_points(shape: str, size: float, points: Sequence[Sequence[float]] | Ar
         p = validate.finite_array(points, "the polyline's points")
         if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
             raise InputError(f"a polyline is at least 2 points of (u, v), got an array of shape {p.shape}")
+        big = float(np.max(np.abs(p)))
+        if big > 0.0:
+            p = p / big  # within [-1, 1]: the extent below neither overflows nor underflows
         lo, hi = p.min(axis=0), p.max(axis=0)
         extent = float(np.max(hi - lo))
-        if extent <= 0.0:
+        if not extent > 0.0:
             raise InputError("the polyline's points are all the same point; it needs at least two different ones")
-        scaled: Array = (p - (lo + hi) / 2.0) * (s / extent)
+        with np.errstate(all="ignore"):
+            scaled: Array = (p - (lo + hi) / 2.0) * (s / extent)
+        if not np.all(np.isfinite(scaled)):
+            raise InputError(
+                "the polyline's points are too close together to be scaled to the size "
+                f"{size!r}; give points that differ by more than rounding"
+            )
         return scaled
     raise InputError(f"unknown shape {shape!r}; use one of: {', '.join(SHAPES)}")
 
@@ -99,25 +112,22 @@ def shape_points(shape: str, size: float, points: Sequence[Sequence[float]] | Ar
 def read_polyline(path: str | Path) -> Array:
     """``(M, 2)`` points from a text file of ``u v`` lines (``#`` starts a comment; blank lines
     are skipped); InputError naming the line that is wrong."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"cannot read the polyline file {str(p)!r}: {e.strerror or e}") from None
+    p, text = read_text_file(path, "polyline file", MAX_FILE_BYTES)
+    name = file_name(p)
     rows: list[list[float]] = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(text_lines(text), start=1):
         words = line.split("#", 1)[0].replace(",", " ").split()
         if not words:
             continue
         try:
             values = [float(w) for w in words]
         except ValueError:
-            raise InputError(f"{p} line {number}: expected two numbers 'u v', got {line.strip()!r}") from None
+            raise InputError(f"{name} line {number}: expected two numbers 'u v', got {line.strip()!r}") from None
         if len(values) != 2 or not all(math.isfinite(v) for v in values):
-            raise InputError(f"{p} line {number}: expected two finite numbers 'u v', got {line.strip()!r}")
+            raise InputError(f"{name} line {number}: expected two finite numbers 'u v', got {line.strip()!r}")
         rows.append(values)
     if len(rows) < 2:
-        raise InputError(f"{p} holds {len(rows)} point(s); a polyline needs at least 2 lines of 'u v'")
+        raise InputError(f"{name} holds {len(rows)} point(s); a polyline needs at least 2 lines of 'u v'")
     return np.array(rows)
 
 
@@ -129,9 +139,9 @@ def plane_axes(centre: Array, plane: str, axis: Array | None = None) -> tuple[Ar
     if plane not in PLANES:
         raise InputError(f"unknown plane {plane!r}; use one of: {', '.join(PLANES)}")
     a = np.zeros(3) if axis is None else np.asarray(axis, dtype=float)
-    radial = np.array([centre[0] - a[0], centre[1] - a[1], 0.0])
-    n = float(np.linalg.norm(radial))
-    radial = np.array([1.0, 0.0, 0.0]) if n < 1e-9 else radial / n
+    dx, dy = float(centre[0]) - float(a[0]), float(centre[1]) - float(a[1])
+    n = math.hypot(dx, dy)  # no overflow for huge coordinates
+    radial = np.array([1.0, 0.0, 0.0]) if not 1e-9 <= n < math.inf else np.array([dx / n, dy / n, 0.0])
     right = np.array([radial[1], -radial[0], 0.0])  # radial turned by -90° about z
     if plane == "horizontal":
         return right, radial
@@ -142,20 +152,37 @@ def place(uv: Array, centre: object, plane: str, axis: Array | None = None) -> A
     """``(M, 3)`` world points of plane coordinates ``uv`` ``(M, 2)`` around ``centre`` (m)."""
     c = np.asarray(validate.position(centre), dtype=float)
     u, v = plane_axes(c, plane, axis)
-    out: Array = c + uv[:, :1] * u + uv[:, 1:2] * v
+    with np.errstate(all="ignore"):
+        out: Array = c + uv[:, :1] * u + uv[:, 1:2] * v
+    if not np.all(np.isfinite(out)):
+        raise InputError("the shape does not fit in floating point: its centre or size is far too large")
     return out
 
 
-def resample(points: Array, step: float = STEP) -> Array:
+def resample(points: Array, step: float = STEP, max_points: int = MAX_POINTS) -> Array:
     """``(N, d)`` the polyline ``points`` ``(M, d)`` with every segment split evenly into pieces
-    at most ``step`` long; corners are kept and repeated points dropped."""
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12])
-    p = points[keep]
-    if len(p) < 2:
-        raise InputError("the path has no length: all its points are the same point")
+    at most ``step`` long; corners are kept and repeated points dropped. InputError when that
+    would be more than ``max_points`` points."""
+    with np.errstate(all="ignore"):
+        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        if not np.all(np.isfinite(seg)):
+            raise InputError("the path does not fit in floating point: the shape is far too large")
+        p = points[np.concatenate([[True], seg > 1e-12])]
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        if len(p) < 2:
+            raise InputError(
+                "the path has no length: all its points are within 1e-12 m of each other; make the shape larger"
+            )
+        pieces_per_segment = np.maximum(1, np.ceil(seg / step - 1e-9))
+        total = float(np.sum(pieces_per_segment)) + 1.0
+        length = float(np.sum(seg))
+    if not total <= max_points:
+        raise InputError(
+            f"the path is {length:.6g} m long, {total:.6g} points {step * 1000:g} mm apart; a path has at "
+            f"most {max_points} points: make the shape smaller or give fewer points"
+        )
     pieces = [p[:1]]
-    for a, b in itertools.pairwise(p):
-        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / step - 1e-9))
+    for a, b, k in zip(p[:-1], p[1:], pieces_per_segment.astype(int).tolist(), strict=True):
         f = np.arange(1, k + 1)[:, None] / k
         pieces.append(a + f * (b - a))
     return np.vstack(pieces)

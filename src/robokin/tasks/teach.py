@@ -33,6 +33,9 @@ from robokin.errors import BackendError, InputError, RobokinError
 from robokin.geometry import Array
 from robokin.tasks.teachfile import TeachFile, Waypoint
 
+#: the lowest and the highest continuous recording rate (waypoints per second)
+MIN_RATE, MAX_RATE = 0.001, 1000.0
+
 HELP = (
     "Enter: record a waypoint | q1 q2 ...: move there by hand (simulator) and record | "
     "gripper open|close|W: move the gripper (when kept) | undo | q: save and end"
@@ -149,8 +152,8 @@ def teach(
     """
     robot = backend.robot
     mode = teach_mode(backend)
-    if rate is not None and not (math.isfinite(rate) and rate > 0.0):
-        raise InputError(f"--rate must be a positive number of waypoints per second, got {rate}")
+    if rate is not None and not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
+        raise InputError(f"--rate must be from {MIN_RATE:g} to {MAX_RATE:g} waypoints per second, got {rate}")
     recorded: list[Waypoint] = []
     has_gripper = robot.gripper is not None
     t0 = time.perf_counter()

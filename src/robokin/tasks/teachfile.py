@@ -32,13 +32,21 @@ from robokin.errors import InputError, JointLimitError
 from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion.validate import limit_text
+from robokin.tasks._files import file_name, read_text_file, text_lines
 
 FORMAT = 1
 ANGLE_UNITS = ("rad", "deg")
 LENGTH_UNITS = ("m", "mm")
 TOP_KEYS = ("format", "robot", "joints", "angle_unit", "length_unit", "rate", "waypoints")
 WAYPOINT_KEYS = ("q", "gripper", "t", "name")
-_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(?:\s+(.*))?$")
+#: what each required top-level key looks like, for messages
+EXAMPLES = {"format": "format: 1", "robot": "robot: omx", "joints": "joints: [joint1, joint2, ...]",
+            "waypoints": "waypoints: followed by lines '  - q: [...]'"}  # fmt: skip
+#: the largest teach file read (bytes): about an hour of continuous recording at 100 Hz
+MAX_FILE_BYTES = 16_000_000
+_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(?:[ ]+(.*))?$")
+#: a number as YAML and robokin both read it: ASCII digits, an optional sign, point and exponent
+_NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
 
 @dataclass
@@ -79,15 +87,19 @@ class TeachFile:
 class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = path
+        self.name = file_name(path)
 
     def error(self, line: int, message: str) -> InputError:
-        return InputError(f"{self.path} line {line}: {message}")
+        return InputError(f"{self.name} line {line}: {message}")
 
     def number(self, line: int, key: str, text: str) -> float:
         try:
-            x = float(text)
+            x: float | None = float(text)
         except ValueError:
-            raise self.error(line, f"{key} must be a number, got {text!r}") from None
+            x = None
+        # float() also takes '1_0' and digits other than ASCII ones, which YAML reads as text
+        if x is None or (math.isfinite(x) and _NUMBER.fullmatch(text) is None):
+            raise self.error(line, f"{key} must be a number, got {text!r} (like 12.5 or -1e-3)")
         if not math.isfinite(x):
             raise self.error(line, f"{key} must be a finite number, got {text!r}")
         return x
@@ -115,7 +127,8 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
     items: list[tuple[int, dict[str, tuple[int, str]]]] = []
     in_waypoints = False
     item_indent = -1
-    for number, raw in enumerate(text.splitlines(), start=1):
+    all_lines = text_lines(text)
+    for number, raw in enumerate(all_lines, start=1):
         if "\t" in raw:
             raise r.error(number, "tabs are not allowed; indent with spaces")
         body = _strip(raw)
@@ -163,9 +176,19 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
             raise r.error(number, f"the waypoint gives {key} twice")
         fields[key] = (number, value)
 
+    if not top:
+        raise r.error(
+            max(1, len(all_lines)),
+            "the teach file is empty (or only comments); it needs format, robot, joints and waypoints lines "
+            "(docs/teach-files.md)",
+        )
     for key in ("format", "robot", "joints", "waypoints"):
         if key not in top:
-            raise InputError(f"{path}: the teach file has no {key!r} line; see docs/teach-files.md")
+            raise r.error(
+                len(all_lines),
+                f"the file ends, but the teach file has no {key!r} line (like {EXAMPLES[key]!r}); "
+                "see docs/teach-files.md",
+            )
     if top["format"] != str(FORMAT):
         raise r.error(lines["format"], f"unknown format {top['format']!r}; this robokin reads format {FORMAT}")
     angle = top.get("angle_unit", "rad")
@@ -220,14 +243,15 @@ def to_si(
         A waypoint breaks a joint limit or the gripper's range; the message names its line.
     """
     where = lines or {}
+    name = file_name(path)
     if tf.robot != robot.name:
         raise InputError(
-            f"{path} line {where.get('robot', 0)}: the file was taught on {tf.robot!r}, not {robot.name!r}"
+            f"{name} line {where.get('robot', 0)}: the file was taught on {tf.robot!r}, not {robot.name!r}"
         )
     if tf.joints != robot.joint_names:
         raise InputError(
-            f"{path} line {where.get('joints', 0)}: the file's joints are {', '.join(tf.joints)}, but {robot.name} has "
-            f"{', '.join(robot.joint_names)}"
+            f"{name} line {where.get('joints', 0)}: the file's joints are {', '.join(map(file_name, tf.joints))}, "
+            f"but {robot.name} has {', '.join(robot.joint_names)}"
         )
     ang = math.pi / 180.0 if tf.angle_unit == "deg" else 1.0
     lin = 1e-3 if tf.length_unit == "mm" else 1.0
@@ -239,14 +263,14 @@ def to_si(
         for joint, v in zip(robot.chain.joints, q, strict=True):
             why = limit_text(joint, float(v))
             if why is not None:
-                raise JointLimitError(f"{path} line {wp.line}: waypoint {i} breaks a joint limit: {why}")
+                raise JointLimitError(f"{name} line {wp.line}: waypoint {i} breaks a joint limit: {why}")
         grip = None if wp.gripper is None else wp.gripper * lin
         if grip is not None:
             if g is None:
-                raise InputError(f"{path} line {wp.line}: waypoint {i} sets a gripper, but {robot.name} has none")
+                raise InputError(f"{name} line {wp.line}: waypoint {i} sets a gripper, but {robot.name} has none")
             if not g.lower - 1e-9 <= grip <= g.upper + 1e-9:
                 raise JointLimitError(
-                    f"{path} line {wp.line}: waypoint {i}'s gripper {grip:.4f} m is outside its range "
+                    f"{name} line {wp.line}: waypoint {i}'s gripper {grip:.4f} m is outside its range "
                     f"{g.lower:.4f} to {g.upper:.4f} m"
                 )
         out.append(Waypoint(q, grip, wp.t, wp.name, wp.line))
@@ -254,12 +278,11 @@ def to_si(
 
 
 def read_teach_file(path: Path | str, robot: Robot) -> TeachFile:
-    """The waypoints of the teach file ``path`` for ``robot``, in rad and m (see :func:`to_si`)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"cannot read the teach file {str(p)!r}: {e.strerror or e}") from None
+    """The waypoints of the teach file ``path`` for ``robot``, in rad and m (see :func:`to_si`).
+
+    The file is UTF-8 text of at most :data:`MAX_FILE_BYTES`; InputError otherwise, naming the
+    line of a byte that is not UTF-8."""
+    p, text = read_text_file(path, "teach file", MAX_FILE_BYTES)
     tf, lines = parse_teach_file(text, p)
     return to_si(tf, robot, p, lines)
 
