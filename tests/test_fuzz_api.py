@@ -112,17 +112,6 @@ def test_fuzz_ik_answers_are_within_limits_and_reach_the_target(position: Any, p
     pitches=st.one_of(hnp.arrays(np.float64, st.integers(0, 6), elements=st.floats(-4, 4) | special), anything),
 )  # fmt: skip
 def test_fuzz_ik_batch(positions: Any, pitches: Any) -> None:
-    try:
-        OMX.ik_batch(positions, pitches)
-    except ValueError as err:
-        if not isinstance(err, robokin.RobokinError) and ("broadcast" in str(err) or "remapping" in str(err)):
-            # open bug (src/robokin/model.py:461, ik_batch): pitches of another shape than the
-            # positions' raise numpy's broadcasting ValueError instead of an InputError
-            _reliability.known("`Robot.ik_batch(P (N,3), pitches)` with pitches not of shape (N,) or (): numpy "
-                               "ValueError, not InputError (src/robokin/model.py:461)")  # fmt: skip
-            return
-    except Exception:  # call() below reports it
-        pass
     out, e = call("Robot.ik_batch", lambda: OMX.ik_batch(positions, pitches))
     if e is None and out.has_best.any():
         T = OMX.fk(out.best[out.has_best])
@@ -273,8 +262,9 @@ TYPE_MISUSE: list[tuple[str, Callable[[], Any], str]] = [
 ]  # fmt: skip
 
 
-def test_known_open_bugs_of_wrong_types_and_extreme_durations(sim: SimBackend) -> None:
-    """Reported, kept out of the fuzz pools; none of them moves the arm."""
+def test_wrong_types_and_extreme_durations_are_refused_in_one_sentence(sim: SimBackend) -> None:
+    """Once open bugs (where they were is in the third column); each now raises an InputError
+    (or another RobokinError), and none of them moves the arm."""
     cases = list(TYPE_MISUSE) + [
         ("Backend.execute(None)", lambda: sim.execute(None), "AttributeError: src/robokin/motion/validate.py "  # type: ignore[arg-type]
          "validate_trajectory reads trajectory.t"),
@@ -283,10 +273,15 @@ def test_known_open_bugs_of_wrong_types_and_extreme_durations(sim: SimBackend) -
     ]  # fmt: skip
     q0, before = sim.read_joints(), _bytes(sim)
     for text, f, where in cases:
+        escaped = None
         try:
             f()
+            escaped = "no error"
         except robokin.RobokinError:
-            continue  # fixed meanwhile
-        except (TypeError, ValueError, AttributeError, ZeroDivisionError, MemoryError) as e:
-            _reliability.known(f"`{text}`: {type(e).__name__}, not InputError ({where})")
-        assert np.array_equal(sim.read_joints(), q0) and _bytes(sim) == before
+            pass
+        except Exception as e:  # what this test looks for
+            escaped = f"{type(e).__name__}: {e} (once: {where})"
+        moved = not (np.array_equal(sim.read_joints(), q0) and _bytes(sim) == before)
+        _reliability.fuzzed("API wrong types", tracebacks=int(escaped is not None), unexpected_motions=int(moved))
+        assert escaped is None, (text, escaped)
+        assert not moved, text

@@ -289,3 +289,12 @@ def test_fuzz_sample_through_real_processes(tmp_path: Path) -> None:
         _reliability.fuzzed("subprocess sample", tracebacks=int(bool(bad)), unexpected_motions=int(moved))
         assert not bad, (argv, p.returncode, bad)
         assert not moved, argv
+
+
+def test_a_huge_joint_value_is_named_in_a_short_line(state_dir: Path) -> None:
+    """Found by fuzzing the tasks: `joints 1e308 ... --deg` printed a 750-character line."""
+    for argv in (["joints", "1e308", "0", "0", "0", "--deg"], ["joints", "-1e300", "0", "0", "0"]):
+        code, _, err = check("joints", argv, state_dir)
+        assert code == 4 and len(err) < 200, (argv, code, err)
+    code, out, err = check("fk", ["fk", "1e308", "0", "0", "0"], state_dir)
+    assert code == 0 and "1e+308" in out + err and max(map(len, (out + err).splitlines())) < 200, out + err

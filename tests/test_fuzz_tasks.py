@@ -1108,27 +1108,35 @@ def test_arm_replay_and_draw_refuse_odd_paths_and_values(arm: robokin.Arm, state
         assert np.max(np.ptp(result.drawing.stroke.points, axis=0)) == pytest.approx(0.01)
 
 
-#: open bugs in src/robokin/api.py (not this suite's file), kept out of the pools above
-KNOWN_API = [
-    ("`Arm.replay(None)` (or 123, b'path', [1]): TypeError, not InputError: Arm.plan_replay wraps the "
-     "argument in Path() before read_teach_file can check it (src/robokin/api.py Arm.plan_replay)",
-     lambda arm: arm.replay(None)),
-    ("`Arm.draw('line', c, 0.01, bogus=1)` (any unknown keyword, also Arm.replay(p, bogus=1)): TypeError, not "
-     "InputError: Arm.plan_drawing / plan_replay pass **options straight on (src/robokin/api.py)",
-     lambda arm: arm.draw("line", [0.2, 0, 0.05], 0.01, bogus=1)),
-]  # fmt: skip
+#: once open bugs of src/robokin/api.py: a TypeError instead of one sentence
+API_REFUSALS = [
+    ("Arm.replay", lambda arm: arm.replay(None)),
+    ("Arm.replay", lambda arm: arm.replay(123)),
+    ("Arm.replay", lambda arm: arm.replay(b"path")),
+    ("Arm.replay", lambda arm: arm.replay([1])),
+    ("Arm.replay", lambda arm: arm.replay("taught.txt", bogus=1)),
+    ("Arm.draw", lambda arm: arm.draw("line", [0.2, 0, 0.05], 0.01, bogus=1)),
+    ("Arm.draw", lambda arm: arm.draw("line", [0.2, 0, 0.05], 0.01, start=[0, 0, 0, 0])),
+    ("robokin.connect", lambda arm: robokin.connect("sim", bogus=1)),
+]
 
 
-def test_known_open_bugs_of_the_api_still_do_not_move_the_arm(arm: robokin.Arm, state_dir: Path) -> None:
-    for text, call in KNOWN_API:
+def test_wrong_arguments_to_the_api_are_refused_in_one_sentence_and_nothing_moves(
+    arm: robokin.Arm, state_dir: Path
+) -> None:
+    for entry, call in API_REFUSALS:
         before = _snapshot(state_dir)
+        escaped = None
         try:
             call(arm)
-        except robokin.RobokinError:
-            continue  # fixed meanwhile
-        except TypeError:
-            _reliability.known(text)
-        assert _snapshot(state_dir) == before
+        except robokin.InputError as e:
+            assert "\n" not in str(e) and ("option" in str(e) or "path" in str(e)), e
+        except Exception as e:  # what this test looks for
+            escaped = f"{type(e).__name__}: {e}"
+        moved = _snapshot(state_dir) != before
+        _reliability.fuzzed(entry, tracebacks=int(escaped is not None), unexpected_motions=int(moved))
+        assert escaped is None, (entry, escaped)
+        assert not moved, entry
 
 
 # ---------------------------------------------------------------------- sim serve
@@ -1152,10 +1160,10 @@ def _fds() -> int:
     return len(os.listdir("/proc/self/fd"))
 
 
-ROS_MISSING = importlib.util.find_spec("rclpy") is not None or importlib.util.find_spec("rospy") is not None
+ROS_INSTALLED = importlib.util.find_spec("rclpy") is not None or importlib.util.find_spec("rospy") is not None
 
 
-@pytest.mark.skipif(ROS_MISSING, reason="ROS is installed here: sim serve would serve (tests/ros1, tests/ros2)")
+@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve (tests/ros1, tests/ros2)")
 @_settings(80)
 @given(argv=serve_argv())
 def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_running(
@@ -1173,24 +1181,15 @@ def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_runn
     assert {sig: signal.getsignal(sig) for sig in handlers} == handlers
 
 
-@pytest.mark.skipif(ROS_MISSING, reason="ROS is installed here: sim serve would serve")
-def test_known_open_bug_a_refused_sim_serve_writes_a_state_file(state_dir: Path) -> None:
-    """Open bug (src/robokin/ros/serve.py, not this suite's file): RosServer builds its SimArm
-    before the ROS transport, and serve()'s clean-up saves the arm; with no saved state yet, a
-    `sim serve` that cannot start (ROS missing) leaves a new state file behind. The arm stays at
-    its home pose, so nothing moves; kept out of the pools above, which always start from a state."""
+@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve")
+def test_a_refused_sim_serve_writes_no_state_file(state_dir: Path) -> None:
+    """Once a bug (src/robokin/ros/serve.py): a `sim serve` that could not start (ROS missing)
+    saved its never-started arm, leaving a new state file behind."""
     run = invoke(["sim", "serve", "--ros2"])
-    assert run.code == 6 and ERROR_LINE.match(run.err), run
     written = sorted(p.name for p in state_dir.glob("sim-*.json"))
-    if written:
-        assert np.array_equal(_joints(state_dir), OMX.pose("home"))
-        _reliability.known(
-            "`robokin sim serve --ros2` without ROS and without a saved state exits 6 but writes "
-            f"{written[0]} (the home pose): src/robokin/ros/serve.py builds SimArm before the transport and saves it "
-            "when closing"
-        )
-    _reliability.fuzzed("sim serve", unexpected_motions=int(bool(written) and not np.array_equal(
-        _joints(state_dir), OMX.pose("home"))))  # fmt: skip
+    _reliability.fuzzed("sim serve", tracebacks=int(not ERROR_LINE.match(run.err)))
+    assert run.code == 6 and ERROR_LINE.match(run.err), run
+    assert not written, written
 
 
 # ---------------------------------------------------------------------- real processes
@@ -1206,7 +1205,7 @@ SUBPROCESS_CASES = [
 ]
 
 
-@pytest.mark.skipif(ROS_MISSING, reason="ROS is installed here: sim serve would serve")
+@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve")
 def test_fuzz_sample_through_real_processes(tmp_path: Path, files: dict[str, str]) -> None:
     """Real processes print warnings and tracebacks where in-process runs may hide them, and must
     end: each runs in a session of its own, which must be empty once it exits."""

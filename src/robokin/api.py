@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import os
 import threading
-from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from robokin import validate
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.model import Robot
@@ -201,6 +201,7 @@ class Arm:
         """The validated plan of :meth:`draw`, without moving."""
         from robokin.tasks.draw import plan_drawing
 
+        validate.keywords(plan_drawing, options, "draw", given=("robot", "start", "shape", "centre", "size"))
         return plan_drawing(self.robot, self.joints, shape, centre, size, **options)
 
     def draw(self, shape: str, centre: object, size: float, **options: Any) -> DrawResult:
@@ -247,7 +248,8 @@ class Arm:
         from robokin.tasks.replay import plan_replay
         from robokin.tasks.teachfile import read_teach_file
 
-        return plan_replay(self.robot, self.joints, read_teach_file(Path(path), self.robot), **options)
+        validate.keywords(plan_replay, options, "replay", given=("robot", "start", "taught"))
+        return plan_replay(self.robot, self.joints, read_teach_file(path, self.robot), **options)
 
     def replay(self, path: str | os.PathLike[str], **options: Any) -> list[MoveResult]:
         """Move through the waypoints of a teach file (docs/teach-files.md): a smooth motion

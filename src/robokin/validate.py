@@ -119,3 +119,23 @@ def looks_like_pose(target: object) -> bool:
     if type(target) is list or type(target) is tuple:
         return len(target) == 4 and all(isinstance(r, list | tuple | np.ndarray) for r in target)
     return isinstance(target, np.ndarray) and bool(target.shape == (4, 4))
+
+
+def keywords(fn: Any, options: dict[str, Any], what: str, given: Sequence[str] = ()) -> None:
+    """Refuse keyword ``options`` that ``fn`` does not take, in one sentence naming the ones it
+    does (instead of Python's TypeError). ``given`` are parameters the caller fills itself; a
+    ``fn`` with ``**kwargs`` checks its own."""
+    import inspect
+
+    params = inspect.signature(fn).parameters.values()
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return
+    valid = [
+        p.name
+        for p in params
+        if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD) and p.name not in given and p.name != "self"
+    ]
+    unknown = [k for k in options if k not in valid]
+    if unknown:
+        known = ", ".join(valid) if valid else "none"
+        raise InputError(f"{what} has no option {shown(unknown[0], 40)}; its options: {known}")

@@ -234,6 +234,7 @@ def open_backend(name: str, robot: Robot, **options: Any) -> Backend:
     module_name, class_name = target.split(":")
     module = importlib.import_module(module_name)
     cls: type[Backend] = getattr(module, class_name)
+    validate.keywords(cls.__init__, options, f"the {name} backend", given=("robot",))
     backend = cls(robot, **options)
     backend.connect()
     return backend

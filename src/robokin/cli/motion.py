@@ -45,12 +45,16 @@ class Session:
         realtime: bool = False,
         port: str | None = None,
         baud: int | None = None,
+        watch: bool = False,
     ) -> None:
         self.robot = robot
         self.backend_name = backend
         self.realtime = realtime
         self.port = port
         self.baud = baud
+        #: only reading the arm (``robokin state``): a ROS backend is opened read-only, without the
+        #: controller's lock, so it works while another process moves the arm
+        self.watch = watch
         self.verbose = False
         self._backend: Backend | None = None
 
@@ -75,6 +79,8 @@ class Session:
             options["port"] = self.port
         if self.baud is not None:
             options["baudrate"] = self.baud
+        if self.watch and self.backend_name in ("ros1", "ros2"):
+            options["read_only"] = True
         return options
 
     @property
@@ -107,6 +113,7 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
         realtime=getattr(args, "realtime", False),
         port=getattr(args, "port", None),
         baud=None if baud is None else _baud(baud),
+        watch=getattr(args, "watch", False),
     )
     try:
         yield session
@@ -474,6 +481,7 @@ def print_state(data: dict[str, Any], deg: bool) -> None:
 
 
 def cmd_state(args: argparse.Namespace) -> int:
+    args.watch = True  # reading only: on ROS, no controller lock (see Session.watch)
     with session_for(args) as session:
         data = state_dict(session)
     if args.json:
@@ -571,6 +579,7 @@ def cmd_shell(args: argparse.Namespace) -> int:
         realtime=args.realtime,
         port=getattr(args, "port", None),
         baud=None if baud is None else _baud(baud),
+        watch=getattr(args, "watch", False),
     )
     try:
         return Shell(session, prefix=_global_options(args)).run()

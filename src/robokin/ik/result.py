@@ -25,6 +25,11 @@ class Violation(NamedTuple):
     excess: float
 
     def describe(self, degrees: bool = True) -> str:
+        if not abs(self.value) < 1e9:  # huge: 4 significant digits in the joint's own unit
+            return (
+                f"{self.joint} = {self.value:.4g} is {'below' if self.side == 'lower' else 'above'} its "
+                f"{self.side} limit {self.limit:.4f}"
+            )
         if degrees:
             f = math.degrees
             return (

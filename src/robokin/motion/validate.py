@@ -33,7 +33,10 @@ REST = 1e-6
 
 
 def value_text(joint: Joint, value: float) -> str:
-    """``value`` of ``joint`` for a message: radians and degrees, or metres."""
+    """``value`` of ``joint`` for a message: radians and degrees, or metres (a huge value in
+    4 significant digits, not 300)."""
+    if not abs(value) < 1e9:
+        return f"{value:.4g} rad" if joint.kind == "revolute" else f"{value:.4g} m"
     if joint.kind == "revolute":
         return f"{value:.4f} rad ({math.degrees(value):.1f}°)"
     return f"{value:.4f} m"

@@ -115,6 +115,7 @@ class SimArm:
             raise InputError(f"the joint-state rate must be between 1 and 1000 per second, got {rate}")
         self.robot = robot
         self.on_state = on_state
+        self._started = False
         self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep)
         self._sim.connect()
         self.steps_per_tick = max(1, round(1.0 / (r * timestep)))
@@ -150,19 +151,22 @@ class SimArm:
     def start(self) -> None:
         """Start stepping (on a thread of its own)."""
         if self._thread is None:
+            self._started = True
             self._thread = threading.Thread(target=self._loop, name="robokin sim arm", daemon=True)
             self._thread.start()
 
     def close(self) -> None:
-        """Stop stepping and save where the arm is (idempotent)."""
+        """Stop stepping and save where the arm is (idempotent); an arm that never started
+        (serving could not begin) has not moved, and saves nothing."""
         self._quit.set()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
         if not self._closed:
             self._closed = True
-            s = self.state()
-            save_state(self._sim.path, SimState(self.robot.name, self.robot.joint_names, tuple(s.q), s.gripper))
+            if self._started:
+                s = self.state()
+                save_state(self._sim.path, SimState(self.robot.name, self.robot.joint_names, tuple(s.q), s.gripper))
             self._sim.close()
 
     def __enter__(self) -> SimArm:

@@ -4,6 +4,7 @@ numbered as an editor numbers them, and names shown so that a message stays one 
 from __future__ import annotations
 
 import codecs
+import os
 from pathlib import Path
 
 from robokin import validate
@@ -21,9 +22,12 @@ def read_text_file(path: object, what: str, limit: int) -> tuple[Path, str]:
     """``(path, text)`` of a UTF-8 text file of at most ``limit`` bytes (a byte-order mark is
     dropped); InputError saying why it cannot be read, with the line of a byte that is not UTF-8.
     Lines are numbered by ``\\n`` only, as editors number them (see :func:`text_lines`)."""
-    if not isinstance(path, str | Path):
+    if not isinstance(path, str | os.PathLike):
         raise InputError(f"the {what} must be a path (str or pathlib.Path), got {validate.shown(path)}")
-    p = Path(path)
+    try:
+        p = Path(path)
+    except TypeError:  # a PathLike whose __fspath__ gives bytes
+        raise InputError(f"the {what} must be a path (str or pathlib.Path), got {validate.shown(path)}") from None
     try:
         with p.open("rb") as f:
             raw = f.read(limit + 1)

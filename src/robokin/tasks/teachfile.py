@@ -22,6 +22,7 @@ mistake refused with the number of the line that is wrong, before anything moves
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -277,7 +278,7 @@ def to_si(
     return TeachFile(tf.robot, tf.joints, out, "rad", "m", tf.rate)
 
 
-def read_teach_file(path: Path | str, robot: Robot) -> TeachFile:
+def read_teach_file(path: str | os.PathLike[str], robot: Robot) -> TeachFile:
     """The waypoints of the teach file ``path`` for ``robot``, in rad and m (see :func:`to_si`).
 
     The file is UTF-8 text of at most :data:`MAX_FILE_BYTES`; InputError otherwise, naming the
