@@ -36,5 +36,6 @@ echo "== ROS 1 and ROS 2 tests (their own environments; ROS 2 in a loopback-only
 bash scripts/test-ros.sh
 
 echo "== docs/reliability.md from this run's counts (fails on any traceback, unexpected motion or corrupt state)"
-python scripts/reliability_report.py --counts "$ROBOKIN_RELIABILITY_COUNTS" --command "bash scripts/check.sh"
+python scripts/reliability_report.py --counts "$ROBOKIN_RELIABILITY_COUNTS" --command "bash scripts/check.sh" \
+    --readme README.md
 deactivate

@@ -33,7 +33,19 @@ SUITE = sorted(
 )
 
 
-def render_from(directory: Path, output: Path, command: str) -> int:
+START, END = "<!-- reliability:start -->", "<!-- reliability:end -->"
+
+
+def update_readme(readme: Path, line: str) -> None:
+    """Put ``line`` between the README's reliability markers (nothing to do without them)."""
+    text = readme.read_text(encoding="utf-8")
+    a, b = text.find(START), text.find(END)
+    if a < 0 or b < a:
+        return
+    readme.write_text(text[: a + len(START)] + line + text[b:], encoding="utf-8")
+
+
+def render_from(directory: Path, output: Path, command: str, readme: Path | None = None) -> int:
     runs = [json.loads(p.read_text(encoding="utf-8")) for p in sorted(directory.glob("*.json"))]
     if not runs:
         print(f"no counts in {directory}: run the tests with ROBOKIN_RELIABILITY_COUNTS={directory}", file=sys.stderr)
@@ -42,6 +54,8 @@ def render_from(directory: Path, output: Path, command: str) -> int:
     runs.sort(key=lambda r: order.index(r["suite"]) if r["suite"] in order else len(order))
     merged = _reliability.merge(runs)
     output.write_text(_reliability.render(merged, command=command), encoding="utf-8")
+    if readme is not None:
+        update_readme(readme, _reliability.summary_line(merged))
     bad = _reliability.bad_total(merged)
     failed = merged["outcomes"].get("failed", 0)
     inputs = sum(r.get("inputs", 0) for r in merged["fuzz"].values())
@@ -59,11 +73,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--counts", metavar="DIR", help="render the counts in DIR/*.json instead of running tests")
     parser.add_argument("--ros", action="store_true", help="also run the ROS suites (scripts/test-ros.sh)")
     parser.add_argument("--command", help="the command named in the report's first line")
+    parser.add_argument("--readme", metavar="PATH", help=f"also put the figures between {START} and {END} in PATH")
     parser.add_argument("pytest_args", nargs="*", help="more pytest arguments")
     args = parser.parse_args(argv)
     output = Path(args.output)
     if args.counts:
-        return render_from(Path(args.counts), output, args.command or "bash scripts/check.sh")
+        readme = Path(args.readme) if args.readme else None
+        return render_from(Path(args.counts), output, args.command or "bash scripts/check.sh", readme)
     with tempfile.TemporaryDirectory(prefix="robokin-counts-") as tmp:
         env = dict(os.environ, ROBOKIN_RELIABILITY_COUNTS=tmp)
         cmd = [sys.executable, "-m", "pytest", "-q", *SUITE, *args.pytest_args]

@@ -123,6 +123,23 @@ def bad_total(merged: dict[str, Any]) -> int:
     return sum(int(r.get(k, 0)) for r in rows for k in BAD)
 
 
+def summary_line(merged: dict[str, Any]) -> str:
+    """One sentence of the figures, for the README."""
+    fuzz, faults = merged["fuzz"], merged["faults"]
+    inputs = sum(r.get("inputs", 0) for r in fuzz.values())
+    per: dict[str, int] = defaultdict(int)
+    for (backend, _), r in faults.items():
+        per[backend] += r.get("injected", 0)
+    bad = {k: sum(r.get(k, 0) for r in (*fuzz.values(), *faults.values())) for k in BAD}
+    backends = ", ".join(f"{b} {n}" for b, n in sorted(per.items(), key=lambda kv: -kv[1]))
+    return (
+        f"{inputs} fuzzed inputs over {len(fuzz)} entry points and {sum(per.values())} faults injected "
+        f"({backends}): {bad['tracebacks']} tracebacks, {bad['unexpected_motions']} unexpected motions, "
+        f"{bad['corrupt_states']} corrupt states ({datetime.date.today().isoformat()}, suites "
+        f"{', '.join(merged['suites'])})"
+    )
+
+
 def render(merged: dict[str, Any], *, command: str) -> str:
     fuzz, faults = merged["fuzz"], merged["faults"]
     total = {k: sum(r.get(k, 0) for r in fuzz.values()) for k in ("inputs", *BAD)}

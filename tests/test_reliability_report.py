@@ -71,3 +71,18 @@ def test_render_fails_on_a_traceback_or_a_failed_test(tmp_path: Path) -> None:
         assert out.read_text().startswith("# Reliability")
     assert "Not in this run" not in (tmp_path / "clean.md").read_text()
     assert script.render_from(tmp_path / "clean.md.missing", tmp_path / "x.md", "c") == 1
+
+
+def test_the_readme_line_carries_the_merged_figures_between_its_markers(tmp_path: Path) -> None:
+    script = _script()
+    merged = _reliability.merge([_run("main", 10), _run("ros2", 5)])
+    line = _reliability.summary_line(merged)
+    assert line.startswith("15 fuzzed inputs over 1 entry points and 4 faults injected (main 2, ros2 2): 0 tracebacks")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"before\nLast run: {script.START}old{script.END}.\nafter\n")
+    script.update_readme(readme, line)
+    assert readme.read_text() == f"before\nLast run: {script.START}{line}{script.END}.\nafter\n"
+    plain = tmp_path / "plain.md"
+    plain.write_text("no markers\n")
+    script.update_readme(plain, line)
+    assert plain.read_text() == "no markers\n"
