@@ -620,3 +620,50 @@ def test_a_signal_during_scan_ends_it_in_one_line_and_frees_the_port(
         monkeypatch.setenv("ROBOKIN_STATE_DIR", str(tmp_path))
         with DynamixelBackend(omx, port=emu.port, retries=4) as b:  # the port is free, at the right speed again
             assert b.read_joints().shape == (4,)
+
+
+def test_a_second_robokin_on_the_same_port_is_refused_in_use_by_pid_and_the_first_move_completes(
+    tmp_path: Path,
+) -> None:
+    """Two real processes, one serial port: the second is refused before it opens the port, and
+    the first move's setpoints stay one smooth monotonic ramp per joint (nothing interleaved)."""
+    with DxlEmulator() as emu:
+        start = emu[11].goal_writes
+        argv = ["move", *map(str, TARGET), "90", "--deg", "--duration", "3", "--backend", "dynamixel",
+                "--port", emu.port, "--json"]  # fmt: skip
+        first = subprocess.Popen([*EXE, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 env=_env(tmp_path))  # fmt: skip
+        try:
+            deadline = time.monotonic() + 30
+            while emu[11].goal_writes < start + 50 and time.monotonic() < deadline and first.poll() is None:
+                time.sleep(0.01)
+            packets = emu.packets
+            second = subprocess.run([*EXE, "joints", "0", "0", "0", "0", "--backend", "dynamixel", "--port", emu.port],
+                                    capture_output=True, text=True, timeout=60, env=_env(tmp_path))  # fmt: skip
+            mid_move = first.poll() is None
+            out, err = first.communicate(timeout=60)
+        finally:
+            if first.poll() is None:
+                first.kill()
+                first.wait()
+        assert mid_move, "the first move ended before the second process tried"
+        one_line = re.fullmatch(r"robokin: error: [^\n]+\n", second.stderr) is not None
+        # every goal after the second process started came from the first one's plan: per joint a
+        # monotonic ramp toward its goal (a joint move), ending where the first process says
+        report = json.loads(out) if first.returncode == 0 else {"q": [float("nan")] * 4, "completed": False}
+        interleaved = 0
+        for dxl_id in JOINT_IDS:
+            ramp = np.array([w.goal for w in emu.goal_write_log([dxl_id], packets)], dtype=float)
+            steps = np.diff(ramp) * np.sign(ramp[-1] - ramp[0]) if len(ramp) > 1 else np.zeros(0)
+            interleaved += int(np.any(steps < -1))  # a tick of rounding either way
+        motions = interleaved + goals_outside_limits(emu)
+        _reliability.fault("dynamixel", "second robokin process on the same serial port mid-move (real processes)",
+                           tracebacks=int(not one_line) + int(err != ""), unexpected_motions=motions)  # fmt: skip
+        assert second.returncode == 6 and one_line and second.stdout == "", (second.returncode, second.stderr)
+        assert f"the serial port {emu.port} is in use by PID {first.pid}" in second.stderr, second.stderr
+        assert motions == 0 and err == "", (motions, err)
+        assert first.returncode == 0 and report["completed"], (first.returncode, err)
+        T = robokin.load("omx").fk(report["q"])
+        assert np.linalg.norm(T[:3, 3] - np.array(TARGET)) < 2e-3
+        np.testing.assert_allclose(report["q"], _joints(emu), atol=2e-3)
+        assert not _locks(tmp_path)  # released by the first process as it ended
