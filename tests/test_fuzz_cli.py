@@ -32,7 +32,7 @@ from tests import _reliability
 DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z]+)*: error: [^\n]+\n\Z")
 #: commands that never move the arm, whatever they print
-STILL = {"fk", "ik", "explain", "models", "state", "plot", "workspace", "sim mjcf", "view"}
+STILL = {"fk", "ik", "explain", "models", "state", "plot", "workspace", "sim mjcf", "view", "ros kinematics"}
 START = (0.1, -0.9, 0.8, 0.2)
 
 NUMBERS = [
@@ -42,6 +42,7 @@ NUMBERS = [
     "0" * 400, "9" * 400, "\x00", "--", "-e", "'1'", "1,5", "True", "None", "[1]",
 ]  # fmt: skip
 FLAGS = ["--deg", "--mm", "--json", "--all", "--line", "--near", "--duration", "--profile", "trapezoid",
+         "--ros1", "--ros2", "--timeout", "--inverse-service", "--forward-service", "--latex",
          "quintic", "--backend", "sim", "nope", "--q", "--latex", "-o", "--pitch", "--samples", "--dpi",
          "--help", "-h", "--bogus", "-x", "--robot", "ur5e"]  # fmt: skip
 GLOBALS = [[], [], [], ["--robot", "ur5e"], ["--robot", "nosuch"], ["--base", "0", "0", "0"],
@@ -53,6 +54,8 @@ COMMANDS: dict[str, tuple[list[str], int]] = {  # argv prefix, hypothesis exampl
     "fk": (["fk"], 300),
     "ik": (["ik"], 300),
     "explain --q": (["explain", "--q"], 40),
+    "explain": (["explain"], 25),
+    "ros kinematics": (["ros", "kinematics"], 60),
     "models": (["models"], 30),
     "move": (["move"], 250),
     "joints": (["joints"], 250),
