@@ -89,6 +89,20 @@ def wrap_angle(a: ArrayLike) -> Array:
     """Angles wrapped to the half-open interval (-pi, pi]."""
     x = np.asarray(a, dtype=float)
     tau = 2.0 * math.pi
-    r = x - tau * np.ceil((x - math.pi) / tau)  # in (-pi, pi] up to rounding at the two ends
-    out: Array = np.where(r > math.pi, r - tau, np.where(r > -math.pi, r, r + tau))
+    if x.ndim == 0:
+        r0 = x - tau * np.ceil((x - math.pi) / tau)
+        wrapped: Array = np.where(r0 > math.pi, r0 - tau, np.where(r0 > -math.pi, r0, r0 + tau))
+        return wrapped
+    # r = x - tau * ceil((x - pi) / tau), in (-pi, pi] up to rounding at the two ends; in place
+    r = np.subtract(x, math.pi)
+    np.divide(r, tau, out=r)
+    np.ceil(r, out=r)
+    np.multiply(r, tau, out=r)
+    np.subtract(x, r, out=r)
+    above, below = r > math.pi, r <= -math.pi
+    if above.any():
+        r[above] -= tau
+    if below.any():
+        r[below] += tau
+    out: Array = r
     return out

@@ -44,6 +44,20 @@ CHUNK = 16384
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
 
+def _norm2(a: Array, b: Array) -> tuple[Array, Array]:
+    """``(sqrt(a^2 + b^2), a^2 + b^2)`` elementwise, fast. Where the squares overflow (a target
+    ~1e154 m away or more) the norm comes from ``hypot`` and the square is capped at 1e300: those
+    targets are far out of reach, and only the norm is used for them."""
+    with np.errstate(over="ignore"):
+        sq = a * a + b * b
+    n = np.sqrt(sq)
+    big = np.isinf(sq)
+    if big.any():
+        n = np.where(big, np.hypot(a, b), n)
+        sq = np.where(big, 1e300, sq)
+    return n, sq
+
+
 def _num(v: float, digits: int) -> str:
     """A number for a message: fixed point, or 4 significant digits when huge."""
     return f"{v:.{digits}f}" if abs(v) < 1e9 else f"{v:.4g}"
@@ -164,7 +178,7 @@ class PlanarArm:
         L2, L3 = self.L2, self.L3
         lo, hi = self.reach
         dx, dy = x - self.x1, y - self.y1
-        rho = np.hypot(dx, dy)
+        rho, _ = _norm2(dx, dy)
         theta = np.where(rho < ON_AXIS, self.psi0 + s1 * q1_near, np.arctan2(dy, dx))
         beta = pitch - self.pitch0
         a4 = self.a4 - beta
@@ -175,8 +189,8 @@ class PlanarArm:
         for side, r in ((0.0, rho), (math.pi, -rho)):
             q1 = s1 * (theta + side - self.psi0)
             dr = r - rt
-            D = np.maximum(np.hypot(dr, dz), 1e-300)
-            D2 = np.minimum(D, 1e150) ** 2  # only used where reachable; capped against overflow
+            D, D2 = _norm2(dr, dz)
+            D = np.maximum(D, 1e-300)
             miss = np.maximum(np.maximum(D - hi, lo - D), 0.0)
             misses.append(miss)
             dists.append(D)
@@ -312,32 +326,34 @@ class PlanarArm:
         miss_out: Array,
     ) -> None:
         cands, misses, _ = self._solve(xyz[:, 0], xyz[:, 1], xyz[:, 2], pitch, near[:, 0])
+        near = np.clip(near, -1e150, 1e150)  # a huge near: finite distances (all tie, as in solve())
         bounds, wide = chain.bounds, chain.wide_range
         best_d = np.full(len(xyz), np.inf)
         best_k = np.zeros(len(xyz), dtype=np.intp)
-        columns = []
+        wrapped: dict[int, Array] = {}  # q1 is one array for both elbows of a side: wrap it once
         for k, (*angles, ok) in enumerate(cands):
             inside = ok.copy()
             d = np.zeros(len(xyz))
-            cols = []
             for j, (v, (lo, hi)) in enumerate(zip(angles, bounds, strict=True)):
-                v = wrap_angle(v)
-                if wide:
-                    v = np.where(v < lo, v + 2.0 * math.pi, v)
-                    v = np.where(v > hi, v - 2.0 * math.pi, v)
-                inside &= (v >= lo) & (v <= hi)
-                e = np.minimum(np.abs(v - near[:, j]), 1e150)  # a huge near: no overflow, ties
-                d += e * e
-                q_out[:, k, j] = np.where(ok, v, np.nan)
-                cols.append(v)
+                w = wrapped.get(id(v)) if j == 0 else None
+                if w is None:
+                    w = wrap_angle(v)
+                    if wide:
+                        w = np.where(w < lo, w + 2.0 * math.pi, w)
+                        w = np.where(w > hi, w - 2.0 * math.pi, w)
+                    if j == 0:
+                        wrapped[id(v)] = w
+                inside &= (w >= lo) & (w <= hi)
+                d += (w - near[:, j]) ** 2
+                q_out[:, k, j] = w
             reach_out[:, k] = ok
             inside_out[:, k] = inside
-            d = np.where(inside, d, np.inf)
+            d[~inside] = np.inf
             better = d < best_d
             best_d = np.where(better, d, best_d)
             best_k = np.where(better, k, best_k)
-            columns.append(cols)
         has_out[:] = np.isfinite(best_d)
-        for j in range(4):
-            best_out[:, j] = np.where(has_out, np.choose(best_k, [c[j] for c in columns]), np.nan)
+        best_out[:] = q_out[np.arange(len(xyz)), best_k]
+        best_out[~has_out] = np.nan
+        q_out[~reach_out] = np.nan  # a branch that does not reach has no angles
         miss_out[:] = np.where(reach_out.any(axis=1), 0.0, np.minimum(misses[0], misses[1]))
