@@ -354,6 +354,6 @@ class PlanarArm:
             best_k = np.where(better, k, best_k)
         has_out[:] = np.isfinite(best_d)
         best_out[:] = q_out[np.arange(len(xyz)), best_k]
-        best_out[~has_out] = np.nan
-        q_out[~reach_out] = np.nan  # a branch that does not reach has no angles
+        best_out[np.logical_not(has_out)] = np.nan
+        q_out[np.logical_not(reach_out)] = np.nan  # a branch that does not reach has no angles
         miss_out[:] = np.where(reach_out.any(axis=1), 0.0, np.minimum(misses[0], misses[1]))
