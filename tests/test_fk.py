@@ -152,3 +152,14 @@ def test_base_override_moves_every_pose_by_the_base(omx):
     q = omx.random_configurations(10, rng=6)
     d = lifted.fk(q)[:, :3, 3] - omx.fk(q)[:, :3, 3]
     np.testing.assert_allclose(d, np.broadcast_to([0.1, -0.2, 0.3 - 0.017], (10, 3)), atol=1e-15)
+
+
+def test_huge_angles_give_the_pose_of_the_same_direction_not_nan_or_an_error(omx):
+    """Found by fuzzing: q3 = q4 = 9e307 overflowed in the sum of parallel joints (NaN in a batch,
+    'math domain error' for one call). Angles are periodic: reduced exactly, they give the pose."""
+    q = [0.1, -0.2, 8.988465674311579e307, 8.98846567431158e307]
+    same = [q[0], q[1], *(math.atan2(math.sin(v), math.cos(v)) for v in q[2:])]
+    np.testing.assert_allclose(omx.fk(q), omx.fk(same), atol=1e-12)
+    np.testing.assert_allclose(omx.fk(np.array([q, q])), omx.fk(np.array([same, same])), atol=1e-12)
+    np.testing.assert_allclose(omx.fk_frames(q), omx.fk_frames(same), atol=1e-12)
+    np.testing.assert_allclose(omx.jacobian(q), omx.jacobian(same), atol=1e-12)

@@ -170,22 +170,42 @@ class Robot:
                 pass  # validate.joint_values says what is wrong
         v = validate.joint_values(q, self.joint_names)
         if isinstance(v, list):
-            return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
-        return self._batch(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
+            try:
+                return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
+            except ValueError:  # cos(inf): a sum of huge angles overflowed
+                return np.array(self._fk_kernel(self._reduced(v), math.cos, math.sin)).reshape(4, 4)
+        return self._finite(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
+
+    def _reduced(self, v: list[float] | Array) -> Array:
+        """Revolute angles beyond 1e300 rad reduced exactly (``atan2(sin, cos)``): the kinematics
+        are periodic in them, and sums of such angles (parallel joints) overflow."""
+        a = np.asarray(v, dtype=float)
+        huge = (np.abs(a) >= 1e300) & np.array(self._revolute)
+        out: Array = np.where(huge, np.arctan2(np.sin(a), np.cos(a)), a)
+        return out
+
+    def _finite(self, kernel: Any, v: Array, width: int, skip: int = 0) -> Array:
+        """:meth:`_batch`, again on :meth:`_reduced` angles where a sum of huge angles overflowed
+        (only then: below that, every path computes the same thing)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._batch(kernel, v, width, skip)
+        if not np.isfinite(out).all():
+            out = self._batch(kernel, self._reduced(v), width, skip)
+        return out
 
     def fk_frames(self, q: object) -> Array:
         """Every frame ``(..., n + 2, 4, 4)``: the base, each joint's child frame, the tool."""
         v = validate.joint_values(q, self.joint_names)
         a = np.asarray(v, dtype=float)
         F = self.dof + 2
-        return self._batch(self._kernels.frames, a, 16 * F).reshape(a.shape[:-1] + (F, 4, 4))
+        return self._finite(self._kernels.frames, a, 16 * F).reshape(a.shape[:-1] + (F, 4, 4))
 
     def jacobian(self, q: object) -> Array:
         """Geometric Jacobian ``(..., 6, n)`` at the tool point, world frame, rows (v, omega)."""
         v = validate.joint_values(q, self.joint_names)
         a = np.asarray(v, dtype=float)
         n = self.dof
-        return self._batch(self._kernels.fk_jacobian, a, 6 * n, skip=16).reshape(a.shape[:-1] + (6, n))
+        return self._finite(self._kernels.fk_jacobian, a, 6 * n, skip=16).reshape(a.shape[:-1] + (6, n))
 
     def pitch(self, q: object) -> Array:
         """Tool pitch (rad, +pi/2 = pointing down) of ``(..., n)``; only for closed-form arms."""
@@ -222,6 +242,10 @@ class Robot:
                 "one yaw joint followed by three parallel pitch joints"
             )
         return arm
+
+    @cached_property
+    def _revolute(self) -> tuple[bool, ...]:
+        return tuple(j.kind == "revolute" for j in self.chain.joints)
 
     @cached_property
     def _default_near(self) -> list[float]:
@@ -340,6 +364,29 @@ class Robot:
         Neither raises for an unreachable target: ``best`` is None and ``reason`` says why; call
         ``.require()`` to get the answer or an exception.
         """
+        arm = self._planar[0]
+        if (
+            type(target) is list
+            and len(target) == 3
+            and type(pitch) is float
+            and -math.pi < pitch <= math.pi
+            and arm is not None
+            and rotation is None
+            and mask is None
+            and (solver == "auto" or solver == "closed-form")
+        ):  # the common single call, checked inline for speed (as validate.position and _near do)
+            nr = self._default_near if near is None else near
+            try:
+                if (
+                    type(nr) is list
+                    and len(nr) == 4
+                    and math.isfinite(math.fsum(target))
+                    and math.isfinite(math.fsum(nr))
+                ):
+                    x, y, z = target
+                    return arm.solve(self.chain, float(x), float(y), float(z), pitch, nr)
+            except (TypeError, ValueError, OverflowError):
+                pass  # the general path below says what is wrong
         how = solver if solver == "auto" else _parse_solver(solver)
         if (
             pitch is not None

@@ -24,7 +24,7 @@ of link ``k`` at q = 0, ``sigma_k = +-1`` the sign of joint ``k``'s axis along `
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -42,6 +42,7 @@ REACH_TOLERANCE = 1e-10
 CHUNK = 16384
 
 BRANCHES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
+_FRONT, _BACK = BRANCHES[:2], BRANCHES[2:]
 
 
 def _norm2(a: Array, b: Array) -> tuple[Array, Array]:
@@ -104,6 +105,7 @@ class PlanarArm:
     L4: float
     a4: float
     pitch0: float
+    _c: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     @classmethod
     def from_chain(cls, chain: Chain) -> tuple[PlanarArm | None, str]:
@@ -171,8 +173,8 @@ class PlanarArm:
         """Vectorised candidates ``[(q1, q2, q3, q4, reachable)] * 4`` in BRANCHES order (not yet
         wrapped); per side (front, back), the miss (m) and the distance from joint 2 to the wrist.
 
-        :meth:`_solve_one` is the same computation on floats, written out for speed; a test checks
-        that the two agree.
+        :meth:`solve` is the same computation on floats, written out for speed; a test checks that
+        the two agree.
         """
         s1, _, s3, s4 = self.sigma
         L2, L3 = self.L2, self.L3
@@ -207,75 +209,83 @@ class PlanarArm:
                 out.append((q1, tilt2, s3 * tilt3, s4 * (beta - tilt2 - tilt3), ok))
         return out, misses, dists
 
-    def _solve_one(
-        self, x: float, y: float, z: float, pitch: float, q1_near: float
-    ) -> tuple[list[tuple[float, float, float, float, str]], float, float]:
-        """:meth:`_solve` for one target, on floats: the reachable candidates ``(q1..q4, branch)``
-        (not yet wrapped), the smallest miss (m) and the joint-2-to-wrist distance on that side."""
+    def __post_init__(self) -> None:
+        # the numbers solve() reads, as one tuple: one unpacking per call
         s1, _, s3, s4 = self.sigma
-        L2, a2, a3 = self.L2, self.a2, self.a3
-        lo, hi = abs(L2 - self.L3), L2 + self.L3
-        k = L2 * L2 - self.L3 * self.L3
-        dx, dy = x - self.x1, y - self.y1
-        rho = math.hypot(dx, dy)  # hypot: no overflow for huge targets (they are only out of reach)
-        theta = self.psi0 + s1 * q1_near if rho < ON_AXIS else math.atan2(dy, dx)
-        beta = pitch - self.pitch0
-        a4 = self.a4 - beta
-        rt = self.L4 * math.cos(a4) + self.r2
-        dz = z - self.L4 * math.sin(a4) - self.z2
-        out = []
-        best_miss, best_D = math.inf, 0.0
-        for side, r, names in ((0.0, rho, BRANCHES[:2]), (math.pi, -rho, BRANCHES[2:])):
-            dr = r - rt
-            D = max(math.hypot(dr, dz), 1e-300)
-            miss = max(D - hi, lo - D, 0.0)
-            if miss < best_miss:
-                best_miss, best_D = miss, D
-            if miss > REACH_TOLERANCE:
-                continue
-            D2 = D * D
-            q1 = s1 * (theta + side - self.psi0)
-            cg = min(max((D2 + k) / (2.0 * L2 * D), -1.0), 1.0)
-            sg = math.sqrt(1.0 - cg * cg)
-            g2 = math.atan2(sg, cg)
-            g3 = math.atan2(L2 * sg, D - L2 * cg)
-            delta = math.atan2(dz, dr)
-            up = 1.0 if dr >= 0.0 else -1.0
-            # a straight elbow (g2 = 0) gives one solution, not two equal ones
-            for e, name in ((up, names[0]), (-up, names[1])) if g2 > 1e-12 else ((up, names[0]),):
-                tilt2 = a2 - delta - e * g2
-                tilt3 = a3 - tilt2 - delta + e * g3
-                out.append((q1, tilt2, s3 * tilt3, s4 * (beta - tilt2 - tilt3), name))
-        return out, best_miss, best_D
+        L2, L3 = self.L2, self.L3
+        c = (s1, s3, s4, L2, self.a2, self.a3, abs(L2 - L3), L2 + L3, L2 * L2 - L3 * L3, self.x1, self.y1,
+             self.psi0, self.pitch0, self.a4, self.L4, self.r2, self.z2)  # fmt: skip
+        object.__setattr__(self, "_c", c)
 
     # ------------------------------------------------------------------ one target
     def solve(self, chain: Chain, x: float, y: float, z: float, pitch: float, near: list[float]) -> IKResult:
-        """Every solution for one target, flagged against ``chain``'s limits; best nearest ``near``."""
-        cands, miss, dist = self._solve_one(x, y, z, pitch, near[0])
-        joints = chain.joints
+        """Every solution for one target, flagged against ``chain``'s limits; best nearest ``near``.
+
+        :meth:`_solve` is the same computation on arrays; this one is written out on floats,
+        wrapping, limits and the nearest branch included, for speed (a test holds the two to the
+        same answers)."""
+        s1, s3, s4, L2, a2, a3, lo, hi, k, x1, y1, psi0, pitch0, a4c, L4, r2, z2 = self._c
         bounds, wide = chain.bounds, chain.wide_range
         (l1, h1), (l2, h2), (l3, h3), (l4, h4) = bounds
         n1, n2, n3, n4 = near
         pi = math.pi
+        atan2 = math.atan2
+        dx, dy = x - x1, y - y1
+        rho = math.hypot(dx, dy)  # hypot: no overflow for huge targets (they are only out of reach)
+        theta = psi0 + s1 * n1 if rho < ON_AXIS else atan2(dy, dx)
+        beta = pitch - pitch0
+        a4 = a4c - beta
+        rt = L4 * math.cos(a4) + r2
+        dz = z - L4 * math.sin(a4) - z2
         raw: list[tuple[list[float], bool, str]] = []
         best, best_d = None, math.inf
-        for q1, q2, q3, q4, branch in cands:
-            q = [
-                q1 if -pi < q1 <= pi else _wrap(q1),
-                q2 if -pi < q2 <= pi else _wrap(q2),
-                q3 if -pi < q3 <= pi else _wrap(q3),
-                q4 if -pi < q4 <= pi else _wrap(q4),
-            ]
-            ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
-            if not ok and wide:  # a joint whose range passes +-pi may be in range a turn away
-                q = [_shift_into(v, lo, hi) for v, (lo, hi) in zip(q, bounds, strict=True)]
-                ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
-            if ok:
-                e1, e2, e3, e4 = q[0] - n1, q[1] - n2, q[2] - n3, q[3] - n4
-                d = e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4  # products: inf for a huge near, no OverflowError
-                if best is None or d < best_d:
-                    best, best_d = len(raw), d
-            raw.append((q, ok, branch))
+        miss, dist = math.inf, 0.0
+        for side, r, names in ((0.0, rho, _FRONT), (pi, -rho, _BACK)):
+            dr = r - rt
+            D = math.hypot(dr, dz)
+            if D < 1e-300:
+                D = 1e-300
+            m = D - hi if D - hi > lo - D else lo - D
+            if m < 0.0:
+                m = 0.0
+            if m < miss:
+                miss, dist = m, D
+            if m > REACH_TOLERANCE:
+                continue
+            q1 = s1 * (theta + side - psi0)
+            if not -pi < q1 <= pi:
+                q1 = _wrap(q1)
+            cg = (D * D + k) / (2.0 * L2 * D)
+            cg = -1.0 if cg < -1.0 else 1.0 if cg > 1.0 else cg
+            sg = math.sqrt(1.0 - cg * cg)
+            g2 = atan2(sg, cg)
+            g3 = atan2(L2 * sg, D - L2 * cg)
+            delta = atan2(dz, dr)
+            up = 1.0 if dr >= 0.0 else -1.0
+            # a straight elbow (g2 = 0) gives one solution, not two equal ones
+            for e, branch in ((up, names[0]), (-up, names[1])) if g2 > 1e-12 else ((up, names[0]),):
+                q2 = a2 - delta - e * g2
+                tilt3 = a3 - q2 - delta + e * g3
+                q3 = s3 * tilt3
+                q4 = s4 * (beta - q2 - tilt3)
+                if not -pi < q2 <= pi:
+                    q2 = _wrap(q2)
+                if not -pi < q3 <= pi:
+                    q3 = _wrap(q3)
+                if not -pi < q4 <= pi:
+                    q4 = _wrap(q4)
+                q = [q1, q2, q3, q4]
+                ok = l1 <= q1 <= h1 and l2 <= q2 <= h2 and l3 <= q3 <= h3 and l4 <= q4 <= h4
+                if not ok and wide:  # a joint whose range passes +-pi may be in range a turn away
+                    q = [_shift_into(v, lo_, hi_) for v, (lo_, hi_) in zip(q, bounds, strict=True)]
+                    ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
+                if ok:
+                    e1, e2, e3, e4 = q[0] - n1, q[1] - n2, q[2] - n3, q[3] - n4
+                    d = e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4  # products: inf for a huge near, no OverflowError
+                    if best is None or d < best_d:
+                        best, best_d = len(raw), d
+                raw.append((q, ok, branch))
+        joints = chain.joints
         if best is not None:
             return IKResult(raw, joints, best, True, None)
         where = f"at pitch {math.degrees(pitch):.1f}° ({pitch:.4f} rad)"
