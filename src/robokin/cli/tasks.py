@@ -233,14 +233,11 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- teach and replay
 def cmd_teach(args: argparse.Namespace) -> int:
-    from robokin.tasks.teach import MAX_RATE, MIN_RATE, teach
+    from robokin.tasks.teach import check_rate, teach
     from robokin.tasks.teachfile import write_teach_file
 
     rate = None if args.rate is None else parse.number(args.rate, "--rate")
-    if rate is not None and not MIN_RATE <= rate <= MAX_RATE:
-        raise InputError(
-            f"--rate must be from {MIN_RATE:g} to {MAX_RATE:g} waypoints per second, got {args.rate.strip()!r}"
-        )
+    check_rate(rate, None if args.rate is None else args.rate.strip())  # before the session opens the arm
     out = Path(args.output)
     _check_writable(out)  # before the session: what is taught is never lost to a file that cannot be written
     with session_for(args) as session:

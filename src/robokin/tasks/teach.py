@@ -121,6 +121,14 @@ class _Lines:
         return self._queue.get(timeout=timeout)
 
 
+def check_rate(rate: float | None, typed: str | None = None) -> None:
+    """InputError unless ``rate`` (recordings per second, or None: on Enter) is within
+    [MIN_RATE, MAX_RATE]; ``typed`` is how the user wrote it, for the message."""
+    if rate is not None and not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
+        got = repr(typed) if typed is not None else f"{rate}"
+        raise InputError(f"--rate must be from {MIN_RATE:g} to {MAX_RATE:g} waypoints per second, got {got}")
+
+
 def teach(
     backend: Backend,
     source: Iterable[str],
@@ -152,8 +160,7 @@ def teach(
     """
     robot = backend.robot
     mode = teach_mode(backend)
-    if rate is not None and not (math.isfinite(rate) and MIN_RATE <= rate <= MAX_RATE):
-        raise InputError(f"--rate must be from {MIN_RATE:g} to {MAX_RATE:g} waypoints per second, got {rate}")
+    check_rate(rate)
     recorded: list[Waypoint] = []
     has_gripper = robot.gripper is not None
     t0 = time.perf_counter()
