@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
@@ -96,6 +97,16 @@ def finite_scalar(v: object, what: str) -> float:
     if a.shape != ():
         raise InputError(f"{what} must be one number, got shape {a.shape}")
     return float(a)
+
+
+def positive(v: object, what: str, unit: str = "") -> float:
+    """One finite real number > 0 (not a bool, not text), as a float; InputError saying
+    "``what`` must be a positive number``unit``, got ..." otherwise."""
+    if not isinstance(v, bool) and isinstance(v, numbers.Real):
+        x = float(v)
+        if math.isfinite(x) and x > 0.0:
+            return x
+    raise InputError(f"{what} must be a positive number{unit}, got {shown(v)}")
 
 
 def angle(v: object, what: str) -> float:

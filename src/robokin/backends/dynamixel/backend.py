@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import numbers
 import signal
 import threading
 import time
@@ -55,6 +54,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from robokin import validate
 from robokin.backends.base import Backend, Progress
 from robokin.backends.dynamixel import control_table as ct
 from robokin.backends.dynamixel import ticks
@@ -181,14 +181,6 @@ def signals_held() -> Iterator[None]:
             signal.raise_signal(signum)
 
 
-def _positive(value: object) -> bool:
-    """A finite real number > 0 (not a bool)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        return False
-    x = float(value)
-    return math.isfinite(x) and x > 0
-
-
 def hardware_error_text(who: str, status: int) -> str:
     """``"ID 12 (joint2) reports a hardware error: overload error (bit 5): remove ..."``."""
     parts = [f"{name} (bit {bit}): {hint}" for bit, name, hint in ct.hardware_errors(status)]
@@ -259,8 +251,7 @@ class DynamixelBackend(Backend):
             ("profile_velocity_factor", profile_velocity_factor, ""),
             ("profile_acceleration_factor", profile_acceleration_factor, ""),
         ):
-            if not _positive(value):
-                raise InputError(f"the dynamixel backend's {what} must be a positive number{unit}, got {value!r}")
+            validate.positive(value, f"the dynamixel backend's {what}", unit)
         if not MIN_RATE <= float(rate) <= MAX_RATE:
             raise InputError(
                 f"the dynamixel backend's rate must be {MIN_RATE:g} to {MAX_RATE:g} cycles per second, got {rate!r}"

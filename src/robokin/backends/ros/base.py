@@ -30,7 +30,6 @@ the joint states and commands nothing (for watching an arm that another process 
 
 from __future__ import annotations
 
-import math
 import time
 from abc import abstractmethod
 from collections.abc import Callable
@@ -38,9 +37,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from robokin import validate
 from robokin.backends.base import Backend, Progress
 from robokin.backends.ros.states import JointStates, Sample
-from robokin.errors import BackendError, InputError
+from robokin.errors import BackendError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock, ros_lock
 from robokin.model import Robot
@@ -66,13 +66,6 @@ HOLD_TIME = 0.1
 SEGMENT_TOLERANCE = 1e-3
 #: the shortest time given to a gripper command (s)
 MIN_GRIPPER_TIME = 0.05
-
-
-def _positive(value: float, what: str) -> float:
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise InputError(f"{what} must be a positive number, got {value!r}")
-    return v
 
 
 class RosBackend(Backend):
@@ -123,10 +116,10 @@ class RosBackend(Backend):
         super().__init__(robot)
         self.config: RosConfig = ros_config(robot, self.version, timeout=timeout, **names)
         self.read_only = bool(read_only)
-        self.goal_tolerance = _positive(goal_tolerance, "goal_tolerance")
-        self.settle_timeout = _positive(settle_timeout, "settle_timeout")
-        self.still_band = _positive(still_band, "still_band")
-        self.states = JointStates(self.config, _positive(state_timeout, "state_timeout"))
+        self.goal_tolerance = validate.positive(goal_tolerance, "goal_tolerance")
+        self.settle_timeout = validate.positive(settle_timeout, "settle_timeout")
+        self.still_band = validate.positive(still_band, "still_band")
+        self.states = JointStates(self.config, validate.positive(state_timeout, "state_timeout"))
         self._transport: Transport | None = None
         self._arm: Publisher[TrajectoryMsg] | None = None
         self._hand: Publisher[TrajectoryMsg] | None = None
