@@ -42,10 +42,19 @@ class BackendContract:
     #: how close (m) a backend's tool pose must be to robokin's FK of its joints
     TOOL_TOLERANCE = 1e-3
 
+    def prepare(self, backend: Backend) -> None:
+        """Called on each new, connected backend before its test (e.g. to put a shared arm where a
+        fresh one stands); nothing by default."""
+
     @pytest.fixture
     def backend(self, robot, make_backend):
         b = make_backend(robot)
         b.connect()
+        try:
+            self.prepare(b)
+        except BaseException:
+            b.close()  # and its lock: the next test's backend may connect
+            raise
         yield b
         b.close()
 

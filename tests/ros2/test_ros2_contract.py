@@ -19,14 +19,5 @@ class TestRos2ThroughTrajectoryTopic(BackendContract):
     def make_backend(self, served):
         return lambda robot: Ros2Backend(robot)
 
-    @pytest.fixture
-    def backend(self, robot, make_backend):
-        b = make_backend(robot)
-        b.connect()
-        try:
-            start_fresh(b)
-        except BaseException:
-            b.close()  # and its lock: the next test's backend may connect
-            raise
-        yield b
-        b.close()
+    def prepare(self, backend):
+        start_fresh(backend)  # one served arm for every test: put it back where a fresh one stands
