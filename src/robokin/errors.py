@@ -42,6 +42,16 @@ class JointLimitError(RobokinError):
     exit_code = 4
 
 
+class MissingExtraError(RobokinError, ImportError):
+    """An optional dependency (an extra: ``sim``, ``viz``, ``explain``, ``hw``, ``ros2``) is not installed.
+
+    The message names what needed it, the missing module and the ``pip install 'robokin[extra]'``
+    that brings it. Every missing extra exits with the same code, 7.
+    """
+
+    exit_code = 7
+
+
 class BackendError(RobokinError):
     """A backend (simulator, servos, ROS) failed or refused a command."""
 
