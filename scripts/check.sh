@@ -29,8 +29,26 @@ export ROBOKIN_RELIABILITY_COUNTS="$PWD/build/reliability"
 rm -rf "$ROBOKIN_RELIABILITY_COUNTS"
 
 echo "== pytest"
-# under CI=true a skipped test fails the run (tests/conftest.py)
+# CI=true: a skipped test fails the run, and hypothesis runs its "ci" profile (tests/conftest.py)
+export CI=true
 python -m pytest
+
+# NumPy picks its SIMD kernels (np.sin, np.arctan2, ...) by CPU, and on AVX-512 they differ from the
+# AVX2 ones and from math.* in the last bit. Run the tests that compare two code paths (batch vs
+# single, numeric vs closed form) again with NumPy's AVX-512 kernels off, so both paths are tested on
+# every run. Naming a feature this CPU lacks is harmless (NumPy ignores it with an ImportWarning);
+# the check below makes sure none is left on, e.g. after NumPy renames its features.
+echo "== pytest: the batch-vs-single tests again without NumPy's AVX-512 kernels"
+export NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"
+python -c '
+from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+left = [f for f in __cpu_dispatch__ if __cpu_features__[f] and f.startswith(("X86_V4", "AVX512"))]
+assert not left, f"NPY_DISABLE_CPU_FEATURES left {left} on"
+'
+# not counted for docs/reliability.md: these tests ran above
+env -u ROBOKIN_RELIABILITY_COUNTS python -m pytest -q -p no:cacheprovider \
+    tests/test_ik_numeric.py tests/test_ik_closed_form.py tests/test_fk.py tests/test_jacobian.py
+unset NPY_DISABLE_CPU_FEATURES
 
 echo "== ROS 1 and ROS 2 tests (their own environments; ROS 2 in a loopback-only network namespace)"
 bash scripts/test-ros.sh

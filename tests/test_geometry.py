@@ -3,7 +3,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robokin.geometry import (
@@ -16,8 +16,12 @@ from robokin.geometry import (
 )
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)
+#: no deadline: the first example pays NumPy's warm-up, and a loaded machine misses 200 ms per example
+#: with correct code; what these tests check is the values, not the speed
+UNTIMED = settings(deadline=None)
 
 
+@UNTIMED
 @given(a=angles)
 def test_wrap_angle_lands_in_the_half_open_interval_and_keeps_the_direction(a):
     w = float(wrap_angle(a))
@@ -32,6 +36,7 @@ def test_wrap_angle_at_the_ends_of_the_interval():
     assert w[0] == math.pi and w[1] == math.pi and w[3] == ends[3]
 
 
+@UNTIMED
 @given(r=angles, p=st.floats(-1.5, 1.5), y=angles)
 def test_rpy_round_trips_through_the_matrix(r, p, y):
     R = matrix_from_rpy([r, p, y])
