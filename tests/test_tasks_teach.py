@@ -128,19 +128,51 @@ def test_a_gripper_change_splits_the_replay_and_the_gripper_moves_there(omx, tmp
 def test_teach_mode_on_the_simulator_records_typed_joints_and_turns_the_torque_back_on(omx, tmp_path):
     with SimBackend(omx, state_dir=tmp_path) as sim:
         assert isinstance(sim, TeachMode)
+        start = np.degrees(sim.read_joints()).round(6).tolist()
         out = io.StringIO()
-        typed = ["0 -60 60 0", "", "20 -30 40 10", "0 100 0 0", "nonsense", "undo", "-20 -30 40 10", "q", "10 0 0 0"]
+        typed = [
+            "",  # records where the arm starts
+            "0 -60 60 0",  # moves there and records it: one typed line, one waypoint
+            "",  # ... and the next Enter does not record it again (issue 13)
+            "",
+            "20 -30 40 10",
+            "0 100 0 0",  # refused: the arm stays and its waypoint stays the last
+            "nonsense",
+            "",
+            "undo",  # forgets 20 -30 40 10; the arm is still there, so Enter records it again
+            "",
+            "-20 -30 40 10",
+            "q",
+            "10 0 0 0",
+        ]
         tf = teach(sim, typed, out, degrees=True)
         assert sim.torque_enabled
         assert [np.degrees(w.q).round(6).tolist() for w in tf.waypoints] == [
+            start,
             [0, -60, 60, 0],
-            [0, -60, 60, 0],
+            [20, -30, 40, 10],
             [-20, -30, 40, 10],
         ]
-        assert "error: the goal breaks a joint limit: joint2" in out.getvalue()
-        assert "error: unknown command 'nonsense'" in out.getvalue()
+        said = out.getvalue()
+        assert said.count("is recorded already (typed joints record themselves)") == 3
+        assert "waypoint 2 is recorded already" in said and "waypoint 3 is recorded already" in said
+        assert "error: the goal breaks a joint limit: joint2" in said
+        assert "error: unknown command 'nonsense'" in said
+        assert "recorded 4 waypoint(s)" in said
         write_teach_file(tmp_path / "t.yaml", tf, omx)
-        assert read_teach_file(tmp_path / "t.yaml", omx).waypoints[2].q == pytest.approx(np.radians([-20, -30, 40, 10]))
+        assert read_teach_file(tmp_path / "t.yaml", omx).waypoints[3].q == pytest.approx(np.radians([-20, -30, 40, 10]))
+
+
+def test_after_typed_joints_a_gripper_move_lets_enter_record_the_new_gripper(omx, tmp_path):
+    with SimBackend(omx, state_dir=tmp_path) as sim:
+        typed = ["0 -60 60 0", "", "gripper open", "", "gripper close", "0 -60 60 0", ""]
+        tf = teach(sim, typed, io.StringIO(), degrees=True, keep_gripper=True)
+    assert len(tf.waypoints) == 3
+    for w in tf.waypoints:
+        np.testing.assert_allclose(np.degrees(w.q), [0, -60, 60, 0], atol=1e-9)
+    g = omx.gripper
+    assert g is not None
+    assert [w.gripper for w in tf.waypoints][1:] == pytest.approx([g.upper, g.lower], abs=1e-3)
 
 
 def test_with_the_torque_off_the_simulated_arm_refuses_to_execute(omx, tmp_path):
@@ -191,14 +223,16 @@ def run(tmp_path):
 def test_teach_then_replay_through_real_processes(run, tmp_path):
     r = run("teach", "-o", "moves.yaml", "--deg", stdin="0 -60 60 0\n30 -20 40 10\n\n-30 -20 40 10\nq\n")
     assert r.returncode == 0, r.stderr
-    assert "saved 4 waypoint(s) to moves.yaml" in r.stdout
+    assert "saved 3 waypoint(s) to moves.yaml" in r.stdout  # the Enter after typed joints records nothing more
     text = (tmp_path / "moves.yaml").read_text()
     assert "angle_unit: deg" in text and "joints: [joint1, joint2, joint3, joint4]" in text
+    got = [np.degrees(w.q) for w in read_teach_file(tmp_path / "moves.yaml", robokin.load("omx")).waypoints]
+    np.testing.assert_allclose(got, [[0, -60, 60, 0], [30, -20, 40, 10], [-30, -20, 40, 10]], atol=1e-6)
     run("sim", "reset")
     r = run("replay", "moves.yaml", "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
-    assert data["completed"] and data["smooth"] and data["waypoints"] == 4
+    assert data["completed"] and data["smooth"] and data["waypoints"] == 3
     np.testing.assert_allclose(data["q"], np.radians([-30, -20, 40, 10]), atol=1e-3)
 
 

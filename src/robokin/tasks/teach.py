@@ -5,8 +5,10 @@ turns its torque off). During a session the torque is off on the joints (and on 
 unless it is kept), and each line typed does one thing:
 
 =====================  ==============================================================
-(Enter)                record a waypoint where the arm is
-``q1 q2 ...``          (simulator) move the arm there "by hand" and record it
+(Enter)                record a waypoint where the arm is (not again right after typed
+                       joints: they recorded it already)
+``q1 q2 ...``          (simulator) move the arm there "by hand" and record it: one
+                       typed line, one waypoint
 ``gripper open``       move the gripper (``open``, ``close`` or a width) when it is kept
 ``undo``               forget the last waypoint
 ``q`` / ``save``       save and end (end of input saves too)
@@ -37,7 +39,7 @@ from robokin.tasks.teachfile import TeachFile, Waypoint
 MIN_RATE, MAX_RATE = 0.001, 1000.0
 
 HELP = (
-    "Enter: record a waypoint | q1 q2 ...: move there by hand (simulator) and record | "
+    "Enter: record a waypoint | q1 q2 ...: move there by hand (simulator) and record it, once | "
     "gripper open|close|W: move the gripper (when kept) | undo | q: save and end"
 )
 
@@ -164,6 +166,9 @@ def teach(
     recorded: list[Waypoint] = []
     has_gripper = robot.gripper is not None
     t0 = time.perf_counter()
+    # True while the last waypoint was recorded by typed joints and the arm has not moved since:
+    # Enter then records nothing (one typed line is one waypoint, not one more on the next Enter)
+    typed_last = False
 
     def record() -> Waypoint:
         wp = Waypoint(backend.read_joints(), backend.read_gripper() if has_gripper else None, time.perf_counter() - t0)
@@ -204,7 +209,9 @@ def teach(
                 break
             try:
                 if low == "":
-                    if rate is None:
+                    if rate is None and typed_last:
+                        say(f"waypoint {len(recorded)} is recorded already (typed joints record themselves)")
+                    elif rate is None:
                         wp = record()
                         say(f"waypoint {len(recorded)}: {shown(wp.q)}")
                 elif low == "help":
@@ -212,6 +219,7 @@ def teach(
                 elif low == "undo":
                     if recorded:
                         recorded.pop()
+                    typed_last = False
                     say(f"{len(recorded)} waypoint(s)")
                 elif low.startswith("gripper"):
                     if not keep_gripper:
@@ -219,6 +227,7 @@ def teach(
                     arg = word[len("gripper") :].strip()
                     value = parse_gripper(arg) if parse_gripper is not None else _gripper_words(backend, arg)
                     say(f"gripper at {backend.gripper(value) * 1000:.2f} mm")
+                    typed_last = False  # the gripper moved: Enter records the new waypoint
                 else:
                     q = _typed_joints(word, robot.dof, degrees)
                     if not isinstance(backend, HandGuide):
@@ -226,6 +235,7 @@ def teach(
                     backend.guide(q)
                     if rate is None:
                         wp = record()
+                        typed_last = True
                         say(f"waypoint {len(recorded)}: {shown(wp.q)}")
             except RobokinError as e:
                 say(f"error: {e}")
