@@ -19,6 +19,8 @@ from robokin.backends.sim import SimBackend
 from robokin.locking import LockedError, ResourceLock, read_holder, ros_lock, serial_lock, sim_lock
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 
 

@@ -60,6 +60,8 @@ from tests.support.dxl_testing import (
     writes_after,
 )
 
+pytestmark = pytest.mark.slow
+
 JOINT_IDS = (11, 12, 13, 14)
 ALL_IDS = (11, 12, 13, 14, 15)
 FAR = [1.2, 0.9, -0.9, 1.2]

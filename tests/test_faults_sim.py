@@ -29,6 +29,8 @@ from robokin.cli.main import main
 from robokin.motion import plan_joint_move
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 OMX = robokin.load("omx")
 

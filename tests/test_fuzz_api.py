@@ -25,6 +25,8 @@ from robokin.backends.sim import SimBackend
 from robokin.motion import Trajectory, plan_joint_move, plan_joints, plan_line, plan_pose_move
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 OMX = robokin.load("omx")
 SETTINGS = settings(
     derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck), max_examples=300

@@ -29,6 +29,8 @@ from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli.main import main
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z]+)*: error: [^\n]+\n\Z")
 #: commands that never move the arm, whatever they print

@@ -46,6 +46,8 @@ from tests.support.dxl_testing import (
 from tests.test_fuzz_api import OMX, SETTINGS, anything, junk, number, trajectories
 from tests.test_fuzz_cli import invoke, problems
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def dxl() -> Iterator[tuple[DynamixelBackend, DxlEmulator]]:

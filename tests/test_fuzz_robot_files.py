@@ -16,6 +16,8 @@ import robokin
 from robokin.loader import builtin_models
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 OMX_TOML = builtin_models()["omx"].read_text()
 OMX_URDF = (Path(__file__).parent / "data" / "omx_x.urdf").read_text()
 SETTINGS = settings(derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck))

@@ -39,6 +39,8 @@ from robokin.motion.validate import SNAP
 from tests import _reliability
 from tests.test_fuzz_cli import DURATIONS, FLAGS, NUMBERS
 
+pytestmark = pytest.mark.slow
+
 OMX = robokin.load("omx")
 START = (0.1, -0.9, 0.8, 0.2)
 #: one line of error output from the shell (its own words) or from a robokin command's parser

@@ -45,6 +45,8 @@ from robokin.tasks.shapes import read_polyline
 from robokin.tasks.teachfile import MAX_FILE_BYTES, read_teach_file
 from tests import _reliability
 
+pytestmark = pytest.mark.slow
+
 DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z][a-z-]*)*: error: [^\n]+\n\Z")
 #: where the simulated arms stand before every case

@@ -26,6 +26,8 @@ from PIL import Image
 import robokin
 from robokin.viz.viewer import ARM_LINK, BackendLink, Viewer, check_host, rotation
 
+pytestmark = pytest.mark.slow
+
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
     "--headless",

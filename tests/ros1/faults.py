@@ -24,6 +24,9 @@ GOALS = (np.array([1.2, -0.5, 0.5, 0.3]), np.array([-1.2, -0.3, 0.2, 0.6]))
 START = 30.0
 #: seconds a process may take to end after what ends it (a signal, a fault, its move's end)
 END = 20.0
+#: seconds the tests' read-only watcher waits for a joint state before it calls them stopped (the
+#: backend's default, 1 s, is for a robot: a loaded 2-core machine can pause the test process longer)
+WATCH_STATE_TIMEOUT = 5.0
 
 
 def farther(q: np.ndarray) -> np.ndarray:

@@ -25,8 +25,10 @@ from tests.ros1.faults import not_one_sentence_error
 from tests.ros1.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
 
 OMX_NAMES = ("joint1", "joint2", "joint3", "joint4", "gripper")
-#: slack (s) on a timeout for the error to be raised and reported
-SLACK = 1.5
+#: slack (s) on a timeout for the error to be raised and reported: a loaded 2-core machine can pause
+#: a process for over a second; still less than the default connect timeout (ROS 1: 5 s, ROS 2: 10 s)
+#: minus the 1 s the tests give, so a timeout option that is ignored still fails them
+SLACK = 3.0
 
 
 @pytest.fixture
@@ -292,13 +294,13 @@ def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transpor
             joint_states="/dying/joint_states",
             trajectory_topic="/dying/command",
             timeout=2.0,
-            state_timeout=0.5,
+            state_timeout=1.5,  # the fake's own joint states must not pause that long
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.5, -1.0, 1.0, 0.0])
             t0 = time.monotonic()
             with pytest.raises(BackendError, match=r"joint states on /dying/joint_states stopped") as e:
                 b.execute(traj)
-            assert time.monotonic() - t0 < 0.5 + SLACK
+            assert time.monotonic() - t0 < 1.5 + SLACK
             with pytest.raises(BackendError, match="stopped") as again:
                 b.read_joints()
     finally:

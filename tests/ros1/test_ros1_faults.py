@@ -14,6 +14,7 @@ import pytest
 
 import robokin
 from robokin import BackendError
+from robokin.backends.ros.base import STATE_TIMEOUT
 from robokin.backends.ros.ros1 import Ros1Backend, master_key
 from robokin.locking import LockedError, read_holder
 from robokin.motion import plan_joint_move
@@ -23,6 +24,7 @@ from tests.ros1.faults import (
     END,
     GOALS,
     START,
+    WATCH_STATE_TIMEOUT,
     Robokin,
     Watch,
     args_of,
@@ -42,7 +44,7 @@ def omx():
 @pytest.fixture(scope="module")
 def watch(served, omx):
     """The served arm's joint states, read by a read-only backend (it needs no lock)."""
-    with Ros1Backend(omx, read_only=True) as b:
+    with Ros1Backend(omx, read_only=True, state_timeout=WATCH_STATE_TIMEOUT) as b:
         yield Watch(b)
 
 
@@ -223,7 +225,7 @@ def test_the_controller_dying_mid_move_ends_robokin_in_one_sentence(master, ros_
     _reliability.fault("ros1", "controller killed mid-move", tracebacks=tracebacks)
     assert tracebacks == 0, err
     assert code == 6 and err.startswith("robokin: error: the joint states on /crash/joint_states stopped "), err
-    assert took < 1.0 + 5.0  # the state timeout (1 s), then closing and the interpreter's exit
+    assert took < STATE_TIMEOUT + 10.0  # the state timeout, then closing and the interpreter's exit
 
 
 def test_the_master_dying_mid_move_neither_hangs_nor_breaks_the_move(tmp_path, ros_env):

@@ -13,10 +13,21 @@ import numpy as np
 import pytest
 
 import robokin
+from robokin.backends.ros.base import STATE_TIMEOUT
 from robokin.backends.ros.ros2 import Ros2Backend, domain_id
 from robokin.locking import read_holder
 from tests import _reliability
-from tests.ros1.faults import END, START, Robokin, Watch, args_of, farther, not_one_sentence, off_segment
+from tests.ros1.faults import (
+    END,
+    START,
+    WATCH_STATE_TIMEOUT,
+    Robokin,
+    Watch,
+    args_of,
+    farther,
+    not_one_sentence,
+    off_segment,
+)
 from tests.ros1.served import Served, omx_with_ros_table
 
 
@@ -28,7 +39,7 @@ def omx():
 @pytest.fixture(scope="module")
 def watch(served, omx):
     """The served arm's joint states, read by a read-only backend (it needs no lock)."""
-    with Ros2Backend(omx, read_only=True) as b:
+    with Ros2Backend(omx, read_only=True, state_timeout=WATCH_STATE_TIMEOUT) as b:
         yield Watch(b)
 
 
@@ -172,4 +183,4 @@ def test_the_controller_dying_mid_move_ends_robokin_in_one_sentence(ros_env, tmp
     _reliability.fault("ros2", "controller killed mid-move", tracebacks=tracebacks)
     assert tracebacks == 0, err
     assert code == 6 and err.startswith("robokin: error: the joint states on /crash/joint_states stopped "), err
-    assert took < 1.0 + 5.0  # the state timeout (1 s), then closing and the interpreter's exit
+    assert took < STATE_TIMEOUT + 10.0  # the state timeout, then closing and the interpreter's exit

@@ -1,0 +1,163 @@
+"""Every code block of README.md runs as written.
+
+- ```python blocks run, each in a fresh interpreter from the repository's root, and must exit 0;
+- ```sh blocks: each ``robokin ...`` command is parsed by ``robokin.cli.main.build_parser`` (a wrong
+  option fails here) and then run, in README order, in one temporary directory with its own
+  ``ROBOKIN_STATE_DIR`` (so the simulated arm carries over from command to command as it does for a
+  user), and must exit 0. The commands that cannot run on this machine as written are in
+  :data:`NOT_RUN`, each with its reason; they are still parsed. Any other program (``pip``,
+  ``bash``) must be in :data:`NOT_RUN` too;
+- ```text blocks are pictures, not commands. A block without a language fails the test.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robokin.cli.main import build_parser
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+ROBOKIN = Path(sys.executable).with_name("robokin")
+FENCE = re.compile(r"^```([^\n`]*)\n(.*?)^```[ \t]*$", re.S | re.M)
+
+#: commands (as shlex.join gives their words) that cannot run here as written, and why
+NOT_RUN = {
+    "pip install '.[sim]'": "installs into the environment running the tests",
+    "bash scripts/check.sh": "this is the whole test run (it runs this test)",
+    "python -m pytest -m 'not slow'": "the test run itself",
+    "robokin shell": "interactive: reads commands from a terminal until exit",
+    "robokin teach -o moves.yaml": "interactive: a person records waypoints (tested in tests/test_tasks_teach.py)",
+    "robokin view": "a web server that runs until Ctrl-C (tested in tests/test_viz_viewer.py)",
+    "robokin scan": "needs a U2D2 adapter and DYNAMIXEL servos on a serial port",
+    "robokin move 0.2 0 0.1 90 --deg --backend dynamixel --port /dev/ttyUSB0": "needs the real arm on /dev/ttyUSB0",
+    "robokin home --backend dynamixel": "needs the real arm on a serial port",
+    "robokin sim serve --ros2": "needs ROS 2 (tests/ros2, run by scripts/test-ros.sh); serves until stopped",
+    "robokin move 0.2 0 0.1 90 --deg --backend ros2": "needs ROS 2 and a served arm (tests/ros2)",
+}
+
+#: input files the commands read, written to the working directory first
+INPUTS = {
+    # a triangle of (u, v) points for `robokin draw polyline pts.txt`
+    "pts.txt": "0 0\n1 0\n0.5 0.8\n0 0\n",
+}
+
+
+def fenced(path: Path) -> list[tuple[str, str]]:
+    """``(language, code)`` of every fenced block of a Markdown file."""
+    return [(m.group(1).strip(), m.group(2)) for m in FENCE.finditer(path.read_text(encoding="utf-8"))]
+
+
+def blocks(language: str | None = None) -> list[tuple[str, str]]:
+    """The README's fenced blocks (only ``language``'s when given)."""
+    return [b for b in fenced(README) if language is None or b[0] == language]
+
+
+def commands(code: str) -> list[list[str]]:
+    """The commands of a shell block: each line's words without its comment, split at ``&&``,
+    without a trailing ``&``."""
+    out: list[list[str]] = []
+    for line in code.splitlines():
+        words = shlex.split(line, comments=True)
+        if words and words[-1] == "&":
+            words = words[:-1]
+        while words:
+            cut = words.index("&&") if "&&" in words else len(words)
+            out.append(words[:cut])
+            words = words[cut + 1 :]
+    return [c for c in out if c]
+
+
+def key(words: list[str]) -> str:
+    return shlex.join(words)
+
+
+def every_command() -> list[list[str]]:
+    return [c for _, code in blocks("sh") for c in commands(code)]
+
+
+def parse(words: list[str]) -> None:
+    """Parse a robokin command line as robokin would (raises on a wrong command or option)."""
+    argv = words[1:]
+    try:
+        build_parser(argv).parse_args(argv)
+    except (SystemExit, Exception) as e:  # argparse's exit, or robokin's usage error
+        raise AssertionError(f"robokin does not parse {key(words)!r}: {e}") from None
+
+
+def environment(tmp_path: Path) -> dict[str, str]:
+    state = tmp_path / "state"
+    state.mkdir(exist_ok=True)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ROBOKIN_")}
+    env.update(ROBOKIN_STATE_DIR=str(state), MPLBACKEND="Agg")
+    return env
+
+
+# ---------------------------------------------------------------------- the blocks themselves
+def test_every_block_has_a_language_this_test_knows():
+    found = blocks()
+    assert len(found) >= 10
+    unknown = [(lang, code.splitlines()[:1]) for lang, code in found if lang not in ("python", "sh", "text")]
+    assert not unknown, f"README blocks without a language this test runs (python, sh, text): {unknown}"
+
+
+def test_every_command_not_run_is_in_the_readme_and_every_other_program_is_robokin():
+    listed = {key(c) for c in every_command()}
+    stale = sorted(set(NOT_RUN) - listed)
+    assert not stale, f"NOT_RUN names commands the README no longer shows: {stale}"
+    others = sorted(k for c in every_command() if c[0] != "robokin" and (k := key(c)) not in NOT_RUN)
+    assert not others, f"README commands that are neither robokin nor in NOT_RUN: {others}"
+
+
+def test_every_robokin_command_parses():
+    robokin_commands = [c for c in every_command() if c[0] == "robokin"]
+    assert len(robokin_commands) >= 30
+    for words in robokin_commands:
+        parse(words)
+
+
+def test_a_wrong_option_fails_to_parse():
+    with pytest.raises(AssertionError, match="does not parse"):
+        parse(["robokin", "move", "0.2", "0", "0.1", "90", "--degrees"])
+
+
+# ---------------------------------------------------------------------- running them
+@pytest.mark.parametrize("number", range(len(blocks("python"))))
+def test_python_block_runs(number, tmp_path):
+    code = blocks("python")[number][1]
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=environment(tmp_path), capture_output=True, text=True, timeout=180
+    )
+    assert r.returncode == 0, f"README python block {number} failed:\n{code}\n{r.stderr[-3000:]}"
+
+
+def test_shell_blocks_run_in_order(tmp_path):
+    env = environment(tmp_path)
+    for name, text in INPUTS.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    # `robokin replay moves.yaml`: the teach file of docs/teach-files.md's example
+    teach = [code for lang, code in fenced(ROOT / "docs" / "teach-files.md") if lang == "yaml"]
+    (tmp_path / "moves.yaml").write_text(teach[0], encoding="utf-8")
+    ran = 0
+    for words in every_command():
+        if words[0] == "robokin":
+            parse(words)
+        if key(words) in NOT_RUN:
+            continue
+        r = subprocess.run(
+            [str(ROBOKIN), *words[1:]], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180
+        )
+        assert r.returncode == 0, f"{key(words)!r} exited {r.returncode}:\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
+        ran += 1
+    assert ran >= 25
+    for picture in ("move.gif", "joints.png", "circle.png", "pose.png", "ws.png"):
+        assert (tmp_path / picture).stat().st_size > 1000, picture
