@@ -86,12 +86,15 @@ def test_sim_reset_starts_over_at_the_home_pose(run):
     np.testing.assert_allclose(_state(run)["q"], [0, -1, 1, 0], atol=1e-9)
 
 
-def test_the_gripper_opens_closes_and_takes_a_width(run):
-    for args, expected in ((("open",), 0.019), (("close",), -0.010), (("5", "--mm"), 0.005)):
+def test_the_gripper_opens_closes_and_takes_a_width_between_the_fingers(run):
+    # (words, opening between the fingers, gripper_left_joint): opening = 2 x (joint - (-0.010))
+    for args, width, joint in ((("open",), 0.058, 0.019), (("close",), 0.0, -0.010), (("30", "--mm"), 0.030, 0.005)):
         r = run("gripper", *args, "--json")
         assert r.returncode == 0, r.stderr
-        assert json.loads(r.stdout)["gripper"] == pytest.approx(expected, abs=1e-4)
-    assert json.loads(run.state_file.read_text())["gripper"] == pytest.approx(0.005, abs=1e-4)
+        data = json.loads(r.stdout)
+        assert data["width"] == pytest.approx(width, abs=2e-4) and data["target_width"] == pytest.approx(width)
+        assert data["gripper_joint"] == pytest.approx(joint, abs=1e-4)
+    assert json.loads(run.state_file.read_text())["gripper"] == pytest.approx(0.005, abs=1e-4)  # the joint value
 
 
 def test_sim_mjcf_prints_the_model_mujoco_builds():
@@ -112,8 +115,10 @@ def test_sim_mjcf_prints_the_model_mujoco_builds():
         (("move", "0.2", "0", "0.1", "90", "--deg", "--duration", "-1"), 2, "--duration must be a positive number"),
         (("joints", "0", "2", "0", "0"), 4, "joint2 = 2.0000 rad (114.6°) is above its range"),
         (("home", "nowhere"), 2, "no pose named 'nowhere'; known poses: home, zero"),
-        (("gripper", "0.05"), 2, "outside its range"),
-        (("gripper", "wide"), 2, "open, close or a width in m, got 'wide'"),
+        (("gripper", "0.07"), 2, "WIDTH 0.07 m is outside the gripper's range: 0 (closed) to 0.058 m (open)"),
+        (("gripper", "70", "--mm"), 2, "WIDTH 70 mm is outside the gripper's range: 0 (closed) to 58 mm (open)"),
+        (("gripper", "-1", "--mm"), 2, "WIDTH -1 mm is outside the gripper's range"),
+        (("gripper", "wide"), 2, "open, close or a width in m between the fingers, got 'wide'"),
         (("--robot", "ur5e", "gripper", "open"), 1, "ur5e has no gripper"),
     ],
 )

@@ -82,7 +82,7 @@ def test_every_one_shot_command_works_in_the_shell_on_the_same_arm(state, capsys
         capsys,
     )
     assert err == ""
-    assert "line move of" in out and "gripper at 19.00 mm" in out
+    assert "line move of" in out and "mm open (gripper_left_joint at 19.00 mm) (asked 58.00 mm)" in out
     assert "x = 0.286000" in out and "front, elbow up" in out
     data = json.loads(out[out.index("{") : out.index("}\n") + 1])
     np.testing.assert_allclose(data["position"], [0.2, 0.0, 0.1], atol=1e-3)
@@ -114,10 +114,14 @@ def test_errors_print_one_line_keep_the_shell_open_and_leave_the_arm_still(state
     np.testing.assert_allclose(_saved_q(state), [0.1, -0.9, 0.8, 0.2], atol=1e-4)
 
 
-def test_a_usage_error_keeps_the_shell_open(state, capsys):
-    out, err, _ = shell_session(["move 0.2 0", "getPos"], capsys)
-    assert "the following arguments are required: Z, PITCH" in err
-    assert "omx on sim" in out
+def test_a_usage_error_keeps_the_shell_open_and_names_the_command_typed(state, capsys):
+    out, err, _ = shell_session(["move 0.2 0", "setPos a b", "getPos --bogus", "getPos"], capsys)
+    assert err.splitlines() == [
+        "error: move: expected 4 values (X, Y, Z, PITCH) in metres and radians, got 2",
+        "error: setPos: X must be a number, got 'a' (like 12.5 or -1e-3)",
+        "error: getPos: unrecognized arguments: --bogus (see state --help)",
+    ]
+    assert "omx on sim" in out and "robokin move" not in err
 
 
 def test_typed_lines_go_into_the_history(state, capsys):

@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from robokin import gripper as gripper_
 from robokin import validate
-from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.model import Robot
 
@@ -72,20 +72,6 @@ class DrawResult(NamedTuple):
     approach: MoveResult
     stroke: Execution
     tracking: Tracking | None
-
-
-def _gripper_value(robot: Robot, width: float | str) -> float:
-    g = robot.gripper
-    if g is None:
-        raise RobokinError(f"{robot.name} has no gripper in its robot file")
-    if isinstance(width, str):
-        word = width.strip().lower()
-        if word == "open":
-            return g.upper
-        if word == "close":
-            return g.lower
-        raise InputError(f"the gripper takes 'open', 'close' or a width in metres, got {width!r}")
-    return float(width)
 
 
 class Arm:
@@ -145,8 +131,15 @@ class Arm:
         return out
 
     @property
+    def gripper_width(self) -> float | None:
+        """The measured opening between the fingers (m, 0 = closed), or None for a robot without a gripper."""
+        q = self.backend.read_gripper()
+        return None if q is None or self.robot.gripper is None else gripper_.width(self.robot.gripper, q)
+
+    @property
     def gripper_position(self) -> float | None:
-        """The measured gripper (m), or None for a robot without one."""
+        """The measured gripper *joint* value (m: each finger's travel, as the robot file's
+        ``[gripper]`` range and teach files give it), or None; :attr:`gripper_width` is the opening."""
         return self.backend.read_gripper()
 
     # ------------------------------------------------------------------ moving
@@ -192,9 +185,22 @@ class Arm:
         return self.move_joints(self.robot.pose(pose), duration=duration, profile=profile)
 
     def gripper(self, width: float | str) -> float:
-        """Move the gripper to ``width`` (m, the gripper joint's value) or ``"open"`` / ``"close"``;
-        returns the measured position (less closed than asked when it holds something)."""
-        return self.backend.gripper(_gripper_value(self.robot, width))
+        """Open the fingers ``width`` apart (m between them: 0 closed, 0.058 fully open on the OMX),
+        or ``"open"`` / ``"close"``; returns the measured opening (m; wider than asked when the
+        fingers hold something). A width outside 0 to the widest is an InputError giving the range.
+
+        The conversion is :mod:`robokin.gripper`'s: opening = 2 x (joint value - the joint's lower
+        limit). To command the joint value itself (teach files, ROS), use :meth:`gripper_joint`.
+        """
+        reached = self.backend.gripper(gripper_.target(self.robot, width))
+        return gripper_.width(gripper_.of(self.robot), reached)
+
+    def gripper_joint(self, value: float | str) -> float:
+        """Move the gripper *joint* to ``value`` (m, within the robot file's ``[gripper]`` range), or
+        ``"open"`` / ``"close"``; returns the measured joint value."""
+        if isinstance(value, str):
+            value = gripper_.target(self.robot, value)
+        return self.backend.gripper(value)
 
     # ------------------------------------------------------------------ tasks
     def plan_drawing(self, shape: str, centre: object, size: float, **options: Any) -> Drawing:

@@ -56,7 +56,7 @@ def _rates(texts: list[str] | None) -> list[int]:
     for text in texts:
         value = parse.number(text, "--baud")
         if value <= 0 or value != int(value):
-            raise InputError(f"--baud takes positive whole numbers of bits per second, got {text.strip()!r}")
+            raise InputError(f"--baud takes positive whole numbers of bits per second, got {parse.shown(text)}")
         if int(value) not in rates:
             rates.append(int(value))
     return rates

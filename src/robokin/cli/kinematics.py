@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any
 
 from robokin.cli import output, parse
-from robokin.errors import InputError, JointLimitError, UnreachableError
+from robokin.errors import InputError, JointLimitError, RobokinError, UnreachableError
 from robokin.loader import builtin_models, load
 
 
@@ -53,11 +54,14 @@ def register(sub: Any) -> None:
 
 def cmd_fk(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
-    q = parse.angles(args.q, robot.joint_names, args.deg)
+    q = parse.joint_values(args.q, robot, args.deg, strict=False)  # fk computes anything; notes say what looks wrong
+    notes = parse.joint_notes(q, robot, args.deg)
     T = robot.fk(q)
     pitch = float(robot.pitch(q)) if robot.has_closed_form else None
     violations = robot.check_limits(q)
     if args.json:
+        for note in notes:
+            sys.stderr.write(f"robokin: note: {note}\n")
         output.emit_json(
             {
                 "robot": robot.name,
@@ -79,7 +83,17 @@ def cmd_fk(args: argparse.Namespace) -> int:
     con.print(output.matrix_table(T, f"T_world_{robot.chain.tool_name}"))
     for v in violations:
         con.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
+    for note in notes:
+        con.print(f"[yellow]note:[/yellow] {note}")
     return 0
+
+
+def _no_closed_form(robot: Any, error: RobokinError) -> RobokinError:
+    """The closed form's refusal, with the targets that work for ``robot`` instead."""
+    return RobokinError(
+        f"{error}; for {robot.name} give a full pose (--pose X Y Z ROLL PITCH YAW) or a position "
+        "(--position X Y Z), or solve X Y Z PITCH numerically (--solver numeric)"
+    )
 
 
 def cmd_ik(args: argparse.Namespace) -> int:
@@ -87,29 +101,35 @@ def cmd_ik(args: argparse.Namespace) -> int:
     forms = [bool(args.target), args.position is not None, args.pose is not None]
     if sum(forms) != 1:
         raise InputError("give one target: X Y Z PITCH, or --position X Y Z, or --pose X Y Z ROLL PITCH YAW")
+    words = args.target or args.position or args.pose
+    names = ("X", "Y", "Z", "PITCH") if args.target else ("X", "Y", "Z", "ROLL", "PITCH", "YAW")[: len(words)]
+    for i, w in enumerate(words):  # a word that is not a number is named before the values are counted
+        parse.number(w, names[i] if i < len(names) else f"value {i + 1}")
     if args.target and len(args.target) != 4:
         raise InputError(f"a target is 4 values, X Y Z PITCH, got {len(args.target)}")
-    words = args.target or args.position or args.pose
-    unit = "millimetres" if args.mm else "metres"
-    x, y, z = parse.numbers(words[:3], ("X", "Y", "Z"), unit)
-    if args.mm:
-        x, y, z = x / 1000.0, y / 1000.0, z / 1000.0
-    near = None if args.near is None else parse.angles(args.near, robot.joint_names, args.deg)
-    if not args.target:
-        return _numeric_ik(robot, args, [x, y, z], words, near)
-    pitch = parse.number(args.target[3], "PITCH")
-    if args.deg:
-        pitch = math.radians(pitch)
-    if args.solver == "numeric":
-        return _numeric_ik(robot, args, [x, y, z], words, near, pitch=pitch)
-    result = robot.ik([x, y, z], pitch, near=near, solver=args.solver)
-    if args.json:
-        output.emit_json({"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict())
-    else:
-        _print_ik(robot, result, (x, y, z), pitch, args)
-    if result.best is None:
-        error = UnreachableError if not result.reachable else JointLimitError
-        raise error(result.reason or "no solution")
+    x, y, z = parse.lengths(words[:3], ("X", "Y", "Z"), args.mm)
+    near = None if args.near is None else parse.joint_values(args.near, robot, args.deg)
+    with parse.unit_hints(robot, [x, y, z], args.mm):
+        if not args.target:
+            return _numeric_ik(robot, args, [x, y, z], words, near)
+        pitch = parse.angle(args.target[3], "PITCH", args.deg)
+        if args.solver == "numeric":
+            return _numeric_ik(robot, args, [x, y, z], words, near, pitch=pitch)
+        try:
+            result = robot.ik([x, y, z], pitch, near=near, solver=args.solver)
+        except RobokinError as e:
+            if robot.has_closed_form or type(e) is not RobokinError:
+                raise
+            raise _no_closed_form(robot, e) from None
+        if args.json:
+            output.emit_json(
+                {"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict()
+            )
+        else:
+            _print_ik(robot, result, (x, y, z), pitch, args)
+        if result.best is None:
+            error = UnreachableError if not result.reachable else JointLimitError
+            raise error(result.reason or "no solution")
     return 0
 
 
@@ -148,7 +168,7 @@ def _print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: f
     con = output.console()
     x, y, z = xyz
     con.print(
-        f"[bold]{robot.name}[/bold]  target ({x:.4f}, {y:.4f}, {z:.4f}) m, "
+        f"[bold]{robot.name}[/bold]  target {output.fmt_xyz((x, y, z), getattr(args, 'mm', False))}, "
         f"pitch {math.degrees(pitch):.2f}° (+90° = pointing down)"
     )
     shown = [(i, s) for i, s in enumerate(result.solutions) if args.all or i == result.best_index]
@@ -175,7 +195,9 @@ def _print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: f
 
 def cmd_explain(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
-    q = None if args.q is None else parse.angles(args.q, robot.joint_names, args.deg)
+    q = None if args.q is None else parse.joint_values(args.q, robot, args.deg, strict=False)
+    for note in [] if q is None else parse.joint_notes(q, robot, args.deg):
+        sys.stderr.write(f"robokin: note: {note}\n")
     from robokin.explain import render
 
     print(render(robot, q, latex=args.latex))

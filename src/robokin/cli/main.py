@@ -1,8 +1,11 @@
 """The ``robokin`` command: parse, call the library, format. Errors become one line and an exit code.
 
 Exit codes (also in the README): 0 success; 1 internal error; 2 bad input or usage; 3 target
-unreachable; 4 joint limit; 5 robot file or unknown robot; 6 backend failure; 130 interrupted
-(Ctrl-C); 143 terminated (SIGTERM: a move stops and holds, as with Ctrl-C).
+unreachable; 4 joint limit; 5 robot file or unknown robot; 6 backend failure; 7 an optional extra
+is missing; 130 interrupted (Ctrl-C); 143 terminated (SIGTERM: a move stops and holds, as with Ctrl-C).
+
+``robokin`` alone prints the help and exits 0, as ``--help`` does (and as pip, docker, kubectl
+and gh do): an empty command line asks what robokin can do; it is no mistake to report.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import sys
 import threading
 from collections.abc import Sequence
 from types import FrameType
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from robokin.errors import InputError, RobokinError
 
@@ -46,13 +49,46 @@ EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM
 
 
+class UsageError(InputError):
+    """A command line argparse refused; ``prog`` is the (sub)command it was for ("robokin move")."""
+
+    def __init__(self, prog: str, message: str) -> None:
+        super().__init__(" ".join(message.split()))
+        self.prog = prog
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error in one line instead of a usage block."""
+    """argparse that reports a usage error in one line instead of a usage block.
+
+    It raises :class:`UsageError`: :func:`main` prints it as "robokin move: error: ... (see
+    robokin move --help)" with exit code 2, the shell as one line naming the command typed.
+    """
 
     def error(self, message: str) -> NoReturn:
-        one_line = " ".join(message.split())
-        sys.stderr.write(f"{self.prog}: error: {one_line} (see {self.prog} --help)\n")
-        raise SystemExit(EXIT_USAGE)
+        raise UsageError(self.prog, message)
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, looked up only when asked (start-up
+    stays fast: importlib.metadata is not imported otherwise)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: Any, **kwargs: Any) -> None:
+        print(f"robokin {version()}")
+        parser.exit(0)
+
+
+def version() -> str:
+    """robokin's version, from the installed package's metadata."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("robokin")
+    except PackageNotFoundError:
+        return "(unknown: robokin is not installed as a package)"
 
 
 def _command_word(argv: Sequence[str]) -> str | None:
@@ -79,6 +115,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         description="Make a robot arm go where you point. Units: metres and radians unless --mm / --deg.",
         epilog="Pitch = q2 + q3 + q4 for the OMX: +90° points the tool straight down, 0 forward, -90° up.",
     )
+    parser.add_argument("--version", action=_Version, help="print robokin's version and exit")
     parser.add_argument("--robot", default="omx", help="built-in robot name or path to a .toml/.urdf (default: omx)")
     parser.add_argument("--tool", default=None, help="for a URDF: the link to use as the tool")
     parser.add_argument(
@@ -140,13 +177,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     return EXIT_TERMINATED if terminated and code in (EXIT_INTERRUPTED, 0) else code
 
 
+def parse_command_line(parser: argparse.ArgumentParser, argv: Sequence[str]) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, except that the values of a command whose positional words are
+    one list (``move X Y Z PITCH``: ``collect`` names it) may be split by options, as with separate
+    positionals: ``move 200 0 100 --mm 90``."""
+    args, extras = parser.parse_known_args(argv)
+    collect = getattr(args, "collect", None)
+    if extras and collect is not None and not any(w.startswith("-") for w in extras):
+        getattr(args, collect).extend(extras)
+    elif extras:
+        parser.error(f"unrecognized arguments: {' '.join(extras)}")
+    return args
+
+
 def _main(args_in: list[str]) -> int:
+    if not args_in:  # a bare `robokin` asks what it can do: the help, as --help gives it
+        build_parser().print_help()
+        return 0
     argv = _protect_negative_numbers(args_in)
     parser = build_parser(argv)
     try:
-        args = parser.parse_args(argv)
+        args = parse_command_line(parser, argv)
         code: int = args.run(args)
         return code
+    except UsageError as e:
+        sys.stderr.write(f"{e.prog}: error: {e} (see {e.prog} --help)\n")
+        return EXIT_USAGE
     except RobokinError as e:
         sys.stderr.write(f"robokin: error: {e}\n")
         return e.exit_code
@@ -168,4 +224,4 @@ def run() -> NoReturn:
     raise SystemExit(main())
 
 
-__all__ = ["InputError", "build_parser", "main", "run"]
+__all__ = ["InputError", "UsageError", "build_parser", "main", "parse_command_line", "run", "version"]

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError
 
 if TYPE_CHECKING:
     from robokin.backends.base import Backend, Execution
@@ -161,7 +161,7 @@ def _backend_options(p: argparse.ArgumentParser) -> None:
 def _baud(text: str) -> int:
     value = parse.number(text, "--baud")
     if value <= 0 or value != int(value):
-        raise InputError(f"--baud must be a positive whole number of bits per second, got {text.strip()!r}")
+        raise InputError(f"--baud must be a positive whole number of bits per second, got {parse.shown(text)}")
     return int(value)
 
 
@@ -178,14 +178,17 @@ def _move_options(p: argparse.ArgumentParser) -> None:
 
 def register(sub: Any) -> None:
     p = sub.add_parser("move", help="move the tool to X Y Z PITCH (joint-space, or a straight line with --line)")
-    for name in ("X", "Y", "Z"):
-        p.add_argument(name.lower(), metavar=name, help=f"tool position {name.lower()} (metres; mm with --mm)")
-    p.add_argument("pitch", metavar="PITCH", help=PITCH_HELP + " (radians; degrees with --deg)")
+    p.add_argument(
+        "target",
+        nargs="*",
+        metavar="X Y Z PITCH",
+        help="tool position (metres; mm with --mm) and " + PITCH_HELP + " (radians; degrees with --deg)",
+    )
     p.add_argument("--mm", action="store_true", help="X Y Z are in millimetres")
     p.add_argument("--deg", action="store_true", help="PITCH is in degrees (and joints are shown in degrees)")
     p.add_argument("--line", action="store_true", help="move the tool along a straight line")
     _move_options(p)
-    p.set_defaults(run=cmd_move)
+    p.set_defaults(run=cmd_move, collect="target")
 
     p = sub.add_parser("joints", help="move to joint values Q...")
     p.add_argument("q", nargs="+", metavar="Q", help="joint values (radians, or degrees with --deg)")
@@ -207,16 +210,17 @@ def register(sub: Any) -> None:
 
     p = sub.add_parser("state", help="where the arm is: joints, tool pose, gripper")
     p.add_argument("--deg", action="store_true", help="show joints in degrees")
+    p.add_argument("--mm", action="store_true", help="show the tool position in millimetres")
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
     _backend_options(p)
     p.set_defaults(run=cmd_state)
 
-    p = sub.add_parser("gripper", help="open or close the gripper, or move it to WIDTH")
+    p = sub.add_parser("gripper", help="open or close the gripper, or open its fingers WIDTH apart")
     p.add_argument(
         "width",
         metavar="open|close|WIDTH",
-        help="WIDTH: the gripper joint's value, each finger's travel (m; mm with --mm), within the robot file's "
-        "[gripper] range; open and close are its two ends",
+        help="WIDTH: the opening between the fingers (m; mm with --mm), 0 = closed; for the OMX 0 to 58 mm "
+        "(from the robot file's [gripper] range: opening = 2 x (joint value - lower))",
     )
     p.add_argument("--mm", action="store_true", help="WIDTH is in millimetres")
     p.add_argument("--json", action="store_true", help="print JSON (always metres)")
@@ -252,17 +256,16 @@ def _duration(args: argparse.Namespace) -> float | None:
         return None
     d = parse.number(args.duration, "--duration")
     if d <= 0.0:
-        raise InputError(f"--duration must be a positive number of seconds, got {args.duration.strip()!r}")
+        raise InputError(f"--duration must be a positive number of seconds, got {parse.shown(args.duration)}")
     return d
 
 
 def _target(args: argparse.Namespace) -> tuple[list[float], float]:
+    """X Y Z (m) and PITCH (rad): each word is checked to be a number before they are counted."""
     unit = "millimetres" if args.mm else "metres"
-    xyz = parse.numbers([args.x, args.y, args.z], ("X", "Y", "Z"), unit)
-    if args.mm:
-        xyz = [v / 1000.0 for v in xyz]
-    pitch = parse.number(args.pitch, "PITCH")
-    return xyz, math.radians(pitch) if args.deg else pitch
+    parse.numbers(args.target, ("X", "Y", "Z", "PITCH"), f"{unit} and {'degrees' if args.deg else 'radians'}")
+    xyz = parse.lengths(args.target[:3], ("X", "Y", "Z"), args.mm)
+    return xyz, parse.angle(args.target[3], "PITCH", args.deg)
 
 
 # ---------------------------------------------------------------------- commands
@@ -273,7 +276,10 @@ def cmd_move(args: argparse.Namespace) -> int:
 
     with session_for(args) as session:
         q0 = session.backend().read_joints()
-        plan = plan_pose_move(session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile)
+        with parse.unit_hints(session.robot, xyz, args.mm):
+            plan = plan_pose_move(
+                session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile
+            )
         return run_plan(session, plan, args, target=(xyz, pitch))
 
 
@@ -282,7 +288,7 @@ def cmd_joints(args: argparse.Namespace) -> int:
     from robokin.motion.plan import plan_joints
 
     with session_for(args) as session:
-        q = parse.angles(args.q, session.robot.joint_names, args.deg)
+        q = parse.joint_values(args.q, session.robot, args.deg)
         q0 = session.backend().read_joints()
         plan = plan_joints(session.robot, q0, q, duration=duration, profile=args.profile)
         return run_plan(session, plan, args)
@@ -327,7 +333,7 @@ def run_plan(
     if args.json:
         output.emit_json(_move_json(robot, backend, plan, result, end, target))
     else:
-        _print_move(robot, backend, plan, result, end, deg)
+        _print_move(robot, backend, plan, result, end, deg, getattr(args, "mm", False))
     return 0 if result.completed else EXIT_INTERRUPTED
 
 
@@ -336,10 +342,11 @@ def _write_pictures(robot: Robot, plan: MotionPlan, args: argparse.Namespace) ->
     gif, plot = getattr(args, "gif", None), getattr(args, "plot", None)
     if gif is None and plot is None:
         return
-    try:
-        from robokin import viz
-    except ImportError as e:  # pragma: no cover - the viz extra is missing
-        raise RobokinError(f"--gif and --plot need matplotlib ({e}): pip install 'robokin[viz]'") from None
+    from robokin import extras
+
+    extras.require("matplotlib", "--gif and --plot", "viz")  # before robokin.viz: one message, exit code 7
+    from robokin import viz
+
     traj = plan.trajectory
     if traj.duration <= 0.0:
         raise InputError("the arm is already there: there is no move to draw for --gif or --plot")
@@ -411,16 +418,16 @@ def _move_json(
     }
 
 
-def _print_move(robot: Robot, backend: Backend, plan: MotionPlan, result: Execution, end: Array, deg: bool) -> None:
-    x, y, z = (float(v) for v in end[:3, 3])
-    tx, ty, tz = (float(v) for v in plan.target[:3, 3])
+def _print_move(
+    robot: Robot, backend: Backend, plan: MotionPlan, result: Execution, end: Array, deg: bool, mm: bool = False
+) -> None:
     dp, dr = _errors(plan, end)
     if not result.completed:
         print(f"stopped after {result.motion_time:.2f} s of {plan.trajectory.duration:.2f} s")
-    x, y, z = (round(v, 4) + 0.0 for v in (x, y, z))
-    print(f"tool at   ({x:.4f}, {y:.4f}, {z:.4f}) m   ({backend.tool_pose_source})")
+    print(f"tool at   {output.fmt_xyz(end[:3, 3], mm)}   ({backend.tool_pose_source})")
     if result.completed:
-        print(f"target    ({tx:.4f}, {ty:.4f}, {tz:.4f}) m   error {dp * 1000:.3f} mm, {math.degrees(dr):.3f}°")
+        where = output.fmt_xyz(plan.target[:3, 3], mm)
+        print(f"target    {where}   error {dp * 1000:.3f} mm, {math.degrees(dr):.3f}°")
     pitch = f", pitch {_degrees(float(robot.pitch(result.q)))}" if robot.has_closed_form else ""
     print(f"joints    {_shown(result.q, deg)}{pitch}")
     if backend.name == "sim" and result.motion_time > 0:
@@ -448,11 +455,17 @@ def show_plan(robot: Robot, plan: MotionPlan, target: tuple[list[float], float] 
 
 
 def state_dict(session: Session) -> dict[str, Any]:
-    """Where the arm is, as JSON-ready data (metres and radians)."""
+    """Where the arm is, as JSON-ready data (metres and radians). The gripper is given twice:
+    ``gripper_width``, the opening between the fingers (0 = closed), and ``gripper_joint``, the
+    gripper joint's value (each finger's travel, the robot file's ``[gripper]`` range); both None
+    for a robot without a gripper."""
+    from robokin import gripper
+
     backend = session.backend()
     robot = session.robot
     q = backend.read_joints()
     T = backend.tool_pose()
+    g = backend.read_gripper()
     path = getattr(backend, "path", None)  # where a simulator keeps its state
     return {
         "robot": robot.name,
@@ -462,20 +475,27 @@ def state_dict(session: Session) -> dict[str, Any]:
         "pitch": float(robot.pitch(q)) if robot.has_closed_form else None,
         "T": [[output.clean(float(v)) for v in row] for row in T],
         "tool_pose_source": backend.tool_pose_source,
-        "gripper": backend.read_gripper(),
+        "gripper_width": None if g is None or robot.gripper is None else gripper.width(robot.gripper, g),
+        "gripper_joint": g,
         "state_file": None if path is None else str(path),
     }
 
 
-def print_state(data: dict[str, Any], deg: bool) -> None:
-    x, y, z = (round(v, 4) + 0.0 for v in data["position"])
+def _gripper_text(robot: Robot, width: float, joint: float) -> str:
+    """ "29.00 mm open (gripper_left_joint at 19.00 mm)": the opening, then the joint it comes from."""
+    name = robot.gripper.joint if robot.gripper is not None else "gripper joint"
+    state = "closed" if abs(width) < 5e-5 else "open"
+    return f"{round(width * 1000, 2) + 0.0:.2f} mm {state} ({name} at {round(joint * 1000, 2) + 0.0:.2f} mm)"
+
+
+def print_state(data: dict[str, Any], deg: bool, robot: Robot | None = None, mm: bool = False) -> None:
     print(f"{data['robot']} on {data['backend']}")
     print(f"joints    {_shown(data['q'], deg)}")
-    print(f"tool at   ({x:.4f}, {y:.4f}, {z:.4f}) m   ({data['tool_pose_source']})")
+    print(f"tool at   {output.fmt_xyz(data['position'], mm)}   ({data['tool_pose_source']})")
     if data["pitch"] is not None:
         print(f"pitch     {_degrees(data['pitch'])} (+90° = pointing down)")
-    if data["gripper"] is not None:
-        print(f"gripper   {round(data['gripper'] * 1000, 2) + 0.0:.2f} mm")
+    if data["gripper_width"] is not None and robot is not None:
+        print(f"gripper   {_gripper_text(robot, data['gripper_width'], data['gripper_joint'])}")
     if data["state_file"] is not None:
         print(f"kept in   {data['state_file']} (robokin sim reset starts over)")
 
@@ -487,36 +507,56 @@ def cmd_state(args: argparse.Namespace) -> int:
     if args.json:
         output.emit_json(data)
     else:
-        print_state(data, args.deg)
+        print_state(data, args.deg, session.robot, args.mm)
     return 0
 
 
-def gripper_target(robot: Robot, text: str, mm: bool) -> float:
-    """``open`` (the upper limit), ``close`` (the lower) or a number, in metres."""
-    g = robot.gripper
-    if g is None:
-        raise RobokinError(f"{robot.name} has no gripper in its robot file")
+def gripper_target(robot: Robot, text: str, mm: bool) -> tuple[float, float]:
+    """``(opening, joint value)`` in metres for ``open``, ``close`` or an opening between the
+    fingers in m (mm with ``mm``); a width outside the range is refused with the range in that unit."""
+    from robokin import gripper
+
+    g = gripper.of(robot)
     word = text.strip().lower()
-    if word == "open":
-        return g.upper
-    if word == "close":
-        return g.lower
+    if word in ("open", "close", "closed"):
+        q = gripper.target(robot, word)
+        return gripper.width(g, q), q
     unit = "mm" if mm else "m"
     try:
-        x = parse.number(text, "WIDTH")
+        x = parse.length(text, "WIDTH", mm)
     except InputError:
-        raise InputError(f"the gripper takes open, close or a width in {unit}, got {text.strip()!r}") from None
-    return x / 1000.0 if mm else x
+        raise InputError(
+            f"the gripper takes open, close or a width in {unit} between the fingers, got {parse.shown(text)}"
+        ) from None
+    if not gripper.in_range(g, x):
+        k = 1000.0 if mm else 1.0
+        raise InputError(
+            f"WIDTH {x * k:.4g} {unit} is outside the gripper's range: 0 (closed) to "
+            f"{gripper.max_width(g) * k:.4g} {unit} (open), the opening between the fingers"
+        )
+    return x, gripper.target(robot, x)
 
 
 def cmd_gripper(args: argparse.Namespace) -> int:
+    from robokin import gripper
+
     with session_for(args) as session:
-        x = gripper_target(session.robot, args.width, args.mm)
-        reached = session.backend().gripper(x)
+        width, q = gripper_target(session.robot, args.width, args.mm)
+        reached = session.backend().gripper(q)
+    g = gripper.of(session.robot)
+    opening = gripper.width(g, reached)
     if args.json:
-        output.emit_json({"robot": session.robot.name, "target": x, "gripper": reached})
+        output.emit_json(
+            {
+                "robot": session.robot.name,
+                "target_width": width,
+                "width": opening,
+                "target_joint": q,
+                "gripper_joint": reached,
+            }
+        )
     else:
-        print(f"gripper at {reached * 1000:.2f} mm (asked {x * 1000:.2f} mm)")
+        print(f"gripper   {_gripper_text(session.robot, opening, reached)} (asked {width * 1000:.2f} mm)")
     return 0
 
 
@@ -552,7 +592,7 @@ def cmd_sim_serve(args: argparse.Namespace) -> int:
 
     rate = parse.number(args.rate, "--rate")
     if rate <= 0:
-        raise InputError(f"--rate must be a positive number of joint states per second, got {args.rate.strip()!r}")
+        raise InputError(f"--rate must be a positive number of joint states per second, got {parse.shown(args.rate)}")
     return serve_until_signal(parse.robot_from(args), args.ros, rate=rate)
 
 
@@ -567,10 +607,10 @@ def cmd_sim_mjcf(args: argparse.Namespace) -> int:
 def cmd_shell(args: argparse.Namespace) -> int:
     if getattr(args, "session", None) is not None:
         raise InputError("the shell is already running")
-    try:
-        from robokin.cli.shell import Shell
-    except ImportError as e:
-        raise RobokinError(f"robokin shell needs prompt_toolkit ({e}): pip install 'robokin[sim]'") from None
+    from robokin import extras
+
+    extras.require("prompt_toolkit", "robokin shell", "sim")  # exit code 7 with the pip hint
+    from robokin.cli.shell import Shell
 
     baud = getattr(args, "baud", None)
     session = Session(

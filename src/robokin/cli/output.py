@@ -36,6 +36,13 @@ def fmt_q(q: Sequence[float], degrees: bool) -> str:
     return "(" + ", ".join(fmt_angle(v, degrees).strip() for v in q) + ")" + ("" if degrees else " rad")
 
 
+def fmt_xyz(xyz: Sequence[float] | np.ndarray, mm: bool) -> str:
+    """A position (m) as "(x, y, z) m", or in millimetres with ``mm``; no "-0.0"."""
+    if mm:
+        return "(" + ", ".join(f"{round(float(v) * 1000.0, 2) + 0.0:.2f}" for v in xyz) + ") mm"
+    return "(" + ", ".join(f"{round(float(v), 4) + 0.0:.4f}" for v in xyz) + ") m"
+
+
 def matrix_table(T: np.ndarray, title: str) -> Any:
     from rich.table import Table
 

@@ -1,42 +1,165 @@
-"""Turn command-line words into SI numbers. Degrees and millimetres exist only here."""
+"""Turn command-line words into SI numbers. Degrees and millimetres exist only here.
+
+Every number typed goes through :func:`number` (one rule, shared with teach files:
+:func:`robokin.validate.text_number`), every echoed word through :func:`shown` (cut short), and
+the unit flags are checked for the mistakes people make: an angle that only makes sense in degrees
+(``move 0.2 0 0.1 90``: "did you mean --deg?") and a target that is only reachable when read in
+millimetres (``move 200 0 100 90``: "did you mean --mm?").
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING
 
-from robokin.errors import InputError
-from robokin.loader import load
-from robokin.model import Robot
+from robokin import validate
+from robokin.errors import InputError, UnreachableError
+
+if TYPE_CHECKING:
+    from robokin.model import Robot
+
+#: a full turn (rad): a radian value beyond it, that is a plausible angle in degrees, is refused
+FULL_TURN = 2.0 * math.pi
+
+
+def shown(text: str) -> str:
+    """A word the user typed, quoted and cut short for a message."""
+    return validate.shown(text.strip())
 
 
 def number(text: str, what: str) -> float:
-    """One finite number from ``text``; InputError names ``what`` and the text otherwise."""
-    try:
-        x = float(text)
-    except ValueError:
-        raise InputError(f"{what} must be a number, got {text.strip()!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{what} must be a finite number, got {text.strip()!r}")
-    return x
+    """One finite number from ``text``; InputError naming ``what`` and the (cut) text otherwise."""
+    return validate.text_number(text, what)
 
 
 def numbers(texts: Sequence[str], names: Sequence[str], unit: str) -> list[float]:
-    """Exactly ``len(names)`` finite numbers, named in messages."""
+    """Exactly ``len(names)`` finite numbers. A word that is not a number is named first (``X must be
+    a number, got 'abc'``), before the count is checked."""
+    for i, t in enumerate(texts):
+        number(t, names[i] if i < len(names) else f"value {i + 1}")
     if len(texts) != len(names):
         raise InputError(f"expected {len(names)} values ({', '.join(names)}) in {unit}, got {len(texts)}")
     return [number(t, n) for t, n in zip(texts, names, strict=True)]
 
 
+def _beyond_a_turn(value: float, what: str) -> str:
+    return f"{what} = {value:g} rad is more than a full turn (2π = 6.283 rad); did you mean --deg ({value:g}°)?"
+
+
+def degree_like(value: float) -> bool:
+    """A radian value that only makes sense in degrees: beyond a full turn, within 360."""
+    return FULL_TURN + 1e-9 < abs(value) <= 360.0
+
+
+def angle(text: str, what: str, degrees: bool) -> float:
+    """One angle in radians (from degrees with ``degrees``). Without ``degrees``, a value beyond a
+    full turn that reads as an angle in degrees (up to 360) is refused with "did you mean --deg?";
+    larger values are radians, reduced exactly where they are used."""
+    v = number(text, what)
+    if degrees:
+        return math.radians(v)
+    if degree_like(v):
+        raise InputError(_beyond_a_turn(v, what))
+    return v
+
+
 def angles(texts: Sequence[str], names: Sequence[str], degrees: bool) -> list[float]:
-    """Joint values in radians (converted from degrees when ``degrees``)."""
+    """Angles in radians (converted from degrees when ``degrees``), checked as in :func:`angle`."""
     vals = numbers(texts, names, "degrees" if degrees else "radians")
-    return [math.radians(v) for v in vals] if degrees else vals
+    if degrees:
+        return [math.radians(v) for v in vals]
+    for v, name in zip(vals, names, strict=True):
+        if degree_like(v):
+            raise InputError(_beyond_a_turn(v, name))
+    return vals
+
+
+def joint_values(texts: Sequence[str], robot: Robot, degrees: bool, *, strict: bool = True) -> list[float]:
+    """One configuration of ``robot``: revolute joints in radians (from degrees with ``degrees``),
+    prismatic ones in metres. Without ``degrees``, a revolute value beyond a full turn that reads as
+    degrees is refused ("did you mean --deg?"), or with ``strict=False`` (fk, plot: they compute
+    anything) only noted: see :func:`joint_notes`."""
+    names = robot.joint_names
+    vals = numbers(texts, names, "degrees" if degrees else "radians")
+    out = []
+    for v, joint in zip(vals, robot.chain.joints, strict=True):
+        if joint.kind == "revolute":
+            if degrees:
+                v = math.radians(v)
+            elif strict and degree_like(v):
+                raise InputError(_beyond_a_turn(v, joint.name))
+        out.append(v)
+    return out
+
+
+def joint_notes(q: Sequence[float], robot: Robot, degrees: bool) -> list[str]:
+    """Notes for values :func:`joint_values` took with ``strict=False`` that look like degrees."""
+    if degrees:
+        return []
+    joints = zip(q, robot.chain.joints, strict=True)
+    return [_beyond_a_turn(v, j.name) for v, j in joints if j.kind == "revolute" and degree_like(v)]
+
+
+def lengths(texts: Sequence[str], names: Sequence[str], mm: bool) -> list[float]:
+    """Lengths in metres (from millimetres with ``mm``)."""
+    vals = numbers(texts, names, "millimetres" if mm else "metres")
+    return [v / 1000.0 for v in vals] if mm else vals
+
+
+def length(text: str, what: str, mm: bool) -> float:
+    """One length in metres (from millimetres with ``mm``)."""
+    v = number(text, what)
+    return v / 1000.0 if mm else v
+
+
+def reach(robot: Robot) -> float:
+    """An upper bound (m) on how far the tool gets from the first joint: the links' lengths summed."""
+    c = robot.chain
+    r = sum(math.hypot(*(float(v) for v in j.origin[:3, 3])) for j in c.joints[1:])
+    r += math.hypot(*(float(v) for v in c.tool[:3, 3]))
+    return r + sum(max(abs(j.lower), abs(j.upper)) for j in c.joints if j.kind == "prismatic")
+
+
+def _distance(robot: Robot, p: Sequence[float]) -> float:
+    c = robot.chain
+    o = (c.base @ c.joints[0].origin)[:3, 3] if c.joints else c.base[:3, 3]
+    return math.hypot(*(float(a) - float(b) for a, b in zip(p, o, strict=True)))
+
+
+def length_hint(robot: Robot, point: Sequence[float], mm: bool) -> str | None:
+    """For an unreachable ``point`` (m, as read): "did you mean --mm?" when it would be within reach
+    read as millimetres (or "without --mm" when read as metres); None when neither helps."""
+    bound = reach(robot)
+    if not _distance(robot, point) > bound:
+        if mm and 0.0 < _distance(robot, [v * 1000.0 for v in point]) <= bound:
+            xyz = ", ".join(f"{v * 1000.0:g}" for v in point)
+            return f"did you mean metres, without --mm? ({xyz}) m is within reach"
+        return None
+    if mm or not _distance(robot, [v / 1000.0 for v in point]) <= bound:
+        return None
+    xyz = ", ".join(f"{v:g}" for v in point)
+    return f"did you mean --mm? ({xyz}) mm is within reach"
+
+
+@contextlib.contextmanager
+def unit_hints(robot: Robot, point: Sequence[float], mm: bool) -> Iterator[None]:
+    """Add :func:`length_hint` to an :class:`UnreachableError` raised inside."""
+    try:
+        yield
+    except UnreachableError as e:
+        hint = length_hint(robot, point, mm)
+        if hint is None:
+            raise
+        raise UnreachableError(f"{e}; {hint}") from None
 
 
 def robot_from(args: argparse.Namespace) -> Robot:
     """The robot chosen by the global ``--robot``, ``--tool`` and ``--base`` options."""
+    from robokin.loader import load
+
     base = None
     if args.base is not None:
         base = numbers(args.base, ("base x", "base y", "base z"), "metres")

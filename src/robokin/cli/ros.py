@@ -42,12 +42,12 @@ def cmd_ros_kinematics(args: argparse.Namespace) -> int:
         )
     timeout = parse.number(args.timeout, "--timeout")
     if timeout <= 0:
-        raise InputError(f"--timeout must be a positive number of seconds, got {args.timeout.strip()!r}")
+        raise InputError(f"--timeout must be a positive number of seconds, got {parse.shown(args.timeout)}")
     options: dict[str, Any] = {"timeout": timeout}
     for key in ("inverse_service", "forward_service"):
         value = getattr(args, key)
         if value is not None:
             if not value.strip():
-                raise InputError(f"--{key.replace('_', '-')} must be a ROS service name, got {value!r}")
+                raise InputError(f"--{key.replace('_', '-')} must be a ROS service name, got {parse.shown(value)}")
             options[key] = value
     return kinematics.serve_kinematics_until_signal(parse.robot_from(args), **options)

@@ -20,6 +20,7 @@ from prompt_toolkit.history import FileHistory, History, InMemoryHistory
 
 from robokin.cli.motion import Session
 from robokin.errors import RobokinError
+from robokin.validate import shown
 
 #: the original shell's words and what they run
 ALIASES = {"setpos": "move", "position": "move", "getpos": "state", "g": "state"}
@@ -125,9 +126,9 @@ class Shell:
             elif head in ("setpos", "position") and len(words) == 1:
                 values = self._ask_target()
                 if values is not None:
-                    self.command(["move", *values])
+                    self.command(["move", *values], typed=words[0])
             else:
-                self.command([ALIASES.get(head, words[0]), *words[1:]])
+                self.command([ALIASES.get(head, words[0]), *words[1:]], typed=words[0])
         except RobokinError as e:
             _error(str(e))
         except KeyboardInterrupt:
@@ -153,23 +154,32 @@ class Shell:
                 return None
         return values
 
-    def command(self, words: list[str]) -> None:
-        """Run a robokin command line (without ``robokin``) on the shell's session."""
-        from robokin.cli.main import _protect_negative_numbers, build_parser
+    def command(self, words: list[str], typed: str | None = None) -> None:
+        """Run a robokin command line (without ``robokin``) on the shell's session. Its errors are
+        raised naming the command as the user ``typed`` it ("setPos: X must be a number, ...")."""
+        from robokin.cli.main import UsageError, _protect_negative_numbers, build_parser, parse_command_line
 
+        name = typed or words[0]
         if words[0].startswith("-"):
             raise RobokinError("global options (--robot, --base, --tool) are set when starting the shell")
         if words[0] == "shell":
             raise RobokinError("the shell is already running")
         if words[0] not in self.commands:
-            raise RobokinError(f"unknown command {words[0]!r}; help (or ?) lists the commands")
+            raise RobokinError(f"unknown command {shown(words[0])}; help (or ?) lists the commands")
         parser = build_parser()
         try:
-            args = parser.parse_args(_protect_negative_numbers([*self.prefix, *words]))
+            args = parse_command_line(parser, _protect_negative_numbers([*self.prefix, *words]))
         except SystemExit:
-            return  # argparse has printed the usage error (or --help)
+            return  # --help has printed the help
+        except UsageError as e:
+            e.args = (f"{name}: {e} (see {words[0]} --help)",)
+            raise
         args.session = self.session
-        args.run(args)
+        try:
+            args.run(args)
+        except RobokinError as e:
+            e.args = (f"{name}: {e}",)  # the same error (class, exit code), naming what was typed
+            raise
 
     def help_text(self) -> str:
         robot = self.session.robot

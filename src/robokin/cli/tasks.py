@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import sys
 from pathlib import Path
@@ -108,15 +107,10 @@ def cmd_draw(args: argparse.Namespace) -> int:
     from robokin.tasks.draw import DEFAULT_SPEED, plan_drawing, preview
     from robokin.tasks.shapes import read_polyline
 
-    k = 1e-3 if args.mm else 1.0
-    unit = "millimetres" if args.mm else "metres"
-    centre = [v * k for v in parse.numbers(args.center, ("X", "Y", "Z"), unit)]
-    size = parse.number(args.size, "--size") * k
-    speed = DEFAULT_SPEED if args.speed is None else parse.number(args.speed, "--speed") * k
-    pitch = None
-    if args.pitch is not None:
-        pitch = parse.number(args.pitch, "--pitch")
-        pitch = math.radians(pitch) if args.deg else pitch
+    centre = parse.lengths(args.center, ("--center X", "--center Y", "--center Z"), args.mm)
+    size = parse.length(args.size, "--size", args.mm)
+    speed = DEFAULT_SPEED if args.speed is None else parse.length(args.speed, "--speed", args.mm)
+    pitch = None if args.pitch is None else parse.angle(args.pitch, "--pitch", args.deg)
     if (args.shape == "polyline") != (args.file is not None):
         raise InputError(
             "a polyline needs its FILE of 'u v' lines"
@@ -126,17 +120,18 @@ def cmd_draw(args: argparse.Namespace) -> int:
     points = read_polyline(args.file) if args.file is not None else None
     with session_for(args) as session:
         q0 = session.backend().read_joints()
-        drawing = plan_drawing(
-            session.robot,
-            q0,
-            args.shape,
-            centre,
-            size,
-            pitch=pitch,
-            plane=args.plane,
-            speed=speed,
-            points=points,
-        )
+        with parse.unit_hints(session.robot, centre, args.mm):
+            drawing = plan_drawing(
+                session.robot,
+                q0,
+                args.shape,
+                centre,
+                size,
+                pitch=pitch,
+                plane=args.plane,
+                speed=speed,
+                points=points,
+            )
         stroke = drawing.stroke
         if args.preview is not None:
             preview(session.robot, drawing, args.preview)
@@ -171,8 +166,7 @@ def cmd_draw(args: argparse.Namespace) -> int:
                 f"{t.time_rms * 1000:.3f} mm RMS from the plan at the same instant (MuJoCo's tool site, "
                 f"{t.samples} samples)"
             )
-        x, y, z = (round(float(v), 4) + 0.0 for v in end)
-        print(f"tool at   ({x:.4f}, {y:.4f}, {z:.4f}) m")
+        print(f"tool at   {output.fmt_xyz(end, args.mm)}")
     return 0 if completed else EXIT_INTERRUPTED
 
 
@@ -198,10 +192,8 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
     from robokin.backends.sim import SimBackend
     from robokin.tasks.pickplace import TOLERANCE, pick_and_place
 
-    k = 1e-3 if args.mm else 1.0
-    unit = "millimetres" if args.mm else "metres"
-    source = [v * k for v in parse.numbers(args.source, ("--from X", "--from Y"), unit)]
-    target = [v * k for v in parse.numbers(args.target, ("--to X", "--to Y"), unit)]
+    source = parse.lengths(args.source, ("--from X", "--from Y"), args.mm)
+    target = parse.lengths(args.target, ("--to X", "--to Y"), args.mm)
     robot = parse.robot_from(args)
     with SimBackend(robot, scene="pick-place") as backend, Arm(robot, backend) as arm:
         report = pick_and_place(arm, source, target)
@@ -219,10 +211,10 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
             }
         )
     else:
-        sx, sy, _ = report.start
-        ex, ey, ez = report.end
-        print(f"picked the cube at ({sx:.4f}, {sy:.4f}) m, lifted it {report.lifted * 1000:.1f} mm")
-        print(f"placed it at ({ex:.4f}, {ey:.4f}, {ez:.4f}) m (MuJoCo): {report.error * 1000:.1f} mm from the goal")
+        start = output.fmt_xyz(report.start[:2], args.mm)
+        print(f"picked the cube at {start}, lifted it {report.lifted * 1000:.1f} mm")
+        end = output.fmt_xyz(report.end, args.mm)
+        print(f"placed it at {end} (MuJoCo): {report.error * 1000:.1f} mm from the goal")
     if not report.success:
         raise BackendError(
             f"the cube ended {report.error * 1000:.1f} mm from the goal at height {report.end[2] * 1000:.1f} mm; "

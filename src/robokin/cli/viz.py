@@ -43,14 +43,14 @@ def register(sub: Any) -> None:
 def _whole(text: str, what: str, low: int, high: int) -> int:
     x = parse.number(text, what)
     if x != math.floor(x) or not low <= x <= high:
-        raise InputError(f"{what} must be a whole number from {low:,} to {high:,}, got {text.strip()!r}")
+        raise InputError(f"{what} must be a whole number from {low:,} to {high:,}, got {parse.shown(text)}")
     return int(x)
 
 
 def _dpi(text: str) -> float:
     d = parse.number(text, "--dpi")
     if not 20.0 <= d <= 600.0:
-        raise InputError(f"--dpi must be between 20 and 600, got {text.strip()!r}")
+        raise InputError(f"--dpi must be between 20 and 600, got {parse.shown(text)}")
     return d
 
 
@@ -61,7 +61,7 @@ def _wrote(path: str, fig: Any, seconds: float) -> None:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
-    q = parse.angles(args.q, robot.joint_names, args.deg)
+    q = parse.joint_values(args.q, robot, args.deg, strict=False)  # drawn anyway, with notes
     dpi = _dpi(args.dpi)
     from robokin.viz._figure import STILL_SUFFIXES, output_path
     from robokin.viz.arm import plot_pose
@@ -72,15 +72,14 @@ def cmd_plot(args: argparse.Namespace) -> int:
     _wrote(args.output, fig, time.perf_counter() - t0)
     for v in robot.check_limits(q):
         print(f"note: {v.describe()} (drawn anyway; the arm would refuse this)")
+    for note in parse.joint_notes(q, robot, args.deg):
+        print(f"note: {note}")
     return 0
 
 
 def cmd_workspace(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
-    pitch = None
-    if args.pitch is not None:
-        pitch = parse.number(args.pitch, "--pitch")
-        pitch = math.radians(pitch) if args.deg else pitch
+    pitch = None if args.pitch is None else parse.angle(args.pitch, "--pitch", args.deg)
     samples = _whole(args.samples, "--samples", 1000, 50_000_000)
     dpi = _dpi(args.dpi)
     from robokin.viz._figure import STILL_SUFFIXES, output_path

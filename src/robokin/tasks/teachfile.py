@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robokin import validate
 from robokin.errors import InputError, JointLimitError
 from robokin.geometry import Array
 from robokin.model import Robot
@@ -46,8 +47,6 @@ EXAMPLES = {"format": "format: 1", "robot": "robot: omx", "joints": "joints: [jo
 #: the largest teach file read (bytes): about an hour of continuous recording at 100 Hz
 MAX_FILE_BYTES = 16_000_000
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(?:[ ]+(.*))?$")
-#: a number as YAML and robokin both read it: ASCII digits, an optional sign, point and exponent
-_NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
 
 @dataclass
@@ -94,24 +93,20 @@ class _Reader:
         return InputError(f"{self.name} line {line}: {message}")
 
     def number(self, line: int, key: str, text: str) -> float:
+        """One finite number by robokin's one rule for numbers in text (:func:`validate.text_number`,
+        shared with the command line): ASCII digits, no underscores."""
         try:
-            x: float | None = float(text)
-        except ValueError:
-            x = None
-        # float() also takes '1_0' and digits other than ASCII ones, which YAML reads as text
-        if x is None or (math.isfinite(x) and _NUMBER.fullmatch(text) is None):
-            raise self.error(line, f"{key} must be a number, got {text!r} (like 12.5 or -1e-3)")
-        if not math.isfinite(x):
-            raise self.error(line, f"{key} must be a finite number, got {text!r}")
-        return x
+            return validate.text_number(text, key)
+        except InputError as e:
+            raise self.error(line, str(e)) from None
 
     def flow_list(self, line: int, key: str, text: str) -> list[str]:
         if not (text.startswith("[") and text.endswith("]")):
-            raise self.error(line, f"{key} must be a list on one line like [a, b, c], got {text!r}")
+            raise self.error(line, f"{key} must be a list on one line like [a, b, c], got {validate.shown(text)}")
         inner = text[1:-1].strip()
         items = [w.strip() for w in inner.split(",")] if inner else []
         if any(not w for w in items):
-            raise self.error(line, f"{key} has an empty item in {text!r}")
+            raise self.error(line, f"{key} has an empty item in {validate.shown(text)}")
         return items
 
 
@@ -140,10 +135,10 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
         if indent == 0:
             m = _KEY.match(content)
             if m is None:
-                raise r.error(number, f"expected 'key: value', got {content!r}")
+                raise r.error(number, f"expected 'key: value', got {validate.shown(content)}")
             key, value = m.group(1), (m.group(2) or "").strip()
             if key not in TOP_KEYS:
-                raise r.error(number, f"unknown key {key!r}; the keys are {', '.join(TOP_KEYS)}")
+                raise r.error(number, f"unknown key {validate.shown(key)}; the keys are {', '.join(TOP_KEYS)}")
             if key in top:
                 raise r.error(number, f"{key} is given twice (first on line {lines[key]})")
             top[key], lines[key] = value, number
@@ -154,7 +149,7 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
                 )
             continue
         if not in_waypoints:
-            raise r.error(number, f"unexpected indented line {content!r}; only waypoints has items")
+            raise r.error(number, f"unexpected indented line {validate.shown(content)}; only waypoints has items")
         if content.startswith("- ") or content == "-":
             if item_indent >= 0 and indent != item_indent:
                 raise r.error(number, "every waypoint must start at the same indentation")
@@ -165,13 +160,15 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
                 raise r.error(number, "a waypoint starts with '- q: [...]'")
             indent += 2
         elif not items or indent <= item_indent:
-            raise r.error(number, f"expected a waypoint '- q: [...]', got {content!r}")
+            raise r.error(number, f"expected a waypoint '- q: [...]', got {validate.shown(content)}")
         m = _KEY.match(content)
         if m is None:
-            raise r.error(number, f"expected 'key: value' in a waypoint, got {content!r}")
+            raise r.error(number, f"expected 'key: value' in a waypoint, got {validate.shown(content)}")
         key, value = m.group(1), (m.group(2) or "").strip()
         if key not in WAYPOINT_KEYS:
-            raise r.error(number, f"unknown waypoint key {key!r}; a waypoint has {', '.join(WAYPOINT_KEYS)}")
+            raise r.error(
+                number, f"unknown waypoint key {validate.shown(key)}; a waypoint has {', '.join(WAYPOINT_KEYS)}"
+            )
         fields = items[-1][1]
         if key in fields:
             raise r.error(number, f"the waypoint gives {key} twice")
@@ -187,17 +184,19 @@ def parse_teach_file(text: str, path: Path | str = "<teach file>") -> tuple[Teac
         if key not in top:
             raise r.error(
                 len(all_lines),
-                f"the file ends, but the teach file has no {key!r} line (like {EXAMPLES[key]!r}); "
+                f"the file ends, but the teach file has no {validate.shown(key)} line (like {EXAMPLES[key]!r}); "
                 "see docs/teach-files.md",
             )
     if top["format"] != str(FORMAT):
-        raise r.error(lines["format"], f"unknown format {top['format']!r}; this robokin reads format {FORMAT}")
+        raise r.error(
+            lines["format"], f"unknown format {validate.shown(top['format'])}; this robokin reads format {FORMAT}"
+        )
     angle = top.get("angle_unit", "rad")
     if angle not in ANGLE_UNITS:
-        raise r.error(lines["angle_unit"], f"angle_unit must be rad or deg, got {angle!r}")
+        raise r.error(lines["angle_unit"], f"angle_unit must be rad or deg, got {validate.shown(angle)}")
     length = top.get("length_unit", "m")
     if length not in LENGTH_UNITS:
-        raise r.error(lines["length_unit"], f"length_unit must be m or mm, got {length!r}")
+        raise r.error(lines["length_unit"], f"length_unit must be m or mm, got {validate.shown(length)}")
     rate = None
     if "rate" in top:
         rate = r.number(lines["rate"], "rate", top["rate"])
@@ -247,7 +246,8 @@ def to_si(
     name = file_name(path)
     if tf.robot != robot.name:
         raise InputError(
-            f"{name} line {where.get('robot', 0)}: the file was taught on {tf.robot!r}, not {robot.name!r}"
+            f"{name} line {where.get('robot', 0)}: the file was taught on {validate.shown(tf.robot)}, "
+            f"not {robot.name!r}"
         )
     if tf.joints != robot.joint_names:
         raise InputError(
