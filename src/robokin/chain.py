@@ -22,6 +22,33 @@ JointKind = Literal["revolute", "prismatic"]
 #: joint values beyond a limit by less than this (rad or m) count as within it (rounding)
 LIMIT_TOLERANCE = 1e-9
 
+# The numbers a robot description may hold (``docs/robot-files.md``, "Valid ranges"): every real
+# serial arm fits well inside them, and within them every computation robokin makes stays far
+# from overflow and keeps its precision (a float near 100 m is exact to 1e-14 m).
+
+#: the largest link offset (each coordinate of an origin, a tool, a base, a DH d or a), in m
+MAX_LENGTH = 100.0
+#: the largest travel of a prismatic joint (each limit), in m
+MAX_TRAVEL = 100.0
+#: the most whole turns a revolute joint's limits may reach either way
+MAX_TURNS = 1000
+#: the largest revolute joint limit (rad): MAX_TURNS turns
+MAX_ANGLE = 2.0 * math.pi * MAX_TURNS
+#: the largest fixed angle of a frame (each rpy angle, a DH theta or alpha), in rad: two turns
+MAX_FRAME_ANGLE = 4.0 * math.pi
+#: the range of a velocity limit (rad/s or m/s)
+VELOCITY_RANGE = (1e-6, 1e4)
+#: the range of an acceleration limit (rad/s^2 or m/s^2)
+ACCELERATION_RANGE = (1e-6, 1e6)
+
+
+def range_problem(value: float, low: float, high: float, unit: str, what: str = "") -> str | None:
+    """None when ``low <= value <= high``, else the end of a sentence: "must be within ..., got ..."."""
+    if low <= value <= high:
+        return None
+    span = f"within ±{high:g} {unit}" if low == -high else f"from {low:g} to {high:g} {unit}"
+    return f"must be {span}{f' ({what})' if what else ''}, got {value:.6g}"
+
 
 @dataclass(frozen=True, eq=False)
 class Joint:

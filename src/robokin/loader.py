@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from pathlib import Path
 
 from numpy.typing import ArrayLike
 
-from robokin.errors import UnknownRobotError
+from robokin.errors import RobotFileError, UnknownRobotError
 from robokin.model import Robot
 
 ROBOTS_DIR = Path(__file__).parent / "robots"
@@ -16,6 +17,11 @@ ROBOTS_DIR = Path(__file__).parent / "robots"
 def builtin_models() -> dict[str, Path]:
     """The robots robokin ships, by name."""
     return {p.stem: p for p in sorted(ROBOTS_DIR.glob("*.toml"))}
+
+
+def _looks_like_path(name: str) -> bool:
+    """Whether ``name`` is meant as a file: it has a robot file's suffix or a path separator."""
+    return Path(name).suffix.lower() in (".toml", ".urdf", ".xml") or "/" in name or os.sep in name
 
 
 @lru_cache(maxsize=32)
@@ -48,6 +54,11 @@ def load(name: str | Path, *, tool: str | None = None, base: ArrayLike | None = 
         path = str(models[key])
     elif Path(key).is_file():
         path = str(Path(key).resolve())
+    elif _looks_like_path(key):
+        what = "not a file" if Path(key).exists() else "no such file"
+        raise RobotFileError(
+            f"{what}: {key}; give the path of a .toml or .urdf robot file, or a built-in name ({', '.join(models)})"
+        )
     else:
         raise UnknownRobotError(
             f"unknown robot {key!r}: give a built-in name ({', '.join(models)}) or the path of a .toml or .urdf file"

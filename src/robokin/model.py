@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 
 from robokin import validate
 from robokin._compile import CompiledChain, compile_chain, evaluate
-from robokin.chain import Chain, DHTable
+from robokin.chain import MAX_LENGTH, Chain, DHTable
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
@@ -131,9 +131,22 @@ class Robot:
             T = self.chain.base.copy()
             T[:3, 3] = b
         elif b.shape == (4, 4):
-            T = b
+            T = b.copy()
+            R = T[:3, :3]
+            err = float(np.abs(R.T @ R - np.eye(3)).max())
+            if np.any(T[3] != [0.0, 0.0, 0.0, 1.0]) or err > 1e-6 or np.linalg.det(R) <= 0.0:
+                raise InputError(
+                    "a 4x4 base must be a rigid transform: an orthonormal rotation with det +1 (to 1e-06) "
+                    f"and the last row (0, 0, 0, 1), got R^T R off I by {err:.2g} and last row {T[3].tolist()}"
+                )
         else:
             raise InputError(f"a base is an (x, y, z) translation or a 4x4 pose, got shape {b.shape}")
+        for axis, v in zip("xyz", T[:3, 3].tolist(), strict=True):
+            if abs(v) > MAX_LENGTH:
+                raise InputError(
+                    f"base {axis} = {v:.6g} m is not where an arm can stand: a base is within ±{MAX_LENGTH:g} m "
+                    "of the world origin on each axis"
+                )
         return Robot(
             self.name,
             self.chain.with_base(T),

@@ -16,7 +16,20 @@ from typing import Any
 
 import numpy as np
 
-from robokin.chain import Chain, DHRow, DHTable, Joint
+from robokin.chain import (
+    ACCELERATION_RANGE,
+    MAX_ANGLE,
+    MAX_FRAME_ANGLE,
+    MAX_LENGTH,
+    MAX_TRAVEL,
+    MAX_TURNS,
+    VELOCITY_RANGE,
+    Chain,
+    DHRow,
+    DHTable,
+    Joint,
+    range_problem,
+)
 from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.model import Gripper, Robot
@@ -83,6 +96,23 @@ class _Reader:
                 where, f'{text!r} is not a number; use digits, pi, + - * / and parentheses, e.g. "-pi/2"'
             ) from None
 
+    def bounded(self, x: float, where: str, low: float, high: float, unit: str, what: str = "") -> float:
+        """``x``, or RobotFileError when it is outside ``[low, high]`` (the valid ranges of
+        :mod:`robokin.chain`)."""
+        problem = range_problem(x, low, high, unit, what)
+        if problem is not None:
+            raise self.fail(where, problem)
+        return x
+
+    def length(self, value: object, where: str) -> float:
+        """A link offset (m), within ``MAX_LENGTH``."""
+        return self.bounded(self.number(value, where), where, -MAX_LENGTH, MAX_LENGTH, "m", "a link offset")
+
+    def frame_angle(self, value: object, where: str) -> float:
+        """A fixed angle of a frame (rad), within ``MAX_FRAME_ANGLE``."""
+        x = self.number(value, where)
+        return self.bounded(x, where, -MAX_FRAME_ANGLE, MAX_FRAME_ANGLE, "rad", "two turns")
+
     def vector(self, value: object, where: str, size: int = 3) -> Array:
         if not isinstance(value, list) or len(value) != size:
             raise self.fail(where, f"expected a list of {size} numbers, got {value!r}")
@@ -107,6 +137,9 @@ class _Reader:
         """``xyz`` and ``rpy`` (both optional) as a 4x4 transform."""
         xyz = self.vector(t["xyz"], f"{where}.xyz") if "xyz" in t else np.zeros(3)
         rpy = self.vector(t["rpy"], f"{where}.rpy") if "rpy" in t else np.zeros(3)
+        for i in range(3):
+            self.bounded(float(xyz[i]), f"{where}.xyz[{i}]", -MAX_LENGTH, MAX_LENGTH, "m", "a link offset")
+            self.bounded(float(rpy[i]), f"{where}.rpy[{i}]", -MAX_FRAME_ANGLE, MAX_FRAME_ANGLE, "rad", "two turns")
         return transform_from(matrix_from_rpy(rpy), xyz)
 
 
@@ -153,6 +186,12 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
     r.known(tool_t, "[tool]", {"name", "xyz", "rpy"})
     tool_name = r.text(tool_t.get("name", "tool"), "[tool].name")
     tool = r.frame(tool_t, "[tool]")
+    if kinematics == "dh" and not np.array_equal(tool, np.eye(4)):
+        raise r.fail(
+            "[tool]",
+            'a "dh" robot\'s tool frame is [dh].tool (in the last DH frame), so [tool] may only give its name; '
+            "move xyz and rpy to [dh].tool",
+        )
 
     dh = None
     if "dh" in data:
@@ -177,11 +216,13 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
         g = r.table(data["gripper"], "[gripper]")
         r.known(g, "[gripper]", {"joint", "lower", "upper", "velocity"})
         lo, hi = r.number(g.get("lower"), "[gripper].lower"), r.number(g.get("upper"), "[gripper].upper")
+        for key, v in (("lower", lo), ("upper", hi)):
+            r.bounded(v, f"[gripper].{key}", -MAX_TRAVEL, MAX_TRAVEL, "m", "a gripper travel")
         if lo >= hi:
             raise r.fail("[gripper]", f"lower ({lo}) must be below upper ({hi})")
-        gripper = Gripper(
-            r.text(g.get("joint"), "[gripper].joint"), lo, hi, r.number(g.get("velocity", 1.0), "[gripper].velocity")
-        )
+        speed = r.number(g.get("velocity", 1.0), "[gripper].velocity")
+        r.bounded(speed, "[gripper].velocity", *VELOCITY_RANGE, "m/s")
+        gripper = Gripper(r.text(g.get("joint"), "[gripper].joint"), lo, hi, speed)
 
     hardware = r.table(data.get("hardware", {}), "[hardware]")
     return Robot(name, chain, str(head.get("description", "")), poses, dh, gripper, hardware, label)
@@ -198,13 +239,23 @@ def _joint(r: _Reader, t: dict[str, Any], where: str, kinematics: str) -> Joint:
         if key not in t:
             raise r.fail(where, f"missing {key!r} (every joint needs lower, upper and velocity limits)")
     lower, upper = r.number(t["lower"], f"{where}.lower"), r.number(t["upper"], f"{where}.upper")
+    unit = "rad" if kind == "revolute" else "m"
+    for key, v in (("lower", lower), ("upper", upper)):
+        if kind == "revolute":
+            r.bounded(v, f"{where}.{key}", -MAX_ANGLE, MAX_ANGLE, unit, f"{MAX_TURNS} turns")
+        else:
+            r.bounded(v, f"{where}.{key}", -MAX_TRAVEL, MAX_TRAVEL, unit, "a prismatic travel")
     if lower >= upper:
         raise r.fail(where, f"lower limit ({lower}) must be below the upper limit ({upper})")
     velocity = r.number(t["velocity"], f"{where}.velocity")
     acceleration = r.number(t.get("acceleration", DEFAULT_ACCELERATION), f"{where}.acceleration")
-    for key, v in (("velocity", velocity), ("acceleration", acceleration)):
+    for key, v, bounds, per in (
+        ("velocity", velocity, VELOCITY_RANGE, "/s"),
+        ("acceleration", acceleration, ACCELERATION_RANGE, "/s^2"),
+    ):
         if v <= 0:
             raise r.fail(f"{where}.{key}", f"must be positive, got {v}")
+        r.bounded(v, f"{where}.{key}", *bounds, unit + per)
     if kinematics == "dh":
         origin, axis = np.eye(4), np.array([0.0, 0.0, 1.0])
         if kind != "revolute":
@@ -237,10 +288,10 @@ def _dh(r: _Reader, t: dict[str, Any], names: list[str]) -> DHTable:
         rows.append(
             DHRow(
                 name,
-                r.number(row.get("theta", 0.0), f"{w}.theta"),
-                r.number(row.get("d", 0.0), f"{w}.d"),
-                r.number(row.get("a", 0.0), f"{w}.a"),
-                r.number(row.get("alpha", 0.0), f"{w}.alpha"),
+                r.frame_angle(row.get("theta", 0.0), f"{w}.theta"),
+                r.length(row.get("d", 0.0), f"{w}.d"),
+                r.length(row.get("a", 0.0), f"{w}.a"),
+                r.frame_angle(row.get("alpha", 0.0), f"{w}.alpha"),
             )
         )
     base = r.frame(r.table(t.get("base", {}), "[dh.base]"), "[dh.base]")

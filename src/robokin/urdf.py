@@ -9,7 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
-from robokin.chain import Chain, Joint, JointKind
+from robokin.chain import (
+    MAX_ANGLE,
+    MAX_FRAME_ANGLE,
+    MAX_LENGTH,
+    MAX_TRAVEL,
+    MAX_TURNS,
+    VELOCITY_RANGE,
+    Chain,
+    Joint,
+    JointKind,
+    range_problem,
+)
 from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.model import Robot
@@ -30,11 +41,22 @@ def _floats(text: str | None, count: int, where: str, default: str) -> Array:
     return np.array(values)
 
 
+def _bounded(values: Array, where: str, high: float, unit: str, what: str) -> None:
+    """RobotFileError unless every value is within ``±high`` (the valid ranges of :mod:`robokin.chain`)."""
+    for i, v in enumerate(values.tolist()):
+        problem = range_problem(v, -high, high, unit, what)
+        if problem is not None:
+            at = f"[{i}]" if values.size > 1 else ""
+            raise RobotFileError(f"{where}{at}: {problem}")
+
+
 def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
     """The chain from the URDF's root link to ``tool`` (a link name; default: the only leaf link).
 
     Fixed joints are folded into their neighbours; revolute, continuous (limits -pi..pi) and
-    prismatic joints become robokin joints.
+    prismatic joints become robokin joints. A revolute joint whose limits are both 0 (an
+    exporter's placeholder; URDF's default when ``lower`` and ``upper`` are left out) is taken
+    as continuous. Numbers outside the valid ranges of :mod:`robokin.chain` are refused.
     """
     p = Path(path)
     label = str(p)
@@ -112,6 +134,8 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         o = j.find("origin")
         xyz = _floats(None if o is None else o.get("xyz"), 3, f"{where} origin xyz", "0 0 0")
         rpy = _floats(None if o is None else o.get("rpy"), 3, f"{where} origin rpy", "0 0 0")
+        _bounded(xyz, f"{where} origin xyz", MAX_LENGTH, "m", "a link offset")
+        _bounded(rpy, f"{where} origin rpy", MAX_FRAME_ANGLE, "rad", "two turns")
         if kind not in _MOVING and kind != "fixed":
             raise RobotFileError(f"{where}: {kind} joints are not part of a serial arm robokin can drive")
         if kind != "fixed" and base is None:
@@ -128,10 +152,17 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         lim = j.find("limit")
         if kind == "continuous":
             lower, upper = -math.pi, math.pi
-        elif lim is None or lim.get("lower") is None or lim.get("upper") is None:
+        elif lim is None or (kind == "prismatic" and (lim.get("lower") is None or lim.get("upper") is None)):
             raise RobotFileError(f"{where}: a {kind} joint needs <limit lower=... upper=...>")
-        else:
+        else:  # URDF's lower and upper default to 0
             lower, upper = (float(_floats(lim.get(k), 1, f"{where} limit {k}", "0")[0]) for k in ("lower", "upper"))
+            if kind == "revolute" and lower == 0.0 and upper == 0.0:  # a placeholder: a continuous joint
+                lower, upper = -math.pi, math.pi
+            for k, v in (("lower", lower), ("upper", upper)):
+                if kind == "revolute":
+                    _bounded(np.array([v]), f"{where} limit {k}", MAX_ANGLE, "rad", f"{MAX_TURNS} turns")
+                else:
+                    _bounded(np.array([v]), f"{where} limit {k}", MAX_TRAVEL, "m", "a prismatic travel")
             if lower >= upper:
                 raise RobotFileError(f"{where}: lower limit ({lower}) must be below the upper limit ({upper})")
         velocity = (
@@ -140,7 +171,10 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
             else float(_floats(lim.get("velocity"), 1, f"{where} limit velocity", "1")[0])
         )
         jkind: JointKind = "prismatic" if kind == "prismatic" else "revolute"
-        speed = velocity if velocity > 0 else 1.0
+        speed = velocity if velocity > 0 else 1.0  # 0 (or less): an exporter's placeholder, 1 rad/s or m/s
+        problem = range_problem(speed, *VELOCITY_RANGE, "rad/s" if jkind == "revolute" else "m/s")
+        if problem is not None:
+            raise RobotFileError(f"{where} limit velocity: {problem}")
         joints.append(Joint(name, jkind, T, axis / norm, lower, upper, speed, DEFAULT_ACCELERATION))
         pending = np.eye(4)
     if not joints:

@@ -291,7 +291,8 @@ class PlanarArm:
         where = f"at pitch {math.degrees(pitch):.1f}° ({pitch:.4f} rad)"
         if not raw:
             how = "beyond reach" if dist > self.reach[1] else "too close to joint 2 (inside the inner reach)"
-            reason = f"target ({_num(x, 4)}, {_num(y, 4)}, {_num(z, 4)}) m is {_num(miss * 1000, 1)} mm {how} {where}"
+            by = f"{_num(miss * 1000, 1)} mm" if miss < 1e6 else f"{miss:.4g} m"
+            reason = f"target ({_num(x, 4)}, {_num(y, 4)}, {_num(z, 4)}) m is {by} {how} {where}"
             return IKResult(raw, joints, None, False, reason)
         result = IKResult(raw, joints, None, True, None)
         mildest = min(result.solutions, key=lambda s: max(v.excess for v in s.violations))

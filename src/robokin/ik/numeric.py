@@ -32,6 +32,7 @@ decides ``success``; a failed search returns the closest configuration found.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -40,7 +41,7 @@ import numpy as np
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.ik import residual
-from robokin.ik.numeric_result import NumericIKResult
+from robokin.ik.numeric_result import NumericIKResult, not_found
 from robokin.ik.problem import Mask, NumericModel
 from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.ik.starts import StartTable, restart_order, start_table
@@ -205,6 +206,9 @@ def solve(
     """
     first = q0 if q0 is not None else near
     anchor = near if near is not None else (q0 if q0 is not None else (home or [0.0] * model.n))
+    miss = hopeless(model, target, opts.tol)
+    if miss is not None:
+        return beyond_reach(model, mask, target, opts, first, list(anchor), miss)
     search = Search(model, mask, target, opts, list(anchor))
     if first is None:
         search.dist = search.starts().distances_one(mask, target, model.scale)
@@ -276,13 +280,79 @@ class Search:
         assert self.closest_q is not None
         q = wrap_near(list(self.closest_q), self.anchor, model)
         ep, eo = measure(model, self.mask, self.target, q)
-        why = failure_reason(model, self.mask, q, ep, eo, opts.restarts + 1, self.total, opts)
+        why = failure_reason(model, self.mask, self.target, q, ep, eo, opts.restarts + 1, self.total, opts)
         return NumericIKResult(np.array(q), False, self.total, ep, eo, why, opts.restarts, self.mask)
+
+
+def length_text(m: float) -> str:
+    """A length for a message: mm below a metre, m above, "more than 1.8e+308 m" past a float."""
+    if not math.isfinite(m):
+        return f"more than {sys.float_info.max:.2g} m"
+    return f"{m * 1000:.3g} mm" if m < 1.0 else f"{m:.4g} m"
+
+
+#: a target beyond reach by more than this many times the reach (or metres, for a short arm) is
+#: not searched: nothing could come of it, and its squared distances would overflow
+HOPELESS = 1e3
+
+
+def hopeless(model: NumericModel, target: Sequence[float], tol: float) -> float | None:
+    """How far (m) the target is beyond reach when it is too far to search (:data:`HOPELESS`)."""
+    miss = model.beyond_reach(target[0], target[1], target[2], tol)
+    return miss if miss is not None and miss > HOPELESS * max(model.reach, 1.0) else None
+
+
+def reach_sentence(model: NumericModel, target: Sequence[float], miss: float, which: str = "the target") -> str:
+    """The start of a sentence: "the target (x, y, z) m is beyond reach: it lies ... from joint 1
+    and the tool reaches at most ... from there" (``miss`` from :meth:`NumericModel.beyond_reach`)."""
+    x, y, z = target[:3]
+    return (
+        f"{which} ({x:.4g}, {y:.4g}, {z:.4g}) m is beyond reach: it lies {length_text(miss + model.reach)} from "
+        f"{model.joints[0].name} and the tool reaches at most {length_text(model.reach)} from there"
+    )
+
+
+def beyond_reach(
+    model: NumericModel,
+    mask: Mask,
+    target: Sequence[float],
+    opts: NumericOptions,
+    first: Sequence[float] | None,
+    anchor: list[float],
+    miss: float,
+    which: str = "the target",
+) -> NumericIKResult:
+    """The result for a target too far beyond reach to search (:func:`hopeless`; ``miss`` m
+    beyond): ``q`` is the first start the search would make towards the point of the reach
+    sphere nearest the target, and ``reason`` says by how much every configuration misses it.
+    The position residual is capped at the largest float (a target farther than that from the
+    tool, e.g. at (1.7e308, 1.7e308, 0), has no finite distance)."""
+    cx, cy, cz = model.centre
+    dx, dy, dz = target[0] - cx, target[1] - cy, target[2] - cz
+    big = max(abs(dx), abs(dy), abs(dz))  # > 0: the target is beyond reach
+    ux, uy, uz = dx / big, dy / big, dz / big
+    h = math.hypot(ux, uy, uz)
+    r = model.reach
+    edge = [cx + r * ux / h, cy + r * uy / h, cz + r * uz / h, *target[3:]]
+    if first is None:
+        table = start_table(model, opts.restarts, opts.seed)
+        q = list(table.rows[int(table.distances_one(mask, edge, model.scale).argmin())])
+    else:
+        q = project([float(v) for v in first], model)
+    q = wrap_near(q, anchor, model)
+    _, eo = measure(model, mask, edge, q)
+    out = model.fk(q, math.cos, math.sin)
+    # past the largest float the distance is not representable: report that (a finite lower bound)
+    ep = min(math.hypot(target[0] - out[3], target[1] - out[7], target[2] - out[11]), sys.float_info.max)
+    by = f"at least {length_text(miss)}" if math.isfinite(miss) else length_text(miss)
+    why = f"{reach_sentence(model, target, miss, which)}, so every configuration misses it by {by}"
+    return NumericIKResult(np.array(q), False, 0, ep, eo, why, 0, mask)
 
 
 def failure_reason(
     model: NumericModel,
     mask: Mask,
+    target: Sequence[float],
     q: Sequence[float],
     ep: float,
     eo: float,
@@ -290,16 +360,16 @@ def failure_reason(
     iterations: int,
     opts: NumericOptions,
 ) -> str:
-    """One sentence: what was asked, how close the best try came, and which joints it leaves on a limit."""
-    want = f"{opts.tol:.3g} m" + ("" if mask == "position" else f" and {opts.tol_angle:.3g} rad")
-    miss = f"{ep * 1000:.3f} mm" + ("" if mask == "position" else f" and {math.degrees(eo):.3f}° ({eo:.3g} rad)")
+    """One sentence: that the target is beyond reach, when it is (:meth:`NumericModel.beyond_reach`),
+    and how close the best try came; else what was asked, how close the best try came, which
+    joints it leaves on a limit, and that more restarts may still find a configuration (the search
+    is not exhaustive)."""
+    miss = model.beyond_reach(target[0], target[1], target[2], opts.tol)
+    if miss is not None:
+        return f"{reach_sentence(model, target, miss)}; the closest configuration found misses it by {length_text(ep)}"
     at_limit = [
         j.name
         for j, v, c in zip(model.joints, q, model.circular, strict=True)
         if not c and (v <= j.lower + 1e-9 or v >= j.upper - 1e-9)
     ]
-    tail = f"; {', '.join(at_limit)} at a limit there" if at_limit else ""
-    return (
-        f"no configuration within the joint limits reaches the target to {want}: the closest found "
-        f"({starts} starts, {iterations} iterations) misses it by {miss}{tail}"
-    )
+    return not_found(mask, opts.tol, opts.tol_angle, starts, iterations, ep, eo, at_limit)

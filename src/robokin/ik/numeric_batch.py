@@ -360,6 +360,10 @@ def solve_batch(
     the answer is what ``solve`` returns for target ``i``.
     """
     n, N = model.n, targets.shape[0]
+    far = _beyond_reach(model, targets, opts.tol)
+    limit = single.HOPELESS * max(model.reach, 1.0)
+    if any(m > limit for m in far.values()):
+        return _with_hopeless_rows(model, mask, targets, opts, far, q0, near, home)
     table = start_table(model, opts.restarts, opts.seed)
     first = q0 if q0 is not None else near
     if near is not None:
@@ -385,6 +389,87 @@ def solve_batch(
         rows.result_Q[:, rest] = wrap_near(rows.best_Q[:, rest], anchor[:, rest], model)
     res_p, res_o = measure(model, mask, rows.T, rows.result_Q)
     used = np.where(rows.success, rows.attempt, opts.restarts)
+    reasons = {i: _far_reason(model, targets, i, m, float(res_p[i])) for i, m in far.items() if not rows.success[i]}
     return NumericIKBatch(
-        np.ascontiguousarray(rows.result_Q.T), rows.success, rows.total, np.array(res_p), np.array(res_o), used, mask
+        np.ascontiguousarray(rows.result_Q.T),
+        rows.success,
+        rows.total,
+        np.array(res_p),
+        np.array(res_o),
+        used,
+        mask,
+        opts.tol,
+        opts.tol_angle,
+        reasons,
     )
+
+
+def _far_reason(model: NumericModel, targets: Array, i: int, miss: float, ep: float) -> str:
+    """Why target ``i``, ``miss`` m beyond reach, was not reached, as the single solve says it
+    (:func:`robokin.ik.numeric.failure_reason`); ``ep`` is the closest configuration's miss."""
+    start = single.reach_sentence(model, targets[i].tolist(), miss, f"target {i}")
+    return f"{start}; the closest configuration found misses it by {single.length_text(ep)}"
+
+
+def _beyond_reach(model: NumericModel, targets: Array, tol: float) -> dict[int, float]:
+    """The rows whose target no configuration can bring the tool point within ``tol`` of, with
+    how far beyond reach they are (m), as :meth:`robokin.ik.problem.NumericModel.beyond_reach`
+    decides: that test, on the rows that a fast vector test does not rule out."""
+    c = np.array(model.centre)
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = targets[:, :3] - c
+        dist = np.sqrt(np.einsum("ij,ij->i", d, d))  # inf past 1e154 m: then surely far
+    out: dict[int, float] = {}
+    for i in np.flatnonzero(~(dist - model.reach <= tol * 0.5)).tolist():  # the others are within reach
+        x, y, z = targets[i, :3].tolist()
+        miss = model.beyond_reach(x, y, z, tol)
+        if miss is not None:
+            out[i] = miss
+    return out
+
+
+def _with_hopeless_rows(
+    model: NumericModel,
+    mask: Mask,
+    targets: Array,
+    opts: NumericOptions,
+    far: dict[int, float],
+    q0: Array | None,
+    near: Array | None,
+    home: Sequence[float] | None,
+) -> NumericIKBatch:
+    """The batch when some targets are too far beyond reach to search (:func:`robokin.ik.numeric.hopeless`):
+    those rows as the single solve makes them (:func:`robokin.ik.numeric.beyond_reach`), the
+    others solved together."""
+    N, n = targets.shape[0], model.n
+    limit = single.HOPELESS * max(model.reach, 1.0)
+    skip = {i: m for i, m in far.items() if m > limit}
+    keep = np.array([i for i in range(N) if i not in skip], dtype=np.intp)
+    q = np.zeros((N, n))
+    success = np.zeros(N, bool)
+    iterations, used = np.zeros(N, int), np.zeros(N, int)
+    res_p, res_o = np.zeros(N), np.zeros(N)
+    reasons: dict[int, str] = {}
+    if keep.size:
+        sub = solve_batch(
+            model,
+            mask,
+            targets[keep],
+            opts,
+            q0=None if q0 is None else q0[keep],
+            near=None if near is None else near[keep],
+            home=home,
+        )
+        q[keep], success[keep], iterations[keep], used[keep] = sub.q, sub.success, sub.iterations, sub.restarts
+        res_p[keep], res_o[keep] = sub.residual_position_m, sub.residual_orientation_rad
+        reasons = {i: _far_reason(model, targets, i, m, float(res_p[i])) for i, m in far.items() if i not in skip}
+    home_q = list(home) if home is not None else [0.0] * n
+    for i, miss in skip.items():
+        t = targets[i].tolist()
+        first = q0[i].tolist() if q0 is not None else (near[i].tolist() if near is not None else None)
+        anchor = near[i].tolist() if near is not None else (q0[i].tolist() if q0 is not None else home_q)
+        r = single.beyond_reach(model, mask, t, opts, first, anchor, miss, f"target {i}")
+        q[i], res_p[i], res_o[i] = r.q, r.residual_position_m, r.residual_orientation_rad
+        reasons[i] = r.reason or ""
+    reasons = dict(sorted(reasons.items()))
+    return NumericIKBatch(q, success, iterations, res_p, res_o, used, mask, opts.tol, opts.tol_angle, reasons)

@@ -3,12 +3,37 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from robokin.errors import UnreachableError
 from robokin.geometry import Array
+
+
+def not_found(
+    mask: str,
+    tol: float,
+    tol_angle: float,
+    starts: int,
+    iterations: int,
+    ep: float,
+    eo: float,
+    at_limit: Sequence[str] = (),
+    which: str = "the target",
+) -> str:
+    """Why a search that ran out of starts has no answer, in one sentence: the tolerances, the
+    starts made, how far the closest configuration is (and which joints it leaves on a limit).
+    A search from finitely many starts proves nothing, so it says that more may find one."""
+    want = f"{tol:.3g} m" + ("" if mask == "position" else f" and {tol_angle:.3g} rad")
+    miss = f"{ep * 1000:.3g} mm" + ("" if mask == "position" else f" and {math.degrees(eo):.3g}°")
+    tail = f", with {', '.join(at_limit)} at a limit" if at_limit else ""
+    return (
+        f"no configuration found within the joint limits that reaches {which} to {want} in {starts} starts "
+        f"({iterations} iterations): the closest misses it by {miss}{tail}; more restarts may find one"
+    )
 
 
 @dataclass(eq=False, slots=True)
@@ -100,6 +125,11 @@ class NumericIKBatch:
     residual_orientation_rad : (N,) array
     restarts : (N,) int
     mask : str
+    tol, tol_angle : float
+        The tolerances the solve was asked for (m, rad).
+    beyond_reach : dict of int to str
+        The rows whose target is farther than the arm reaches, with the reason (see
+        :meth:`reason`); they were not searched.
     """
 
     q: Array
@@ -109,16 +139,35 @@ class NumericIKBatch:
     residual_orientation_rad: Array
     restarts: np.ndarray
     mask: str
+    tol: float = 1e-9
+    tol_angle: float = 1e-9
+    beyond_reach: Mapping[int, str] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
 
+    def reason(self, i: int) -> str | None:
+        """Why target ``i`` has no solution, in one sentence (None when it has one)."""
+        if bool(self.success[i]):
+            return None
+        far = self.beyond_reach.get(i)
+        if far is not None:
+            return far
+        return not_found(
+            self.mask,
+            self.tol,
+            self.tol_angle,
+            int(self.restarts[i]) + 1,
+            int(self.iterations[i]),
+            float(self.residual_position_m[i]),
+            float(self.residual_orientation_rad[i]),
+            which=f"target {i}",
+        )
+
     def require(self) -> Array:
-        """``q`` when every target succeeded, or raise naming the first that did not."""
+        """``q`` when every target succeeded, or raise :class:`UnreachableError` with the reason
+        of the first that did not."""
         if not bool(np.all(self.success)):
             i = int(np.argmin(self.success))
-            raise UnreachableError(
-                f"target {i} was not reached: residual {self.residual_position_m[i] * 1000:.3g} mm, "
-                f"{self.residual_orientation_rad[i]:.3g} rad"
-            )
+            raise UnreachableError(self.reason(i) or f"target {i} was not reached")
         return self.q

@@ -180,6 +180,8 @@ class IKBatch:
         if not bool(np.all(self.has_best)):
             i = int(np.argmin(self.has_best))
             if not bool(np.any(self.reachable[i])):
-                raise UnreachableError(f"target {i} is {self.miss[i] * 1000:.1f} mm beyond reach")
+                m = float(self.miss[i])
+                by = f"{m * 1000:.1f} mm" if m < 1e6 else f"{m:.4g} m"
+                raise UnreachableError(f"target {i} is {by} beyond reach")
             raise JointLimitError(f"target {i} can only be reached by breaking a joint limit")
         return self.best
