@@ -88,11 +88,14 @@ def cmd_fk(args: argparse.Namespace) -> int:
     return 0
 
 
-def _no_closed_form(robot: Any, error: RobokinError) -> RobokinError:
-    """The closed form's refusal, with the targets that work for ``robot`` instead."""
+def no_closed_form(robot: Any, error: RobokinError, command: str = "ik") -> RobokinError:
+    """The closed form's refusal of an X Y Z PITCH target, with the targets that work for ``robot``
+    (the numeric solver takes a full pose or a position; a pitch alone needs the planar structure)."""
+    targets = "--pose X Y Z ROLL PITCH YAW (a full pose) or --position X Y Z (numeric IK)"
+    if command == "ik":
+        return RobokinError(f"{error}; for {robot.name} give {targets}")
     return RobokinError(
-        f"{error}; for {robot.name} give a full pose (--pose X Y Z ROLL PITCH YAW) or a position "
-        "(--position X Y Z), or solve X Y Z PITCH numerically (--solver numeric)"
+        f"{error}; for {robot.name} find joint values with robokin ik {targets}, then robokin joints Q..."
     )
 
 
@@ -120,7 +123,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
         except RobokinError as e:
             if robot.has_closed_form or type(e) is not RobokinError:
                 raise
-            raise _no_closed_form(robot, e) from None
+            raise no_closed_form(robot, e) from None
         if args.json:
             output.emit_json(
                 {"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict()

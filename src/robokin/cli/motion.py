@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse
-from robokin.errors import InputError
+from robokin.errors import InputError, RobokinError
 
 if TYPE_CHECKING:
     from robokin.backends.base import Backend, Execution
@@ -277,9 +277,16 @@ def cmd_move(args: argparse.Namespace) -> int:
     with session_for(args) as session:
         q0 = session.backend().read_joints()
         with parse.unit_hints(session.robot, xyz, args.mm):
-            plan = plan_pose_move(
-                session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile
-            )
+            try:
+                plan = plan_pose_move(
+                    session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile
+                )
+            except RobokinError as e:
+                if session.robot.has_closed_form or type(e) is not RobokinError:
+                    raise
+                from robokin.cli.kinematics import no_closed_form
+
+                raise no_closed_form(session.robot, e, "move") from None
         return run_plan(session, plan, args, target=(xyz, pitch))
 
 

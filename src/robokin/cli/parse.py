@@ -130,18 +130,13 @@ def _distance(robot: Robot, p: Sequence[float]) -> float:
 
 
 def length_hint(robot: Robot, point: Sequence[float], mm: bool) -> str | None:
-    """For an unreachable ``point`` (m, as read): "did you mean --mm?" when it would be within reach
-    read as millimetres (or "without --mm" when read as metres); None when neither helps."""
+    """For an unreachable ``point`` (m, as read without ``mm``): "did you mean --mm?" when it is
+    more than ten times the arm's reach away but within reach read as millimetres; else None."""
     bound = reach(robot)
-    if not _distance(robot, point) > bound:
-        if mm and 0.0 < _distance(robot, [v * 1000.0 for v in point]) <= bound:
-            xyz = ", ".join(f"{v * 1000.0:g}" for v in point)
-            return f"did you mean metres, without --mm? ({xyz}) m is within reach"
-        return None
-    if mm or not _distance(robot, [v / 1000.0 for v in point]) <= bound:
-        return None
-    xyz = ", ".join(f"{v:g}" for v in point)
-    return f"did you mean --mm? ({xyz}) mm is within reach"
+    if not mm and _distance(robot, point) > 10.0 * bound and _distance(robot, [v / 1000.0 for v in point]) <= bound:
+        xyz = ", ".join(f"{v:g}" for v in point)
+        return f"did you mean --mm? ({xyz}) mm is within reach"
+    return None
 
 
 @contextlib.contextmanager
