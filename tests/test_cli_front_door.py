@@ -148,6 +148,7 @@ def test_fk_computes_degree_like_values_but_notes_the_missing_deg(state, capsys)
         ("move", "200", "0", "100", "90", "--deg"),
         ("ik", "200", "0", "100", "90", "--deg"),
         ("draw", "circle", "--center", "200", "0", "50", "--size", "0.05"),
+        ("demo", "pick-place", "--from", "200", "0", "--to", "150", "-120"),
     ],
 )
 def test_a_target_reachable_only_in_millimetres_says_did_you_mean_mm(state, capsys, argv):

@@ -195,7 +195,13 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
     source = parse.lengths(args.source, ("--from X", "--from Y"), args.mm)
     target = parse.lengths(args.target, ("--to X", "--to Y"), args.mm)
     robot = parse.robot_from(args)
-    with SimBackend(robot, scene="pick-place") as backend, Arm(robot, backend) as arm:
+    hinted = [*source, 0.0] if parse.length_hint(robot, [*source, 0.0], args.mm) else [*target, 0.0]
+    # "did you mean --mm?" when --from or --to needs it
+    with (
+        parse.unit_hints(robot, hinted, args.mm),
+        SimBackend(robot, scene="pick-place") as backend,
+        Arm(robot, backend) as arm,
+    ):
         report = pick_and_place(arm, source, target)
     if args.json:
         output.emit_json(
