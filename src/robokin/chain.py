@@ -33,7 +33,7 @@ MAX_TRAVEL = 100.0
 #: the most whole turns a revolute joint's limits may reach either way
 MAX_TURNS = 1000
 #: the largest revolute joint limit (rad): MAX_TURNS turns
-MAX_ANGLE = 2.0 * math.pi * MAX_TURNS
+MAX_ANGLE = 2 * MAX_TURNS * math.pi  # the value of "2000*pi" in a robot file, to the last bit
 #: the largest fixed angle of a frame (each rpy angle, a DH theta or alpha), in rad: two turns
 MAX_FRAME_ANGLE = 4.0 * math.pi
 #: the range of a velocity limit (rad/s or m/s)

@@ -31,7 +31,8 @@ def not_found(
     miss = f"{ep * 1000:.3g} mm" + ("" if mask == "position" else f" and {math.degrees(eo):.3g}°")
     tail = f", with {', '.join(at_limit)} at a limit" if at_limit else ""
     return (
-        f"no configuration found within the joint limits that reaches {which} to {want} in {starts} starts "
+        f"no configuration found within the joint limits that reaches {which} to {want} in {starts} "
+        f"start{'s' if starts != 1 else ''} "
         f"({iterations} iterations): the closest misses it by {miss}{tail}; more restarts may find one"
     )
 

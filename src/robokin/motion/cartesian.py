@@ -24,7 +24,7 @@ from robokin.geometry import Array
 from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
 from robokin.motion import profile as prof
-from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate, still, too_fast
+from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate, still, too_fast, too_slow
 from robokin.motion.validate import limit_text, start_configuration, validate_trajectory, value_text
 
 #: largest distance (m) between neighbouring points of the dense path
@@ -221,6 +221,8 @@ def plan_line(
     need_a = np.max(np.abs(d2 * sdu[:, None] ** 2 + d1 * sddu[:, None]), axis=0) / robot.acceleration_limits
     need = np.maximum(need_v, np.sqrt(need_a)) * (1.0 + TIMING_MARGIN)  # per joint: the shortest T
     shortest = float(np.max(need))
+    if not shortest <= prof.MAX_DURATION:
+        raise too_slow(robot, shortest, need)
     if wanted is not None and wanted < shortest:
         k = 1.0 + TIMING_MARGIN
         raise too_fast(robot, wanted, need_v * k / wanted, need_a * k * k / wanted**2, shortest)

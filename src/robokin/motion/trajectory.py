@@ -107,6 +107,19 @@ def too_fast(robot: Robot, duration: float, velocity: Array, acceleration: Array
     )
 
 
+def too_slow(robot: Robot, shortest: float, need: Array) -> JointLimitError:
+    """The error for a move whose shortest duration within the limits is above
+    :data:`~robokin.motion.profile.MAX_DURATION`; ``need (n,)`` is each joint's shortest duration (s)."""
+    i = int(np.argmax(need))
+    j = robot.chain.joints[i]
+    unit = "rad" if j.kind == "revolute" else "m"
+    return JointLimitError(
+        f"the move would take {shortest:.4g} s within {j.name}'s limits ({j.velocity:.3g} {unit}/s, "
+        f"{j.acceleration:.3g} {unit}/s^2); a move takes at most {prof.MAX_DURATION:g} s: move a shorter way "
+        "or raise that joint's limits in the robot file"
+    )
+
+
 def plan_joint_move(
     robot: Robot,
     start: object,
@@ -150,6 +163,10 @@ def plan_joint_move(
     v = float(np.min(robot.velocity_limits[moving] / span[moving]))
     a = float(np.min(robot.acceleration_limits[moving] / span[moving]))
     fastest = prof.fastest(shape, v, a)
+    if not fastest.duration <= prof.MAX_DURATION:
+        vs, accs = robot.velocity_limits / np.maximum(span, STILL), robot.acceleration_limits / np.maximum(span, STILL)
+        each = np.array([prof.fastest(shape, float(x), float(y)).duration for x, y in zip(vs, accs, strict=True)])
+        raise too_slow(robot, fastest.duration, np.where(moving, each, 0.0))
     if wanted is None:
         scaling = fastest
     else:
