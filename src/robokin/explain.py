@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from robokin.errors import InputError, RobokinError
+from robokin import extras
+from robokin.errors import InputError
 from robokin.geometry import Array
 
 if TYPE_CHECKING:
@@ -50,12 +51,8 @@ CONVENTIONS = (
 
 
 def _sympy() -> Any:
-    """sympy, imported on first use."""
-    try:
-        import sympy
-    except ImportError:  # pragma: no cover - depends on the environment
-        raise RobokinError("explaining a robot needs sympy: pip install 'robokin[explain]'") from None
-    return sympy
+    """sympy, imported on first use (:class:`~robokin.errors.MissingExtraError` without it)."""
+    return extras.require("sympy", "explaining a robot", "explain")
 
 
 # ---------------------------------------------------------------------------------------- numbers

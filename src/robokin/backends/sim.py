@@ -17,7 +17,6 @@ not execute trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import math
 import threading
 import time
@@ -27,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from robokin import extras
 from robokin.backends.base import Backend, Execution, Progress
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS, TOOL_SITE, mjcf
 from robokin.backends.state import SimState, clear_state, load_state, remove_orphans, save_state, state_path
@@ -54,12 +54,13 @@ SCENES: dict[str, str] = {"pick-place": "robokin.tasks.scene:pick_place_mjcf"}
 Recorder = Callable[[float, Array], None]
 
 
+#: what needs MuJoCo, as its error says
+NEEDS_MUJOCO = "the simulator"
+
+
 def _mujoco() -> Any:
-    try:
-        import mujoco
-    except ImportError:
-        raise BackendError("the sim backend needs MuJoCo: pip install 'robokin[sim]'") from None
-    return mujoco
+    """MuJoCo, imported on first use (:class:`~robokin.errors.MissingExtraError` without it)."""
+    return extras.require("mujoco", NEEDS_MUJOCO, "sim")
 
 
 def _full_inertia(mj: Any, m: Any, d: Any, out: Array) -> None:
@@ -183,8 +184,7 @@ class SimBackend(Backend):
         """Read where the arm rests. MuJoCo itself is loaded on first use (:meth:`_physics`), so
         that a command refused while planning never pays for it. :meth:`connect` has taken the
         arm's lock (:meth:`_resource_lock`) before this runs."""
-        if importlib.util.find_spec("mujoco") is None:
-            raise BackendError("the sim backend needs MuJoCo: pip install 'robokin[sim]'")
+        extras.require_installed("mujoco", NEEDS_MUJOCO, "sim")  # before anything is touched
         remove_orphans(self.path)  # temporary files of writers killed mid-write (we hold the lock)
         self._rest = self._restore()
 

@@ -28,7 +28,8 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from robokin.errors import BackendError, InputError, RobokinError
+from robokin import extras
+from robokin.errors import InputError, RobokinError
 from robokin.model import Robot
 
 #: the original project's package and service type
@@ -56,15 +57,10 @@ def transform_service() -> Any:
     It has what ``rospy.Service`` and ``rospy.ServiceProxy`` need: ``_type``, ``_md5sum``,
     ``_request_class`` and ``_response_class``.
     """
-    try:
-        import genmsg  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import genmsg.gentools  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import genmsg.msg_loader  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        from genpy.dynamic import generate_dynamic  # type: ignore[import-not-found,import-untyped,unused-ignore]
-    except ImportError:
-        raise BackendError(
-            "the kinematics services need genmsg and genpy: apt-get install python3-genmsg python3-genpy"
-        ) from None
+    genmsg = extras.require("genmsg", "the kinematics services", "ros1")
+    extras.require("genmsg.gentools", "the kinematics services", "ros1")
+    extras.require("genmsg.msg_loader", "the kinematics services", "ros1")
+    generate_dynamic = extras.require("genpy.dynamic", "the kinematics services", "ros1").generate_dynamic
     context = genmsg.msg_loader.MsgContext.create_default()
     spec = genmsg.msg_loader.load_srv_from_string(
         context, TRANSFORM_REQUEST + "---\n" + TRANSFORM_RESPONSE, SERVICE_TYPE
@@ -156,8 +152,7 @@ class KinematicsServer:
 
         self._transport = open_transport(NODE_NAME, self.timeout)
         try:
-            import rospy  # type: ignore[import-not-found,import-untyped,unused-ignore]
-
+            rospy = extras.require("rospy", "the kinematics services", "ros1")
             cls = transform_service()
             for name, solve in ((self.inverse_service, inverse), (self.forward_service, forward)):
                 self._servers.append(rospy.Service(name, cls, self._handler(rospy, cls, solve)))

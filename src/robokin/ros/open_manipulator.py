@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from typing import Any
 
-from robokin.errors import BackendError
+from robokin import extras
 
 PACKAGE = "open_manipulator_msgs"
 
@@ -47,15 +47,10 @@ def set_joint_position() -> Any:
     It has what ``rospy.Service`` and ``rospy.ServiceProxy`` need: ``_type``, ``_md5sum``,
     ``_request_class`` and ``_response_class``.
     """
-    try:
-        import genmsg  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import genmsg.gentools  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import genmsg.msg_loader  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        from genpy.dynamic import generate_dynamic  # type: ignore[import-not-found,import-untyped,unused-ignore]
-    except ImportError:
-        raise BackendError(
-            "ROBOTIS's services need genmsg and genpy: apt-get install python3-genmsg python3-genpy"
-        ) from None
+    genmsg = extras.require("genmsg", "ROBOTIS's services", "ros1")
+    extras.require("genmsg.gentools", "ROBOTIS's services", "ros1")
+    extras.require("genmsg.msg_loader", "ROBOTIS's services", "ros1")
+    generate_dynamic = extras.require("genpy.dynamic", "ROBOTIS's services", "ros1").generate_dynamic
     service = f"{PACKAGE}/SetJointPosition"
     joint_position = f"{PACKAGE}/JointPosition"
     context = genmsg.msg_loader.MsgContext.create_default()

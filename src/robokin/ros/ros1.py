@@ -25,6 +25,7 @@ from collections.abc import Callable
 from http.client import HTTPConnection
 from typing import Any
 
+from robokin import extras
 from robokin.errors import BackendError
 from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg, TrajectoryPoint
 from robokin.ros.transport import JointPathHandler, Publisher, Transport
@@ -88,29 +89,20 @@ def _advertise(rospy: Any, topic: str, cls: Any) -> Any:
         return _publishers[key]
 
 
+#: what needs rospy and ROS 1's messages, as the error says (Debian's packages, not pip:
+#: :data:`robokin.extras.ROS1_HINT`)
+NEEDS_ROS1 = "ROS 1"
+
+
 def _rospy() -> Any:
-    try:
-        import rospy  # type: ignore[import-not-found,import-untyped,unused-ignore]
-    except ImportError:
-        raise BackendError(
-            "ROS 1 needs rospy: apt-get install python3-rospy python3-sensor-msgs python3-trajectory-msgs "
-            "python3-genpy python3-genmsg, then use a venv made from /usr/bin/python3 with --system-site-packages"
-        ) from None
-    return rospy
+    return extras.require("rospy", NEEDS_ROS1, "ros1")
 
 
 def _messages() -> tuple[Any, Any, Any]:
     """(JointState, JointTrajectory, JointTrajectoryPoint)."""
-    try:
-        from sensor_msgs.msg import JointState  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        from trajectory_msgs.msg import (  # type: ignore[import-not-found,import-untyped,unused-ignore]
-            JointTrajectory,
-            JointTrajectoryPoint,
-        )
-    except ImportError:
-        raise BackendError(
-            "ROS 1 needs its message packages: apt-get install python3-sensor-msgs python3-trajectory-msgs"
-        ) from None
+    JointState = extras.require("sensor_msgs.msg", NEEDS_ROS1, "ros1").JointState
+    trajectory_msgs = extras.require("trajectory_msgs.msg", NEEDS_ROS1, "ros1")
+    JointTrajectory, JointTrajectoryPoint = trajectory_msgs.JointTrajectory, trajectory_msgs.JointTrajectoryPoint
     if not hasattr(JointState, "_md5sum"):
         raise BackendError(
             "the sensor_msgs found are not ROS 1's (ROS 2's wheels shadow them); use separate venvs for ROS 1 and 2"

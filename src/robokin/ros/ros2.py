@@ -21,6 +21,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from robokin import extras
 from robokin.errors import BackendError
 from robokin.ros.messages import JointStateMsg, TrajectoryMsg, TrajectoryPoint
 from robokin.ros.transport import Publisher, Transport
@@ -32,25 +33,21 @@ CLOSE_TIMEOUT = 2.0
 
 _count = itertools.count()
 
+#: what needs rclpy and ROS 2's messages, as the error says
+NEEDS_ROS2 = "ROS 2"
+
 
 def _modules() -> tuple[Any, Any, Any, Any, Any, Any]:
     """(rclpy, executors, signals, JointState, JointTrajectory, JointTrajectoryPoint)."""
-    try:
-        import rclpy  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import rclpy.executors  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        import rclpy.signals  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        from sensor_msgs.msg import JointState  # type: ignore[import-not-found,import-untyped,unused-ignore]
-        from trajectory_msgs.msg import (  # type: ignore[import-not-found,import-untyped,unused-ignore]
-            JointTrajectory,
-            JointTrajectoryPoint,
-        )
-    except ImportError as e:
-        raise BackendError(
-            f"ROS 2 needs rclpy and its messages ({e.name or e} is missing): pip install 'robokin[ros2]'"
-        ) from None
+    rclpy = extras.require("rclpy", NEEDS_ROS2, "ros2")
+    executors = extras.require("rclpy.executors", NEEDS_ROS2, "ros2")
+    signals = extras.require("rclpy.signals", NEEDS_ROS2, "ros2")
+    JointState = extras.require("sensor_msgs.msg", NEEDS_ROS2, "ros2").JointState
+    trajectory_msgs = extras.require("trajectory_msgs.msg", NEEDS_ROS2, "ros2")
+    JointTrajectory, JointTrajectoryPoint = trajectory_msgs.JointTrajectory, trajectory_msgs.JointTrajectoryPoint
     if hasattr(JointState, "_md5sum"):
         raise BackendError("the sensor_msgs found are ROS 1's, not ROS 2's; use separate venvs for ROS 1 and ROS 2")
-    return rclpy, rclpy.executors, rclpy.signals, JointState, JointTrajectory, JointTrajectoryPoint
+    return rclpy, executors, signals, JointState, JointTrajectory, JointTrajectoryPoint
 
 
 def _seconds(duration: Any) -> float:
@@ -84,9 +81,8 @@ class Ros2Transport(Transport):
     def __init__(self, node_name: str) -> None:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         rclpy, executors, signals, self._JointState, self._JointTrajectory, self._JointTrajectoryPoint = _modules()
-        from builtin_interfaces.msg import Duration, Time  # type: ignore[import-not-found,import-untyped,unused-ignore]
-
-        self._Duration, self._Time = Duration, Time
+        builtin = extras.require("builtin_interfaces.msg", NEEDS_ROS2, "ros2")
+        self._Duration, self._Time = builtin.Duration, builtin.Time
         self._rclpy = rclpy
         self._context = rclpy.context.Context()
         rclpy.init(context=self._context, signal_handler_options=signals.SignalHandlerOptions.NO)

@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from robokin import extras
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS
 from robokin.backends.sim import SimBackend
 from robokin.backends.state import SimState, save_state
@@ -143,9 +144,7 @@ class SimArm:
 
     @staticmethod
     def _mujoco() -> Any:
-        import mujoco
-
-        return mujoco
+        return extras.require("mujoco", "the served simulator", "sim")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:

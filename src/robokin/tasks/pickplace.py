@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from robokin import validate
+from robokin import extras, validate
 from robokin.errors import BackendError, InputError, JointLimitError, RobokinError, UnreachableError
 from robokin.geometry import Array
 from robokin.tasks.scene import CUBE, CUBE_HALF
@@ -99,9 +99,7 @@ def place_cube(arm: Arm, xy: object) -> Array:
     vadr = m.joint(CUBE).dofadr[0]
     d.qpos[adr : adr + 7] = [x, y, CUBE_HALF, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
     d.qvel[vadr : vadr + 6] = 0.0
-    import mujoco
-
-    mujoco.mj_forward(m, d)
+    extras.require("mujoco", "the pick-and-place demo", "sim").mj_forward(m, d)
     return cube_position(arm)
 
 

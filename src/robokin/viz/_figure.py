@@ -7,7 +7,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from robokin.errors import InputError, RobokinError
+from robokin import extras
+from robokin.errors import InputError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,12 +28,10 @@ BAD_COLOR = "#d7191c"
 STILL_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg", ".webp")
 
 
-def require_matplotlib() -> None:
-    """Raise a one-sentence :class:`RobokinError` when matplotlib is not installed."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise RobokinError('pictures need matplotlib, which is not installed: pip install "robokin[viz]"') from None
+def require_matplotlib(what: str = "drawing a picture") -> None:
+    """Raise :class:`~robokin.errors.MissingExtraError` (exit code 7, the ``viz`` extra's hint) when
+    matplotlib is not installed. Every picture calls this before it imports anything of matplotlib."""
+    extras.require("matplotlib", what, "viz")
 
 
 def new_figure(width: float, height: float, dpi: float = 100.0) -> Figure:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robokin import validate
+from robokin import extras, validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
@@ -146,7 +146,7 @@ def _frame(arms: list[Arm2D], head: Any, sub: Any, robot: Robot, frames: Array, 
 def _blit_frames(fig: Figure, moving: list[Any], count: int, update: Any) -> list[Any]:
     """Draw the still parts once, then per frame only the moving artists over a copy of them: the
     axes, ticks and labels (most of the drawing time) are not redrawn for every frame."""
-    from PIL import Image
+    Image = extras.require("PIL.Image", "writing a GIF", "viz")
 
     canvas: Any = fig.canvas
     canvas.draw()
@@ -164,7 +164,7 @@ def _blit_frames(fig: Figure, moving: list[Any], count: int, update: Any) -> lis
 def _write_gif(images: list[Any], path: Any, fps: float) -> None:
     """Frames as one looping GIF on a shared palette (taken from the first frame, which holds every
     colour the move uses), so that colours do not flicker between frames."""
-    from PIL import Image
+    Image = extras.require("PIL.Image", "writing a GIF", "viz")
 
     palette = images[0].quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     frames = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from robokin import validate
+from robokin import extras, validate
 from robokin.errors import BackendError, InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import BRANCHES
@@ -306,10 +306,7 @@ class Viewer:
         host = check_host(host, allow_remote)
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InputError(f"a port is a whole number from 0 to 65535, got {port!r}")
-        try:
-            import viser
-        except ImportError:
-            raise RobokinError('the viewer needs viser, which is not installed: pip install "robokin[viz]"') from None
+        viser = extras.require("viser", "the viewer", "viz")
         self.robot = robot
         q0 = robot.poses.get("home", np.zeros(robot.dof)) if q is None else q
         self.q = np.asarray(validate.joint_values(q0, robot.joint_names), dtype=float).reshape(robot.dof)

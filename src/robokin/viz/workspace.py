@@ -28,7 +28,7 @@ from robokin.errors import InputError
 from robokin.geometry import Array, wrap_angle
 from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
-from robokin.viz._figure import IGNORING_COLOR, LINK_COLOR, WITHIN_COLOR, new_figure, save
+from robokin.viz._figure import IGNORING_COLOR, LINK_COLOR, WITHIN_COLOR, new_figure, require_matplotlib, save
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -347,6 +347,7 @@ def plot_workspace(
     matplotlib.figure.Figure
         Panels labelled ``"side"`` and ``"top"``; the map is attached as ``fig.robokin_workspace``.
     """
+    require_matplotlib()  # before the imports below: one message and exit code 7 without matplotlib
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 

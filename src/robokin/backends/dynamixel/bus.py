@@ -20,6 +20,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from typing import Any
 
+from robokin import extras
 from robokin.backends.dynamixel import control_table as ct
 from robokin.backends.dynamixel.errors import (
     CorruptReplyError,
@@ -64,15 +65,14 @@ COMM_RX_CORRUPT = -3002
 STATUS_HEADER = b"\xff\xff\xfd\x00"
 
 
+#: what needs the DYNAMIXEL SDK, as its error says
+NEEDS_SDK = "talking to DYNAMIXEL servos"
+
+
 def import_sdk() -> Any:
-    """The ``dynamixel_sdk`` module, or a :class:`PortError` saying how to install it."""
-    try:
-        import dynamixel_sdk  # type: ignore[import-untyped,import-not-found,unused-ignore]
-    except ImportError:
-        raise PortError(
-            'the dynamixel backend needs the DYNAMIXEL SDK, which is not installed: pip install "robokin[hw]"'
-        ) from None
-    return dynamixel_sdk
+    """The ``dynamixel_sdk`` module, or :class:`~robokin.errors.MissingExtraError` (exit code 7)
+    saying how to install it (the ``hw`` extra; pyserial too, which the SDK imports)."""
+    return extras.require("dynamixel_sdk", NEEDS_SDK, "hw")
 
 
 #: the longest serial port name robokin accepts (Linux's PATH_MAX, less its terminating NUL)

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
 from robokin.backends.dynamixel import control_table as ct
-from robokin.backends.dynamixel.bus import Bus, check_baudrate, port_text
+from robokin.backends.dynamixel.bus import Bus, check_baudrate, import_sdk, port_text
 from robokin.backends.dynamixel.errors import PortError
 from robokin.errors import InputError
 from robokin.locking import serial_lock
@@ -47,6 +47,7 @@ def serial_ports() -> list[str]:
 
 def default_port() -> str:
     """The only USB serial device present, or a :class:`PortError` saying which to choose."""
+    import_sdk()  # no SDK, no talking to a port: say so before looking for one
     ports = serial_ports()
     if not ports:
         raise PortError(
