@@ -22,6 +22,11 @@ is generated per robot and task, :mod:`robokin.ik._loop`; the constants are in
    lower ``E`` by less than ``SLOW`` of it, or ``FLAT_STEPS`` whose predicted decrease is below
    ``FLAT`` of it.
 
+A target farther from joint 1 than the arm reaches (:meth:`NumericModel.beyond_reach`, a bound
+from the link lengths) cannot succeed: when it is more than :data:`HOPELESS` times the reach
+beyond, no search is made at all (its numbers would overflow); either way the reason says "beyond
+reach" and by how much.
+
 :func:`solve` makes the first start from ``q0``, else ``near``, else the nearest row of the seeded
 start table, then restarts from other rows (:mod:`robokin.ik.starts`) until one succeeds.
 Circular joints are moved by whole turns to the representative nearest ``near``. The answer is
