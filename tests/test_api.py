@@ -43,13 +43,19 @@ def test_move_to_line_to_move_joints_and_home_end_where_they_should(arm, omx):
 
 
 def test_the_gripper_takes_words_and_widths(arm, omx):
-    assert arm.gripper("open") == pytest.approx(omx.gripper.upper, abs=1e-4)
-    assert arm.gripper(0.005) == pytest.approx(0.005, abs=1e-4)
-    assert arm.gripper_position == pytest.approx(0.005, abs=1e-4)
+    """Widths are the opening between the fingers: 0 closed, 2 x (upper - lower) open; each finger
+    sits at lower + width / 2 on the gripper joint."""
+    g = omx.gripper
+    assert arm.gripper("open") == pytest.approx(2 * (g.upper - g.lower), abs=2e-4)
+    assert arm.gripper("close") == pytest.approx(0.0, abs=2e-4)
+    assert arm.gripper(0.03) == pytest.approx(0.03, abs=2e-4)
+    assert arm.gripper_width == pytest.approx(0.03, abs=2e-4)
+    assert arm.gripper_position == pytest.approx(g.lower + 0.015, abs=1e-4)
     with pytest.raises(robokin.InputError, match="'open', 'close' or a width in metres, got 'wide'"):
         arm.gripper("wide")
     with pytest.raises(robokin.InputError, match="outside its range"):
-        arm.gripper(0.05)
+        arm.gripper(0.07)
+    assert arm.gripper_width == pytest.approx(0.03, abs=2e-4)  # a refused width moves nothing
 
 
 @pytest.mark.parametrize(

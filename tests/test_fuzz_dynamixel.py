@@ -360,7 +360,7 @@ def _check_motion(entry: str, argv: list[str], emu: DxlEmulator) -> tuple[int, s
         assert wait_still(emu, emu.servos)
         as_json = "--json" in argv
         if entry.startswith("gripper"):
-            reached = json.loads(out)["gripper"] if as_json else float(re.findall(r"at (\S+) mm", out)[0]) / 1000
+            reached = json.loads(out)["gripper_joint"] if as_json else float(re.findall(r"at (\S+) mm", out)[0]) / 1000
             g = (emu[15].get("present_position") - 2048) / TICKS_PER_RAD * -0.015
             assert abs(reached - g) < 2e-4, (argv, out, g)
         else:

@@ -140,6 +140,8 @@ def _numeric_ik(
     robot: Any, args: argparse.Namespace, xyz: list[float], words: list[str], near: Any, pitch: float | None = None
 ) -> int:
     """``--position``, ``--pose`` and ``--solver numeric``: one solve with the result's residuals."""
+    from robokin.ik import numeric
+
     if args.pose is not None:
         from robokin.geometry import matrix_from_rpy, transform_from
 
@@ -157,7 +159,7 @@ def _numeric_ik(
         con.print(f"[bold]{robot.name}[/bold]  {result.solver} IK ({result.mask} target)")
         con.print(f"q         {output.fmt_q([float(v) for v in result.q], args.deg)}")
         con.print(
-            f"residual  {result.residual_position_m * 1000:.3g} mm, "
+            f"residual  {numeric.length_text(result.residual_position_m)}, "
             f"{math.degrees(result.residual_orientation_rad):.3g}°  "
             f"({result.iterations} iterations, {result.restarts} restarts)"
         )
