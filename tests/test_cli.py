@@ -13,6 +13,8 @@ import pytest
 
 import robokin
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 
 

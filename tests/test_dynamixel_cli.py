@@ -8,10 +8,13 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import robokin
 from tests.support.dxl_emulator import DxlEmulator
 from tests.support.dxl_testing import OMX_IDS, TICKS_PER_RAD, assert_every_goal_within_limits
+
+pytestmark = pytest.mark.slow
 
 JOINT_IDS = [OMX_IDS[f"joint{i}"] for i in range(1, 5)]
 

@@ -11,6 +11,8 @@ from robokin.backends.dynamixel import FoundServo, PortError, scan
 from robokin.cli.main import main
 from tests.support.dxl_emulator import DxlEmulator
 
+pytestmark = pytest.mark.slow
+
 RATES = ["1000000", "57600"]
 
 

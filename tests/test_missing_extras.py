@@ -22,6 +22,8 @@ from robokin import extras
 from robokin.backends.state import SimState, save_state
 from robokin.errors import MissingExtraError, RobokinError
 
+pytestmark = pytest.mark.slow
+
 #: run robokin with the modules named in argv[1] (JSON) refused; argv[2] is "cli" (the rest is
 #: the command line) or "py" (argv[3] is Python code; a MissingExtraError it raises is printed as JSON)
 REFUSE = """

@@ -17,6 +17,8 @@ import pytest
 import robokin
 from robokin.backends.state import SimState, save_state
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 
 

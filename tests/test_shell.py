@@ -25,6 +25,8 @@ from robokin.backends.state import state_path
 from robokin.cli.motion import Session
 from robokin.cli.shell import Shell
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture
 def state(tmp_path, monkeypatch):

@@ -18,6 +18,8 @@ from robokin.tasks import shapes
 from robokin.tasks.draw import distance_to_polyline, plan_drawing
 from robokin.tasks.path import follow
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 CENTRE = (0.2, 0.0, 0.05)
 

@@ -16,6 +16,8 @@ import robokin
 from robokin.backends.sim import SimBackend
 from robokin.tasks.pickplace import TOLERANCE, cube_position, pick_and_place, place_cube
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture
 def scene(omx, tmp_path):

@@ -26,6 +26,8 @@ from robokin.tasks.teachfile import (
     write_teach_file,
 )
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 
 GOOD = """\

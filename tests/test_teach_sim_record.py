@@ -16,10 +16,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import robokin
 from robokin.backends.sim import SimBackend
 from robokin.tasks.teachfile import read_teach_file
+
+pytestmark = pytest.mark.slow
 
 TIMEOUT = 30.0
 

@@ -21,6 +21,8 @@ import robokin
 from robokin.viz import animate, plot_joints, plot_pose, plot_workspace, workspace_map
 from robokin.viz._figure import IGNORING_COLOR, TOOL_COLOR, WITHIN_COLOR
 
+pytestmark = pytest.mark.slow
+
 EXE = [sys.executable, "-m", "robokin"]
 TOOL_RGB = np.array(to_rgb(TOOL_COLOR)) * 255
 
