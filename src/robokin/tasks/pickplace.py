@@ -132,10 +132,10 @@ def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = Tru
             except (UnreachableError, JointLimitError) as e:
                 raise type(e)(f"the cube cannot be reached at {where} ({_m(x)}, {_m(y)}) m: {e}") from None
     start = place_cube(arm, a)
-    arm.gripper("open")
+    arm.gripper_joint("open")
     arm.move_to([a[0], a[1], HOVER], PITCH)
     arm.line_to([a[0], a[1], GRASP], PITCH)
-    held = arm.gripper("close")
+    held = arm.gripper_joint("close")  # the joint value (m of finger travel), not the width
     g = robot.gripper
     assert g is not None
     if held < g.lower + 0.002:
@@ -144,7 +144,7 @@ def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = Tru
     lifted = float(cube_position(arm)[2] - start[2])
     arm.move_to([b[0], b[1], HOVER], PITCH)
     arm.line_to([b[0], b[1], GRASP + 0.001], PITCH)
-    arm.gripper("open")
+    arm.gripper_joint("open")
     arm.line_to([b[0], b[1], HOVER], PITCH)
     if home:
         arm.home()

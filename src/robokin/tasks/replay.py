@@ -265,7 +265,7 @@ def run_replay(arm: Arm, plan: ReplayPlan) -> list[MoveResult]:
     done = []
     for step in plan.steps:
         if step.gripper is not None:
-            arm.gripper(step.gripper)
+            arm.gripper_joint(step.gripper)  # a teach file holds the gripper joint, not a width
         if step.plan is not None:
             result = arm.run(step.plan)
             done.append(result)
