@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, settings
 
 import robokin
 
@@ -18,19 +17,25 @@ DATA = Path(__file__).parent / "data"
 # machine, which fails a correct test), and under CI=true a fixed, repeatable set of examples: a
 # failure in CI fails the same way on the next run and on a developer's machine with
 # HYPOTHESIS_PROFILE=ci. Tests with their own @settings(max_examples=...) keep their counts.
-settings.register_profile("dev", deadline=None)
-settings.register_profile(
-    "ci",
-    deadline=None,
-    max_examples=200,
-    derandomize=True,
-    database=None,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(
-    os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI", "").lower() == "true" else "dev")
-)
+# The ROS test environments (scripts/test-ros.sh) have no hypothesis, and no test there uses it.
+try:
+    from hypothesis import HealthCheck, settings
+except ImportError:
+    pass
+else:
+    settings.register_profile("dev", deadline=None)
+    settings.register_profile(
+        "ci",
+        deadline=None,
+        max_examples=200,
+        derandomize=True,
+        database=None,
+        print_blob=True,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
+    settings.load_profile(
+        os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI", "").lower() == "true" else "dev")
+    )
 
 
 @pytest.fixture(scope="session")
