@@ -278,6 +278,7 @@ def test_a_dh_robot_without_tool_xyz_is_the_same_arm_as_the_joints_and_as_pinocc
 # ---------------------------------------------------------------- a very slow joint
 
 
+@pytest.mark.slow  # the move it allows lasts 937 s, simulated
 def test_a_move_longer_than_an_hour_at_a_slow_joints_limits_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

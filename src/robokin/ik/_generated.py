@@ -13,8 +13,9 @@ For one robot and one task this module writes, as source code compiled once:
 
 :mod:`robokin.ik._loop` builds a whole Levenberg-Marquardt start from these lines, on floats.
 The evaluator and the solver also run, in their ``vector`` form, on NumPy arrays (one value per
-target) with the same expressions in the same order, so a batch reproduces looped single solves
-bit for bit. The residuals are those of :mod:`robokin.ik.residual`, written out.
+target) with the same expressions in the same order, so a batch follows looped single solves: the
+same success, answers within about 1e-12 (NumPy's SIMD kernels and ``math`` may differ in the last bit).
+The residuals are those of :mod:`robokin.ik.residual`, written out.
 
 The builder (``_Builder`` and its helpers) is private to :mod:`robokin._compile`; it is used here,
 unchanged, so that the solver's kernel has exactly the structure of ``robot.fk``'s.

@@ -1,14 +1,15 @@
 """Numeric IK of N targets at once: :mod:`robokin.ik.numeric` on arrays.
 
 Every row follows exactly the single-target algorithm (same starts, same damping decisions, the
-generated evaluator and solve in their vector form, hence the same numbers), but the rows advance
+generated evaluator and solve in their vector form, hence the same numbers up to the last bit, where
+NumPy's SIMD kernels and ``math`` may differ: answers agree within about 1e-12), but the rows advance
 together: each pass over the loop evaluates the kernel once for every row still working, as one
 NumPy call on ``(n, M)`` arrays. A row that succeeds, or runs out of starts, leaves the working
 set and stops counting iterations; a row whose start fails moves on to its next start while the
 others continue.
 
 When only :data:`HANDOFF` rows are left working, NumPy's per-call cost outweighs the work, and
-each of them finishes on the float path, from exactly where it is (same state, same numbers).
+each of them finishes on the float path, from exactly where it is (the same state).
 
 State is kept transposed, one contiguous row per quantity (``Q`` is ``(n, N)``, ``AG`` holds
 ``A`` and ``g`` as ``(n (n + 1) / 2 + n, N)``), because the generated code reads ``q[i]`` and
@@ -38,7 +39,7 @@ from robokin.ik.starts import StartTable, restart_order, start_table
 Bools = NDArray[np.bool_]
 Ints = NDArray[np.intp]
 
-#: when this few rows are still working, each finishes on the float path (same numbers)
+#: when this few rows are still working, each finishes on the float path (from the same state)
 HANDOFF = 48
 #: targets ranked against the start table per chunk (keeps the (chunk, K) distances in cache)
 RANK_CHUNK = 1024
@@ -311,7 +312,7 @@ class _Rows:
 
     def hand_over(self, r: int) -> None:
         """Finish row ``r`` on the float path of :mod:`robokin.ik.numeric`, from where it is: its
-        current start and its remaining starts (the same numbers the vector path would give)."""
+        current start and its remaining starts (what the vector path would do, to within the last bit)."""
         model, opts = self.model, self.opts
         search = single.Search(
             model, self.mask, self.T[:, r].tolist(), opts, self.anchor[:, r].tolist(), int(self.skip[r])
