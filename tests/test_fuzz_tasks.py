@@ -43,11 +43,12 @@ from robokin.tasks.draw import DEFAULT_SPEED, plan_drawing
 from robokin.tasks.pickplace import TOLERANCE
 from robokin.tasks.shapes import read_polyline
 from robokin.tasks.teachfile import MAX_FILE_BYTES, read_teach_file
+from robokin.validate import text_number
 from tests import _reliability
 
 pytestmark = pytest.mark.slow
 
-DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 130}
+DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 7, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z][a-z-]*)*: error: [^\n]+\n\Z")
 #: where the simulated arms stand before every case
 START = {"omx": (0.1, -0.9, 0.8, 0.2), "ur5e": (0.0,) * 6}
@@ -565,10 +566,13 @@ def _demo_verify(argv: list[str]) -> Verify:
             if not data["success"]:
                 return [f"exit 0 but no success: {data}"]
         else:
-            m = re.search(r"placed it at \((\S+), (\S+), (\S+)\) m \(MuJoCo\): (\S+) mm from the goal", run.out)
+            m = re.search(r"placed it at \((\S+), (\S+), (\S+)\) (m|mm) \(MuJoCo\): (\S+) mm from the goal", run.out)
             if m is None:
                 return [f"no placement in {run.out!r}"]
-            end, error = np.array([float(v) for v in m.groups()[:3]]), float(m.group(4)) / 1000.0
+            unit = 1e-3 if m.group(4) == "mm" else 1.0
+            if (unit == 1e-3) != bool(ns.mm):
+                return [f"the placement is in {m.group(4)} with --mm={ns.mm}: {run.out!r}"]
+            end, error = np.array([float(v) * unit for v in m.groups()[:3]]), float(m.group(5)) / 1000.0
         if not (error <= TOLERANCE and np.linalg.norm(end[:2] - goal) <= TOLERANCE + 1e-4 and end[2] < 0.02):
             return [f"the cube ended at {end}, {error} m from the goal {goal}"]
         return []
@@ -643,11 +647,20 @@ class Taught(NamedTuple):
     touched: bool
 
 
+def _strict_number(word: str) -> float | None:
+    """A finite number as robokin reads text (ASCII digits, no underscores), or None."""
+    try:
+        return text_number(word, "value")
+    except robokin.InputError:
+        return None
+
+
 def _teach_model(robot: robokin.Robot, lines: list[str], degrees: bool, keep_gripper: bool) -> Taught:
     """What a teach session on the simulator records from ``lines`` (docs/teach-files.md)."""
     q = np.array(START[robot.name])
     recorded: list[np.ndarray] = []
     touched = False
+    typed_last = False  # the last waypoint came from typed joints and nothing moved since
     g = robot.gripper
     for line in lines:
         word = line.strip()
@@ -655,28 +668,35 @@ def _teach_model(robot: robokin.Robot, lines: list[str], degrees: bool, keep_gri
         if low in ("q", "quit", "save", "exit"):
             break
         if low == "":
-            recorded.append(q.copy())
+            if not typed_last:
+                recorded.append(q.copy())
         elif low == "undo":
             if recorded:
                 recorded.pop()
+            typed_last = False
         elif low.startswith("gripper"):
             arg = word[len("gripper") :].strip().lower()
-            try:
-                x = {"open": g.upper, "close": g.lower}[arg] if arg in ("open", "close") and g else float(arg)
-            except ValueError:
+            if g is None:
                 continue
-            touched |= bool(keep_gripper and g is not None and math.isfinite(x) and g.lower <= x <= g.upper)
+            if arg in ("open", "close"):
+                x = 0.0
+            else:
+                x = _strict_number(arg)
+                if x is None:
+                    continue
+            moved = bool(keep_gripper and 0.0 <= x <= 2 * (g.upper - g.lower))  # a width between the fingers
+            touched |= moved
+            typed_last = typed_last and not moved
         elif low != "help":
-            try:
-                vals = [float(p) for p in word.replace(",", " ").split()]
-            except ValueError:
+            read = [_strict_number(p) for p in word.replace(",", " ").split()]
+            vals = [v for v in read if v is not None]
+            if len(vals) != len(read) or len(vals) != robot.dof:
                 continue
-            if len(vals) != robot.dof or not all(math.isfinite(v) for v in vals):
-                continue
-            v = np.radians(vals) if degrees else np.array(vals)
+            v = np.radians(vals) if degrees else np.array(vals, dtype=float)
             if np.all(v >= robot.lower) and np.all(v <= robot.upper):
                 q, touched = v, True
                 recorded.append(q.copy())
+                typed_last = True
     return Taught(recorded, q, touched)
 
 
@@ -1176,7 +1196,7 @@ def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_runn
     run = check("sim serve", argv, state_dir)
     assert run.code != 0 or "-h" in argv or "--help" in argv, (argv, run.out)
     ns = _parses(argv)
-    if ns is not None and ns.ros is not None and run.code == 6:  # every check passed: ROS itself is missing
+    if ns is not None and ns.ros is not None and run.code == 7:  # every check passed: ROS itself is missing
         install = "robokin[ros2]" if ns.ros == 2 else "apt-get install python3-rospy"
         assert install in run.err, run.err
     assert set(threading.enumerate()) <= threads and _fds() <= fds, (argv, "left something running or open")
@@ -1190,14 +1210,14 @@ def test_a_refused_sim_serve_writes_no_state_file(state_dir: Path) -> None:
     run = invoke(["sim", "serve", "--ros2"])
     written = sorted(p.name for p in state_dir.glob("sim-*.json"))
     _reliability.fuzzed("sim serve", tracebacks=int(not ERROR_LINE.match(run.err)))
-    assert run.code == 6 and ERROR_LINE.match(run.err), run
+    assert run.code == 7 and ERROR_LINE.match(run.err), run
     assert not written, written
 
 
 # ---------------------------------------------------------------------- real processes
 SUBPROCESS_CASES = [
-    (["sim", "serve", "--ros1"], "", 6),
-    (["sim", "serve", "--ros2", "--rate", "50"], "", 6),
+    (["sim", "serve", "--ros1"], "", 7),
+    (["sim", "serve", "--ros2", "--rate", "50"], "", 7),
     (["sim", "serve", "--ros2", "--rate", "nan"], "", 2),
     (["draw", "heart", "--center", "0.2", "0", "0.05", "--size", "1e308"], "", 3),
     (["draw", "line", "--center", "1e308", "0", "0.05", "--size", "0.01"], "", 3),

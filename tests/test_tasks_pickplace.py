@@ -43,7 +43,8 @@ def test_an_empty_grasp_is_reported(scene):
     scene.gripper("open")
     scene.move_to([0.2, 0.1, 0.08], 1.5708)
     scene.line_to([0.2, 0.1, 0.007], 1.5708)
-    assert scene.gripper("close") == pytest.approx(scene.robot.gripper.lower, abs=1e-3)
+    assert scene.gripper("close") == pytest.approx(0.0, abs=2e-3)  # nothing between the fingers: they meet
+    assert scene.gripper_position == pytest.approx(scene.robot.gripper.lower, abs=1e-3)
 
 
 def test_an_unreachable_place_is_refused_before_anything_moves(scene):

@@ -72,7 +72,8 @@ def register(sub: Any) -> None:
         "teach",
         help="record waypoints while the arm is moved by hand (torque off); q saves",
         description="Teach mode: the joints' torque goes off and each Enter records a waypoint (or --rate records "
-        "continuously); on the simulator, type joint values to move the arm there by hand. q saves the file "
+        "continuously); on the simulator, a typed line of joint values moves the arm there and records it "
+        "(one waypoint). q saves the file "
         "(docs/teach-files.md).",
     )
     p.add_argument("-o", "--output", required=True, metavar="FILE.yaml", help="the teach file to write")

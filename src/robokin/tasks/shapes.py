@@ -120,8 +120,8 @@ def read_polyline(path: str | Path) -> Array:
         if not words:
             continue
         try:
-            values = [float(w) for w in words]
-        except ValueError:
+            values = [validate.text_number(w, "u v") for w in words]
+        except InputError:
             raise InputError(f"{name} line {number}: expected two numbers 'u v', got {line.strip()!r}") from None
         if len(values) != 2 or not all(math.isfinite(v) for v in values):
             raise InputError(f"{name} line {number}: expected two finite numbers 'u v', got {line.strip()!r}")

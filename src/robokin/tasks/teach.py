@@ -9,7 +9,8 @@ unless it is kept), and each line typed does one thing:
                        joints: they recorded it already)
 ``q1 q2 ...``          (simulator) move the arm there "by hand" and record it: one
                        typed line, one waypoint
-``gripper open``       move the gripper (``open``, ``close`` or a width) when it is kept
+``gripper open``       move the gripper when it is kept: ``open``, ``close`` or a width
+                       between the fingers (m)
 ``undo``               forget the last waypoint
 ``q`` / ``save``       save and end (end of input saves too)
 ``help``               this list
@@ -30,6 +31,7 @@ from typing import Any, Protocol, TextIO, runtime_checkable
 
 import numpy as np
 
+from robokin import gripper, validate
 from robokin.backends.base import Backend
 from robokin.errors import BackendError, InputError, RobokinError
 from robokin.geometry import Array
@@ -158,7 +160,8 @@ def teach(
     degrees : bool
         Typed joint values are in degrees.
     parse_gripper : callable, optional
-        Turns the word after ``gripper`` into metres (default: open, close or metres).
+        Turns the word after ``gripper`` into the gripper joint's value (m); by default ``open``,
+        ``close`` or a width between the fingers in metres, as ``robokin gripper`` takes them.
     """
     robot = backend.robot
     mode = teach_mode(backend)
@@ -226,7 +229,9 @@ def teach(
                         raise InputError("the gripper's torque is off; start teach with --keep-gripper to drive it")
                     arg = word[len("gripper") :].strip()
                     value = parse_gripper(arg) if parse_gripper is not None else _gripper_words(backend, arg)
-                    say(f"gripper at {backend.gripper(value) * 1000:.2f} mm")
+                    reached = backend.gripper(value)
+                    g = gripper.of(robot)
+                    say(f"gripper open {gripper.width(g, reached) * 1000:.2f} mm between the fingers")
                     typed_last = False  # the gripper moved: Enter records the new waypoint
                 else:
                     q = _typed_joints(word, robot.dof, degrees)
@@ -256,25 +261,31 @@ def teach(
 
 
 def _gripper_words(backend: Backend, arg: str) -> float:
-    g = backend.robot.gripper
-    if g is None:
-        raise InputError(f"{backend.robot.name} has no gripper")
-    if arg.lower() == "open":
-        return g.upper
-    if arg.lower() == "close":
-        return g.lower
+    """The gripper joint value for ``open``, ``close`` or a width between the fingers (m), as
+    ``robokin gripper`` takes them."""
+    word = arg.strip()
+    if word.lower() in ("open", "close", "closed"):
+        return gripper.target(backend.robot, word)
+    return gripper.target(backend.robot, validate.text_number(word, "the gripper width (m)"))
+
+
+def _looks_numeric(word: str) -> bool:
+    """Whether ``word`` reads as a number to Python (which :func:`validate.text_number` may refuse)."""
     try:
-        return float(arg)
+        float(word)
     except ValueError:
-        raise InputError(f"the gripper takes open, close or a width in metres, got {arg!r}") from None
+        return False
+    return True
 
 
 def _typed_joints(word: str, n: int, degrees: bool) -> Array:
     parts = word.replace(",", " ").split()
     try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"unknown command {word!r}; type help for the list") from None
+        vals = [validate.text_number(p, "a joint value") for p in parts]
+    except InputError:
+        if any(_looks_numeric(p) for p in parts):
+            raise
+        raise InputError(f"unknown command {validate.shown(word)}; type help for the list") from None
     if len(vals) != n or not all(math.isfinite(v) for v in vals):
         raise InputError(f"type {n} finite joint values ({'degrees' if degrees else 'radians'}), got {len(vals)}")
     return np.radians(vals) if degrees else np.array(vals)

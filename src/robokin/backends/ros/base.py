@@ -55,8 +55,9 @@ GOAL_TOLERANCE = 2e-3
 GRIPPER_TOLERANCE = 5e-4
 #: seconds a move may take, after its duration, to arrive and come to rest
 SETTLE_TIMEOUT = 3.0
-#: seconds without joint states after which the connection counts as lost
-STATE_TIMEOUT = 1.0
+#: seconds without joint states after which the connection counts as lost (200 missed messages at
+#: 100 Hz: a loaded machine can pause a process for a second; the controller holds the trajectory)
+STATE_TIMEOUT = 2.0
 #: the arm is still when no joint moved more than STILL_BAND (rad or m) over STILL_WINDOW s
 STILL_WINDOW = 0.15
 STILL_BAND = 1e-3
