@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from robokin.cli.main import build_parser
+from robokin.cli.main import _protect_negative_numbers, build_parser, parse_command_line
 
 pytestmark = pytest.mark.slow
 
@@ -87,9 +87,9 @@ def every_command() -> list[list[str]]:
 
 def parse(words: list[str]) -> None:
     """Parse a robokin command line as robokin would (raises on a wrong command or option)."""
-    argv = words[1:]
+    argv = _protect_negative_numbers(words[1:])
     try:
-        build_parser(argv).parse_args(argv)
+        parse_command_line(build_parser(argv), argv)
     except (SystemExit, Exception) as e:  # argparse's exit, or robokin's usage error
         raise AssertionError(f"robokin does not parse {key(words)!r}: {e}") from None
 

@@ -9,6 +9,7 @@ expressed in the joint frame, exactly as in URDF.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -116,6 +117,31 @@ class Chain:
         return any(
             j.kind == "revolute" and (j.lower < -math.pi - 1e-6 or j.upper > math.pi + 1e-6) for j in self.joints
         )
+
+    @cached_property
+    def centre(self) -> tuple[float, float, float]:
+        """Where joint 1's frame is (world, m): the tool point stays within :attr:`reach` of it."""
+        c = (self.base @ self.joints[0].origin)[:3, 3] if self.joints else self.base[:3, 3]
+        return float(c[0]), float(c[1]), float(c[2])
+
+    @cached_property
+    def reach(self) -> float:
+        """An upper bound of the tool point's distance from :attr:`centre` (m), whatever ``q``.
+
+        ``p = c + R_1 M_1 (o_2 + R_2 M_2 (... + t))``: a revolute joint turns about an axis
+        through its frame's origin and keeps distances from it, a prismatic one moves it by at
+        most its largest limit, so ``|p - c|`` is at most the sum of the offsets after joint 1,
+        the tool's and the prismatic travels.
+        """
+        r = sum(float(np.linalg.norm(j.origin[:3, 3])) for j in self.joints[1:])
+        r += float(np.linalg.norm(self.tool[:3, 3]))
+        r += sum(max(abs(j.lower), abs(j.upper)) for j in self.joints if j.kind == "prismatic")
+        return r
+
+    def distance_from_centre(self, point: Sequence[float]) -> float:
+        """How far (m) ``point`` (world) is from :attr:`centre`."""
+        cx, cy, cz = self.centre
+        return math.hypot(float(point[0]) - cx, float(point[1]) - cy, float(point[2]) - cz)
 
     def with_base(self, base: Array) -> Chain:
         """The same chain on another base pose ``T_world_base``."""

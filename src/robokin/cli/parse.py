@@ -115,25 +115,15 @@ def length(text: str, what: str, mm: bool) -> float:
     return v / 1000.0 if mm else v
 
 
-def reach(robot: Robot) -> float:
-    """An upper bound (m) on how far the tool gets from the first joint: the links' lengths summed."""
-    c = robot.chain
-    r = sum(math.hypot(*(float(v) for v in j.origin[:3, 3])) for j in c.joints[1:])
-    r += math.hypot(*(float(v) for v in c.tool[:3, 3]))
-    return r + sum(max(abs(j.lower), abs(j.upper)) for j in c.joints if j.kind == "prismatic")
-
-
-def _distance(robot: Robot, p: Sequence[float]) -> float:
-    c = robot.chain
-    o = (c.base @ c.joints[0].origin)[:3, 3] if c.joints else c.base[:3, 3]
-    return math.hypot(*(float(a) - float(b) for a, b in zip(p, o, strict=True)))
-
-
 def length_hint(robot: Robot, point: Sequence[float], mm: bool) -> str | None:
     """For an unreachable ``point`` (m, as read without ``mm``): "did you mean --mm?" when it is
     more than ten times the arm's reach away but within reach read as millimetres; else None."""
-    bound = reach(robot)
-    if not mm and _distance(robot, point) > 10.0 * bound and _distance(robot, [v / 1000.0 for v in point]) <= bound:
+    c = robot.chain
+    if (
+        not mm
+        and c.distance_from_centre(point) > 10.0 * c.reach
+        and c.distance_from_centre([v / 1000.0 for v in point]) <= c.reach
+    ):
         xyz = ", ".join(f"{v:g}" for v in point)
         return f"did you mean --mm? ({xyz}) mm is within reach"
     return None

@@ -108,26 +108,16 @@ class NumericModel:
     def joints(self) -> tuple[Joint, ...]:
         return self.chain.joints
 
-    @cached_property
+    @property
     def centre(self) -> tuple[float, float, float]:
-        """Where joint 1's frame is (world, m): the tool point stays within :attr:`reach` of it."""
-        c = (self.chain.base @ self.chain.joints[0].origin)[:3, 3]
-        return float(c[0]), float(c[1]), float(c[2])
+        """Where joint 1's frame is (world, m): :attr:`robokin.chain.Chain.centre`."""
+        return self.chain.centre
 
-    @cached_property
+    @property
     def reach(self) -> float:
-        """An upper bound of the tool point's distance from :attr:`centre` (m), whatever ``q``.
-
-        ``p = c + R_1 M_1 (o_2 + R_2 M_2 (... + t))``: a revolute joint turns about an axis
-        through its frame's origin and keeps distances from it, a prismatic one moves it by at
-        most its largest limit, so ``|p - c|`` is at most the sum of the offsets after joint 1,
-        the tool's and the prismatic travels.
-        """
-        joints = self.chain.joints
-        r = sum(float(np.linalg.norm(j.origin[:3, 3])) for j in joints[1:])
-        r += float(np.linalg.norm(self.chain.tool[:3, 3]))
-        r += sum(max(abs(j.lower), abs(j.upper)) for j in joints if j.kind == "prismatic")
-        return r
+        """An upper bound of the tool point's distance from :attr:`centre` (m):
+        :attr:`robokin.chain.Chain.reach`."""
+        return self.chain.reach
 
     def beyond_reach(self, x: float, y: float, z: float, tol: float) -> float | None:
         """How far (m, a lower bound) the point ``(x, y, z)`` is beyond :attr:`reach` when no
