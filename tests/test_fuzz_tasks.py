@@ -483,7 +483,8 @@ VALID_DRAWS = [
     ["draw", "polyline", "@zigzag", "--center", "0.2", "0", "0.05", "--size", "0.01", "--speed", "1e308"],
     ["draw", "polyline", "@huge", "--center", "0.2", "0", "0.05", "--size", "0.01"],  # was an overflow warning
     ["draw", "polyline", "@crlf", "--center", "0.2", "0", "0.05", "--size", "0.02", "--size", "0.008"],
-    ["draw", "line", "--center", "0.2", "0", "0.05", "--size", "0.01", "--pitch", "7.853981633974483"],
+    # -3π/2 rad is the pitch π/2 (within a turn; beyond one, a radian value is refused: "did you mean --deg?")
+    ["draw", "line", "--center", "0.2", "0", "0.05", "--size", "0.01", "--pitch", "-4.71238898038469"],
     ["draw", "circle", "--center", "0.2", "0", "0.05", "--size", "0.02", "--preview", "@d/p.png", "--json"],
 ]
 

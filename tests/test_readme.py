@@ -90,7 +90,10 @@ def parse(words: list[str]) -> None:
     argv = _protect_negative_numbers(words[1:])
     try:
         parse_command_line(build_parser(argv), argv)
-    except (SystemExit, Exception) as e:  # argparse's exit, or robokin's usage error
+    except SystemExit as e:  # argparse's exit: 0 after --help or --version
+        if e.code != 0:
+            raise AssertionError(f"robokin does not parse {key(words)!r}: exit {e.code}") from None
+    except Exception as e:  # robokin's usage error
         raise AssertionError(f"robokin does not parse {key(words)!r}: {e}") from None
 
 
