@@ -8,6 +8,7 @@ In-process (``main``) unless start-up itself is measured.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from importlib.metadata import version
@@ -170,6 +171,36 @@ def test_with_mm_the_answers_are_in_millimetres(state, capsys):
     assert code == 0 and "target (200.00, 0.00, 100.00) mm" in out
     code, out, err = robokin_(capsys, "state", "--mm")
     assert code == 0 and "tool at   (200.00, 0.00, 100.00) mm" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "point", "code"),
+    [
+        (("move", "500", "0", "100", "90", "--mm", "--deg"), r"\(500\.00, 0\.00, 100\.00\) mm", 3),
+        (("ik", "500", "0", "100", "90", "--mm", "--deg"), r"\(500\.00, 0\.00, 100\.00\) mm", 3),
+        (("ik", "--position", "500", "0", "100", "--mm"), r"\(500\.00, 0\.00, 100\.00\) mm", 3),
+        (
+            ("draw", "circle", "--center", "500", "0", "50", "--size", "60", "--mm"),
+            r"\(500\.00, -30\.00, 50\.00\) mm",
+            3,
+        ),
+        # where the line leaves the limits depends on the start: a point with two decimals in mm
+        (("move", "200", "0", "-300", "90", "--mm", "--deg", "--line"), r"at \((-?\d+\.\d\d, ){2}-?\d+\.\d\d\) mm", 4),
+    ],
+)
+def test_with_mm_the_errors_give_points_in_millimetres(state, capsys, argv, point, code):
+    err = refused(capsys, state, code, *argv)
+    assert re.search(point, err), err
+    assert ") m " not in err and ") m," not in err, err  # no point left in metres
+
+
+def test_points_are_rewritten_in_millimetres_and_only_points():
+    from robokin.cli.parse import in_millimetres
+
+    text = "target (0.5, -0.03, 1e-05) m is 256.2 mm beyond reach; base (1e+308, 0, 0) m; 0.2 m away; (a, b) m"
+    assert in_millimetres(text) == (
+        "target (500.00, -30.00, 0.01) mm is 256.2 mm beyond reach; base (1e+308, 0, 0) m; 0.2 m away; (a, b) m"
+    )
 
 
 def test_options_may_still_split_the_values_of_move(state, capsys):

@@ -12,11 +12,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import re
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
 from robokin import validate
-from robokin.errors import InputError, UnreachableError
+from robokin.errors import InputError, JointLimitError, UnreachableError
 
 if TYPE_CHECKING:
     from robokin.model import Robot
@@ -129,13 +130,37 @@ def length_hint(robot: Robot, point: Sequence[float], mm: bool) -> str | None:
     return None
 
 
+#: a point in metres as the library's messages write it: "(0.5, 0, 0.1) m"
+_POINT_IN_METRES = re.compile(r"\((-?[0-9.]+(?:e[-+]?[0-9]+)?(?:, -?[0-9.]+(?:e[-+]?[0-9]+)?){2})\) m\b")
+
+
+def in_millimetres(message: str) -> str:
+    """``message`` with every point written "(x, y, z) m" rewritten in millimetres (a point more
+    than a thousand kilometres out stays in metres: its millimetres say nothing more)."""
+
+    def mm(m: re.Match[str]) -> str:
+        values = [float(v) for v in m.group(1).split(", ")]
+        if not all(abs(v) < 1e6 for v in values):
+            return m.group(0)
+        return "(" + ", ".join(f"{v * 1000.0:.2f}" for v in values) + ") mm"
+
+    return _POINT_IN_METRES.sub(mm, message)
+
+
 @contextlib.contextmanager
 def unit_hints(robot: Robot, point: Sequence[float], mm: bool) -> Iterator[None]:
-    """Add :func:`length_hint` to an :class:`UnreachableError` raised inside."""
+    """Errors raised inside, as the user's units say: with ``mm``, the points of an unreachable or
+    joint-limit message in millimetres; without, "did you mean --mm?" (:func:`length_hint`) added to
+    an :class:`UnreachableError` where it fits."""
     try:
         yield
-    except UnreachableError as e:
-        hint = length_hint(robot, point, mm)
+    except (UnreachableError, JointLimitError) as e:
+        if mm:
+            text = in_millimetres(str(e))
+            if text == str(e):
+                raise
+            raise type(e)(text) from None
+        hint = length_hint(robot, point, mm) if isinstance(e, UnreachableError) else None
         if hint is None:
             raise
         raise UnreachableError(f"{e}; {hint}") from None
