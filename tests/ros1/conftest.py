@@ -54,8 +54,8 @@ def ros_env(tmp_path_factory) -> dict[str, str]:
 
 def start_master(env: dict[str, str], log_path: Path) -> subprocess.Popen[bytes]:
     """``rosmaster`` at ``env``'s ROS_MASTER_URI (127.0.0.1), once it answers."""
+    from robokin.backends.ros.rospy_io import check_master
     from robokin.errors import BackendError
-    from robokin.ros.ros1 import check_master
 
     uri = env["ROS_MASTER_URI"]
     port = uri.rsplit(":", 1)[1]
@@ -83,7 +83,7 @@ def master(ros_env, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def served(master, tmp_path_factory):
-    """``python -m robokin.ros.serve --ros1`` for the OMX, running for the whole session."""
+    """``python -m robokin.servers.simulator --ros1`` for the OMX, running for the whole session."""
     server = Served(1, Path(tmp_path_factory.mktemp("served")))
     yield server
     assert server.stop() == 0, server.stderr()

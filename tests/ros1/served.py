@@ -16,10 +16,10 @@ import threading
 import time
 from pathlib import Path
 
+from robokin.backends.ros.messages import JointStateMsg
+from robokin.backends.ros.transport import Transport
 from robokin.backends.sim import initial_gripper
 from robokin.motion import plan_joint_move
-from robokin.ros.messages import JointStateMsg
-from robokin.ros.transport import Transport
 
 #: seconds the served simulator may take to say it is ready
 READY_TIMEOUT = 60.0
@@ -54,7 +54,7 @@ def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str |
 
 
 class Served:
-    """``python -m robokin.ros.serve`` in a child process, ready once it prints its ready line
+    """``python -m robokin.servers.simulator`` in a child process, ready once it prints its ready line
     (with this process's environment, or ``env``)."""
 
     def __init__(
@@ -69,7 +69,7 @@ class Served:
         self.log = state_dir / f"serve-ros{version}.log"
         state_dir.mkdir(parents=True, exist_ok=True)
         self._stderr = self.log.open("w")
-        command = [sys.executable, "-m", "robokin.ros.serve", f"--ros{version}", "--robot", robot]
+        command = [sys.executable, "-m", "robokin.servers.simulator", f"--ros{version}", "--robot", robot]
         command += ["--rate", str(rate), "--state-dir", str(state_dir)]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True, env=env)
         line = wait_for_ready_line(self.process, READY_TIMEOUT)

@@ -6,7 +6,7 @@ import pytest
 
 import robokin
 from robokin import InputError, RobotFileError
-from robokin.ros.config import ros_config
+from robokin.backends.ros.config import ros_config
 from tests.ros1.served import omx_with_ros_table
 
 

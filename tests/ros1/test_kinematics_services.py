@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import robokin
-from robokin.ros.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, SERVICE_TYPE, transform_service
+from robokin.servers.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, SERVICE_TYPE, transform_service
 from tests.ros1.served import wait_for_ready_line
 
 #: seconds the node may take to say it is ready
@@ -57,7 +57,7 @@ def node(master, ros_env):
 def client(node):
     import rospy
 
-    from robokin.ros.ros1 import open_transport
+    from robokin.backends.ros.rospy_io import open_transport
 
     transport = open_transport("robokin_kinematics_test", 5.0)  # this process's node
     cls = transform_service()

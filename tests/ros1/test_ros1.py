@@ -13,12 +13,12 @@ import pytest
 
 import robokin
 from robokin import BackendError
+from robokin.backends.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
+from robokin.backends.ros.open_manipulator import SET_JOINT_POSITION_MD5, set_joint_position
 from robokin.backends.ros.ros1 import Ros1Backend
+from robokin.backends.ros.rospy_io import check_master
+from robokin.backends.ros.transport import open_transport
 from robokin.motion import plan_joint_move
-from robokin.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
-from robokin.ros.open_manipulator import SET_JOINT_POSITION_MD5, set_joint_position
-from robokin.ros.ros1 import check_master
-from robokin.ros.transport import open_transport
 from tests import _reliability
 from tests.ros1.conftest import free_port
 from tests.ros1.faults import not_one_sentence_error
@@ -312,7 +312,7 @@ def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transpor
 
 def test_importing_robokin_and_its_ros_modules_does_not_import_rospy(ros_env):
     code = (
-        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.ros.serve\n"
+        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.servers.simulator\n"
         "print(sorted(m for m in ('rospy', 'rclpy', 'genpy') if m in sys.modules))\n"
     )
     done, _ = run_python(code, ros_env, timeout=60.0)

@@ -1,4 +1,4 @@
-"""The backend contract on ROS 1, against the simulator served by ``python -m robokin.ros.serve --ros1``,
+"""The backend contract on ROS 1, against the simulator served by ``python -m robokin.servers.simulator --ros1``,
 through ROBOTIS's services (``command="service"``) and through JointTrajectory messages (``"topic"``)."""
 
 from __future__ import annotations

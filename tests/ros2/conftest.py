@@ -50,7 +50,7 @@ def ros_env(tmp_path_factory) -> dict[str, str]:
 
 @pytest.fixture(scope="session")
 def served(ros_env, tmp_path_factory):
-    """``python -m robokin.ros.serve --ros2`` for the OMX, running for the whole session."""
+    """``python -m robokin.servers.simulator --ros2`` for the OMX, running for the whole session."""
     server = Served(2, Path(tmp_path_factory.mktemp("served")))
     yield server
     assert server.stop() == 0, server.stderr()

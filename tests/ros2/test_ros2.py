@@ -12,10 +12,10 @@ import pytest
 
 import robokin
 from robokin import BackendError
+from robokin.backends.ros.messages import TrajectoryMsg, TrajectoryPoint
 from robokin.backends.ros.ros2 import Ros2Backend
+from robokin.backends.ros.transport import open_transport
 from robokin.motion import plan_joint_move
-from robokin.ros.messages import TrajectoryMsg, TrajectoryPoint
-from robokin.ros.transport import open_transport
 from tests import _reliability
 from tests.ros1.faults import not_one_sentence, not_one_sentence_error
 from tests.ros1.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
@@ -255,7 +255,7 @@ def test_the_ros2_backend_refuses_ros1_only_options(omx):
 
 def test_importing_robokin_and_its_ros_modules_does_not_import_rclpy(ros_env):
     code = (
-        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.ros.serve\n"
+        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.servers.simulator\n"
         "print(sorted(m for m in ('rospy', 'rclpy', 'genpy') if m in sys.modules))\n"
     )
     done, _ = run_python(code, ros_env, timeout=60.0)

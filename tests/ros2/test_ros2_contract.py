@@ -1,4 +1,4 @@
-"""The backend contract on ROS 2, against the simulator served by ``python -m robokin.ros.serve --ros2``."""
+"""The backend contract on ROS 2, against the simulator served by ``python -m robokin.servers.simulator --ros2``."""
 
 from __future__ import annotations
 

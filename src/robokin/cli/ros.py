@@ -33,7 +33,7 @@ def register(sub: Any) -> None:
 
 
 def cmd_ros_kinematics(args: argparse.Namespace) -> int:
-    from robokin.ros import kinematics
+    from robokin.servers import kinematics
 
     if args.ros != 1:
         raise BackendError(

@@ -39,15 +39,15 @@ import numpy as np
 
 from robokin import validate
 from robokin.backends.base import Backend, Progress
+from robokin.backends.ros.config import RosConfig, ros_config
+from robokin.backends.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
 from robokin.backends.ros.states import JointStates, Sample
+from robokin.backends.ros.transport import JointPathHandler, Publisher, Transport, open_transport
 from robokin.errors import BackendError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock, ros_lock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
-from robokin.ros.config import RosConfig, ros_config
-from robokin.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
-from robokin.ros.transport import JointPathHandler, Publisher, Transport, open_transport
 
 #: a finished move is within this of its goal (rad or m)
 GOAL_TOLERANCE = 2e-3
@@ -94,7 +94,7 @@ class RosBackend(Backend):
         arm), wait for no controller, and refuse every command (moves and the gripper) with a
         BackendError; :meth:`stop` sends nothing.
     **names
-        ROS names and the command mode, as :func:`robokin.ros.config.ros_config` takes them
+        ROS names and the command mode, as :func:`robokin.backends.ros.config.ros_config` takes them
         (``joints``, ``joint_states``, ``trajectory_topic``, ``gripper_topic``, ``command``, ...).
     """
 

@@ -48,6 +48,6 @@ class Ros1Backend(RosBackend):
 
     def graph(self) -> str:
         """``"the master http://HOST:PORT"``: the master this process's node uses (ROS_MASTER_URI)."""
-        from robokin.ros.ros1 import master_uri  # no rospy: that is imported when the node starts
+        from robokin.backends.ros.rospy_io import master_uri  # no rospy: that is imported when the node starts
 
         return f"the master {master_key(master_uri())}"

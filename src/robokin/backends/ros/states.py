@@ -15,10 +15,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from robokin.backends.ros.config import RosConfig
+from robokin.backends.ros.messages import JointStateMsg
 from robokin.errors import BackendError
 from robokin.geometry import Array
-from robokin.ros.config import RosConfig
-from robokin.ros.messages import JointStateMsg
 
 #: seconds of history kept (for telling whether the arm is still)
 HISTORY = 1.0

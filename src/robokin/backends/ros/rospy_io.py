@@ -26,9 +26,9 @@ from http.client import HTTPConnection
 from typing import Any
 
 from robokin import extras
+from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg, TrajectoryPoint
+from robokin.backends.ros.transport import JointPathHandler, Publisher, Transport
 from robokin.errors import BackendError
-from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg, TrajectoryPoint
-from robokin.ros.transport import JointPathHandler, Publisher, Transport
 
 #: where rospy looks for the master when ROS_MASTER_URI is not set
 DEFAULT_MASTER_URI = "http://localhost:11311"
@@ -247,7 +247,7 @@ class Ros1Transport(Transport):
 
     # ------------------------------------------------------------------ ROBOTIS's services
     def serve_joint_path(self, service: str, handler: JointPathHandler) -> None:
-        from robokin.ros.open_manipulator import set_joint_position
+        from robokin.backends.ros.open_manipulator import set_joint_position
 
         cls = set_joint_position()
 
@@ -267,7 +267,7 @@ class Ros1Transport(Transport):
         self._keep(server.shutdown)
 
     def joint_path_client(self, service: str, timeout: float) -> JointPathHandler:
-        from robokin.ros.open_manipulator import set_joint_position
+        from robokin.backends.ros.open_manipulator import set_joint_position
 
         rospy = self._rospy
         cls = set_joint_position()

@@ -1,7 +1,7 @@
-"""The MuJoCo simulator served as a ROS robot: ``python -m robokin.ros.serve --ros1|--ros2``.
+"""The MuJoCo simulator served as a ROS robot: ``python -m robokin.servers.simulator --ros1|--ros2``.
 
 It offers what ROBOTIS's stacks offer for the OpenMANIPULATOR-X, under the names of
-:mod:`robokin.ros.config` (from the robot file's ``[hardware.ros]`` table, or ROBOTIS's defaults):
+:mod:`robokin.backends.ros.config` (from the robot file's ``[hardware.ros]`` table, or ROBOTIS's defaults):
 
 - ``sensor_msgs/JointState`` on ``/joint_states`` at ``rate`` Hz (100 by default): the arm's
   joints, the gripper and its mimic joints, positions and velocities;
@@ -32,14 +32,14 @@ from typing import Any
 import numpy as np
 
 import robokin
+from robokin.backends.ros.config import RosConfig, ros_config
+from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
+from robokin.backends.ros.transport import Publisher, Transport, open_transport
 from robokin.errors import RobokinError
 from robokin.model import Robot
 from robokin.motion.profile import MIN_DURATION
 from robokin.motion.trajectory import plan_joint_move
-from robokin.ros.config import RosConfig, ros_config
-from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
-from robokin.ros.simarm import DEFAULT_RATE, ArmState, SimArm
-from robokin.ros.transport import Publisher, Transport, open_transport
+from robokin.servers.simarm import DEFAULT_RATE, ArmState, SimArm
 
 #: the simulator's node name
 NODE_NAME = "robokin_sim"
@@ -65,7 +65,7 @@ class RosServer:
     log : callable
         Receives one line per refused command.
     **names
-        ROS names, as :func:`robokin.ros.config.ros_config` takes them.
+        ROS names, as :func:`robokin.backends.ros.config.ros_config` takes them.
     """
 
     def __init__(
@@ -273,8 +273,8 @@ def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m robokin.ros.serve --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]``."""
-    p = argparse.ArgumentParser(prog="python -m robokin.ros.serve", description=__doc__.split("\n")[0])
+    """``python -m robokin.servers.simulator --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]``."""
+    p = argparse.ArgumentParser(prog="python -m robokin.servers.simulator", description=__doc__.split("\n")[0])
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--ros1", dest="version", action="store_const", const=1, help="serve on ROS 1 (rospy)")
     which.add_argument("--ros2", dest="version", action="store_const", const=2, help="serve on ROS 2 (rclpy)")

@@ -7,13 +7,12 @@ Callbacks run on the transport's own threads and must return quickly.
 
 from __future__ import annotations
 
-import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar, Generic, TypeVar
 
+from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
 from robokin.errors import BackendError
-from robokin.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
 
 M = TypeVar("M")
 
@@ -78,6 +77,10 @@ def open_transport(version: int, node_name: str, timeout: float) -> Transport:
     """
     if version not in (1, 2):
         raise BackendError(f"robokin speaks ROS 1 and ROS 2, not ROS {version!r}")
-    module = importlib.import_module(f"robokin.ros.ros{version}")
-    transport: Transport = module.open_transport(node_name, timeout)
-    return transport
+    if version == 1:
+        from robokin.backends.ros import rospy_io  # imports rospy when the transport opens
+
+        return rospy_io.open_transport(node_name, timeout)
+    from robokin.backends.ros import rclpy_io  # imports rclpy when the transport opens
+
+    return rclpy_io.open_transport(node_name, timeout)

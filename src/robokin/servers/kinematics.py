@@ -15,7 +15,7 @@ limits, the wrong number of values, a value that is not finite) fails on the cli
 shows the message as ``b'...'``, escaping anything else).
 
 No package ships ``robot_kinematics``, so the service class is built at run time from its fields
-with ``genmsg`` and ``genpy`` (as :mod:`robokin.ros.open_manipulator` builds ROBOTIS's); the MD5 sum
+with ``genmsg`` and ``genpy`` (as :mod:`robokin.backends.ros.open_manipulator` builds ROBOTIS's); the MD5 sum
 follows from the fields, so the original project's clients call these services unchanged.
 """
 
@@ -148,7 +148,7 @@ class KinematicsServer:
 
     def start(self) -> None:
         """Start the node (checking the master first) and offer both services."""
-        from robokin.ros.ros1 import open_transport
+        from robokin.backends.ros.rospy_io import open_transport
 
         self._transport = open_transport(NODE_NAME, self.timeout)
         try:

@@ -22,9 +22,9 @@ from collections.abc import Callable
 from typing import Any
 
 from robokin import extras
+from robokin.backends.ros.messages import JointStateMsg, TrajectoryMsg, TrajectoryPoint
+from robokin.backends.ros.transport import Publisher, Transport
 from robokin.errors import BackendError
-from robokin.ros.messages import JointStateMsg, TrajectoryMsg, TrajectoryPoint
-from robokin.ros.transport import Publisher, Transport
 
 #: messages kept per topic (reliable delivery, as ROS 2's controllers use)
 QUEUE = 10

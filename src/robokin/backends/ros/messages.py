@@ -1,7 +1,7 @@
 """The ROS messages robokin sends and receives, as plain immutable tuples.
 
-Each ROS version's transport (:mod:`robokin.ros.ros1`, :mod:`robokin.ros.ros2`) converts between
-these and its own message classes, so that everything above it is written once:
+Each ROS version's transport (:mod:`robokin.backends.ros.rospy_io`, :mod:`robokin.backends.ros.rclpy_io`)
+converts between these and its own message classes, so that everything above it is written once:
 
 ============================  ======================================================
 this                          ROS type
