@@ -595,7 +595,7 @@ def cmd_sim_reset(args: argparse.Namespace) -> int:
 
 
 def cmd_sim_serve(args: argparse.Namespace) -> int:
-    from robokin.ros.serve import serve_until_signal
+    from robokin.servers.simulator import serve_until_signal
 
     rate = parse.number(args.rate, "--rate")
     if rate <= 0:
