@@ -33,7 +33,7 @@ from prompt_toolkit.output import DummyOutput
 
 import robokin
 from robokin.backends.state import SimState, load_state, save_state
-from robokin.cli.motion import Session
+from robokin.cli.session import Session
 from robokin.cli.shell import Shell
 from robokin.motion.validate import SNAP
 from tests import _reliability

@@ -22,7 +22,7 @@ from prompt_toolkit.output import DummyOutput
 
 import robokin
 from robokin.backends.state import state_path
-from robokin.cli.motion import Session
+from robokin.cli.session import Session
 from robokin.cli.shell import Shell
 
 pytestmark = pytest.mark.slow

@@ -10,17 +10,19 @@ leaves it.
 
 from __future__ import annotations
 
+import argparse
 import shlex
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from prompt_toolkit import PromptSession
-from prompt_toolkit.completion import NestedCompleter
-from prompt_toolkit.history import FileHistory, History, InMemoryHistory
-
-from robokin.cli.motion import Session
-from robokin.errors import RobokinError
+from robokin.cli import parse
+from robokin.cli.session import DEFAULT_BACKEND, Session, add_backend_options, parse_baud
+from robokin.errors import InputError, RobokinError
 from robokin.validate import shown
+
+if TYPE_CHECKING:  # prompt_toolkit is imported when a shell starts (``robokin shell`` checks for it first)
+    from prompt_toolkit.completion import NestedCompleter
+    from prompt_toolkit.history import History
 
 #: the original shell's words and what they run
 ALIASES = {"setpos": "move", "position": "move", "getpos": "state", "g": "state"}
@@ -64,6 +66,8 @@ class Shell:
         self.commands = _commands(build_parser())
         self.prompt: Any = None
         if not self.scripted:
+            from prompt_toolkit import PromptSession
+
             self.prompt = PromptSession(
                 history=history if history is not None else _history(),
                 completer=self._completer(),
@@ -72,6 +76,8 @@ class Shell:
             )
 
     def _completer(self) -> NestedCompleter:
+        from prompt_toolkit.completion import NestedCompleter
+
         poses = {name: None for name in self.session.robot.poses}
         words: dict[str, Any] = {name: None for name in self.commands}
         words.update({w: None for w in ("setPos", "position", "getPos", "g", "verbose", "v", "clc", "help", "exit")})
@@ -222,6 +228,8 @@ def _commands(parser: Any) -> list[str]:
 
 
 def _history() -> History:
+    from prompt_toolkit.history import FileHistory, InMemoryHistory
+
     from robokin.backends.state import state_dir
 
     directory = state_dir()
@@ -237,3 +245,41 @@ def _history() -> History:
 def _error(message: str) -> None:
     sys.stderr.write(f"error: {message}\n")
     sys.stderr.flush()
+
+
+# ---------------------------------------------------------------------- the command
+def register(sub: Any) -> None:
+    p = sub.add_parser("shell", help="interactive shell: setPos, getPos, home, verbose, ... and every command")
+    add_backend_options(p)
+    p.set_defaults(run=cmd_shell)
+
+
+def cmd_shell(args: argparse.Namespace) -> int:
+    if getattr(args, "session", None) is not None:
+        raise InputError("the shell is already running")
+    from robokin import extras
+
+    extras.require("prompt_toolkit", "robokin shell", "sim")  # exit code 7 with the pip hint
+    baud = getattr(args, "baud", None)
+    session = Session(
+        parse.robot_from(args),
+        args.backend or DEFAULT_BACKEND,
+        realtime=args.realtime,
+        port=getattr(args, "port", None),
+        baud=None if baud is None else parse_baud(baud),
+        watch=getattr(args, "watch", False),
+    )
+    try:
+        return Shell(session, prefix=_global_options(args)).run()
+    finally:
+        session.close()
+
+
+def _global_options(args: argparse.Namespace) -> list[str]:
+    """The global options of this invocation, for the commands typed in the shell."""
+    out = ["--robot", args.robot]
+    if args.tool is not None:
+        out += ["--tool", args.tool]
+    if args.base is not None:
+        out += ["--base", *args.base]
+    return out

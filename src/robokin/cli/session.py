@@ -1,0 +1,159 @@
+"""The backend session the commands that drive an arm share, and the command-line options that
+choose and configure its backend (``--backend``, ``--realtime``, ``--port``, ``--baud``).
+
+A one-shot command opens its own session and closes it when it ends; inside ``robokin shell`` every
+command uses the shell's. No backend module is imported until a session opens its backend.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+from robokin.cli import parse
+from robokin.errors import InputError
+
+if TYPE_CHECKING:
+    from robokin.backends.base import Backend
+    from robokin.model import Robot
+
+EXIT_INTERRUPTED = 130
+DEFAULT_BACKEND = "sim"
+
+
+class Session:
+    """The robot and the backend that the commands of one process (or one shell) share.
+
+    The backend is opened on first use and kept open until :meth:`close`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        backend: str = "sim",
+        *,
+        realtime: bool = False,
+        port: str | None = None,
+        baud: int | None = None,
+        watch: bool = False,
+    ) -> None:
+        self.robot = robot
+        self.backend_name = backend
+        self.realtime = realtime
+        self.port = port
+        self.baud = baud
+        #: only reading the arm (``robokin state``): a ROS backend is opened read-only, without the
+        #: controller's lock, so it works while another process moves the arm
+        self.watch = watch
+        self.verbose = False
+        self._backend: Backend | None = None
+
+    def backend(self) -> Backend:
+        if self._backend is None:
+            from robokin.backends.base import open_backend
+
+            self._backend = open_backend(self.backend_name, self.robot, **self._options())
+        return self._backend
+
+    def _options(self) -> dict[str, Any]:
+        """The command-line options that apply to this backend; the others are refused."""
+        options: dict[str, Any] = {}
+        given = {"--realtime": self.realtime, "--port": self.port is not None, "--baud": self.baud is not None}
+        accepted = {"sim": ("--realtime",), "dynamixel": ("--port", "--baud")}.get(self.backend_name, ())
+        for flag, used in given.items():
+            if used and flag not in accepted:
+                raise InputError(f"{flag} does not apply to the {self.backend_name} backend")
+        if self.realtime:
+            options["realtime"] = True
+        if self.port is not None:
+            options["port"] = self.port
+        if self.baud is not None:
+            options["baudrate"] = self.baud
+        if self.watch and self.backend_name in ("ros1", "ros2"):
+            options["read_only"] = True
+        return options
+
+    @property
+    def is_open(self) -> bool:
+        return self._backend is not None
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+            self._backend = None
+
+
+@contextlib.contextmanager
+def session_for(args: argparse.Namespace) -> Iterator[Session]:
+    """The shell's session when a command runs inside ``robokin shell``, else a new one that is
+    closed afterwards."""
+    shared: Session | None = getattr(args, "session", None)
+    wanted: str | None = getattr(args, "backend", None)
+    if shared is not None:
+        if wanted not in (None, shared.backend_name):
+            raise InputError(
+                f"this shell drives the {shared.backend_name} backend; start it with --backend {wanted} for that one"
+            )
+        yield shared
+        return
+    baud = getattr(args, "baud", None)
+    session = Session(
+        parse.robot_from(args),
+        wanted or DEFAULT_BACKEND,
+        realtime=getattr(args, "realtime", False),
+        port=getattr(args, "port", None),
+        baud=None if baud is None else parse_baud(baud),
+        watch=getattr(args, "watch", False),
+    )
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+@contextlib.contextmanager
+def interrupt_cancels() -> Iterator[threading.Event]:
+    """An event that Ctrl-C sets (instead of raising KeyboardInterrupt) while inside; a second
+    Ctrl-C interrupts as usual."""
+    cancel = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield cancel
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if cancel.is_set():
+            raise KeyboardInterrupt
+        cancel.set()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield cancel
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+# ---------------------------------------------------------------------- options
+def add_backend_options(p: argparse.ArgumentParser) -> None:
+    from robokin.backends import backend_names  # names only: no backend module is imported
+
+    p.add_argument(
+        "--backend",
+        choices=backend_names(),
+        help=f"where the arm is (default: {DEFAULT_BACKEND}, the MuJoCo simulator)",
+    )
+    p.add_argument(
+        "--realtime", action="store_true", help="sim: run physics at wall-clock speed, not as fast as it can"
+    )
+    p.add_argument("--port", help="dynamixel: the serial device (default: the robot file's, else /dev/ttyUSB0)")
+    p.add_argument("--baud", metavar="BPS", help="dynamixel: the bus speed (default: the robot file's)")
+
+
+def parse_baud(text: str) -> int:
+    value = parse.number(text, "--baud")
+    if value <= 0 or value != int(value):
+        raise InputError(f"--baud must be a positive whole number of bits per second, got {parse.shown(text)}")
+    return int(value)
