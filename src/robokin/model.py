@@ -12,8 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from robokin import validate
-from robokin._compile import CompiledChain, compile_chain, evaluate
 from robokin.chain import MAX_LENGTH, Chain, DHTable
+from robokin.chain_codegen import CompiledChain, compile_chain, evaluate
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm

@@ -1,7 +1,7 @@
 """Numeric IK for any serial arm: Levenberg-Marquardt with adaptive damping inside the joint box.
 
 One start, on Python floats (the batched twin is :mod:`robokin.ik.numeric_batch`; the loop itself
-is generated per robot and task, :mod:`robokin.ik._loop`; the constants are in
+is generated per robot and task, :mod:`robokin.ik.lm_loop_codegen`; the constants are in
 :mod:`robokin.ik.settings`):
 
 1. Evaluate the tool pose and Jacobian at ``q``; the residual ``e`` (position rows divided by the
@@ -153,7 +153,7 @@ class State:
 
 def iterate(model: NumericModel, mask: Mask, target: Sequence[float], st: State, opts: NumericOptions) -> Attempt:
     """Levenberg-Marquardt steps from ``st`` until the start ends (see the module docstring), by
-    the generated loop of :mod:`robokin.ik._loop`."""
+    the generated loop of :mod:`robokin.ik.lm_loop_codegen`."""
     run = model.looper(mask)[0]
     r = run(st.q, target, st.E, st.ep, st.eo, st.ag, st.lam, st.nu, st.slow, st.flat, st.it,
             opts.max_iterations, opts.tol, opts.tol_angle)  # fmt: skip

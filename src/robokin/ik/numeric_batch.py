@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from robokin.geometry import Array
 from robokin.ik import numeric as single
 from robokin.ik import residual, settings
-from robokin.ik._generated import upper_index
+from robokin.ik.lm_codegen import upper_index
 from robokin.ik.numeric import NumericOptions
 from robokin.ik.numeric_result import NumericIKBatch
 from robokin.ik.problem import Mask, NumericModel
@@ -46,7 +46,7 @@ RANK_CHUNK = 1024
 
 
 def _step(model: NumericModel, Q: Array, AG: Array, lam: Array) -> tuple[Array, Array, Array]:
-    """The step of the generated float loop (:mod:`robokin.ik._loop`) on arrays: trial
+    """The step of the generated float loop (:mod:`robokin.ik.lm_loop_codegen`) on arrays: trial
     ``(n, M)``, largest move ``(M,)``, predicted decrease ``(M,)``."""
     n = model.n
     na = n * (n + 1) // 2

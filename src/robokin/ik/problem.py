@@ -4,8 +4,8 @@ A :class:`NumericModel` holds a robot's compiled kernels, its joint box, which j
 *circular* (revolute with a range of a whole turn or more, so that every angle has a representative
 within the limits: the solver lets them run free and wraps them at the end), the length that makes
 position errors comparable with angles, and the generated code of each task, built on first use:
-the evaluator and solve of :mod:`robokin.ik._generated` (the batch runs them on arrays) and the
-whole Levenberg-Marquardt loop of :mod:`robokin.ik._loop` (one target, on floats).
+the evaluator and solve of :mod:`robokin.ik.lm_codegen` (the batch runs them on arrays) and the
+whole Levenberg-Marquardt loop of :mod:`robokin.ik.lm_loop_codegen` (one target, on floats).
 
 Tasks (``mask``):
 
@@ -27,9 +27,9 @@ import numpy as np
 
 from robokin.chain import Chain, Joint
 from robokin.errors import InputError, RobokinError
-from robokin.ik._generated import evaluator, ldl_solver
-from robokin.ik._loop import looper
 from robokin.ik.analytic import PlanarArm
+from robokin.ik.lm_codegen import evaluator, ldl_solver
+from robokin.ik.lm_loop_codegen import looper
 
 Mask = Literal["pose", "position", "position+pitch"]
 MASKS: tuple[Mask, ...] = ("pose", "position", "position+pitch")
@@ -59,14 +59,14 @@ class NumericModel:
     scale : float
         Metres per radian of residual: position rows are divided by it (the chain's total length).
     fk : callable
-        The compiled ``fk`` kernel of :mod:`robokin._compile` (what ``robot.fk`` runs), used to
+        The compiled ``fk`` kernel of :mod:`robokin.chain_codegen` (what ``robot.fk`` runs), used to
         measure answers.
     pitch0 : float
         Pitch at q = 0 (yaw + three-pitch arms; 0 otherwise).
     pitch_row : tuple of float or None
         ``d pitch / d q`` (``(0, s2, s3, s4)``) for the family, None for other arms.
     solve : callable
-        The generated LDL^T solve ``(ag, lam) -> dq`` (:func:`robokin.ik._generated.ldl_solver`).
+        The generated LDL^T solve ``(ag, lam) -> dq`` (:func:`robokin.ik.lm_codegen.ldl_solver`).
     """
 
     chain: Chain
@@ -147,7 +147,7 @@ class NumericModel:
 
     def looper(self, mask: Mask) -> tuple[Callable[..., tuple[Any, ...]], Callable[..., tuple[Any, ...]]]:
         """The generated Levenberg-Marquardt ``(run, start)`` of ``mask`` on floats
-        (:func:`robokin.ik._loop.looper`)."""
+        (:func:`robokin.ik.lm_loop_codegen.looper`)."""
         fn = self._loops.get(mask)
         if fn is None:
             row = self.require_pitch() if mask == "position+pitch" else None

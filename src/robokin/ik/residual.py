@@ -5,7 +5,7 @@ Every function takes the output tuple of a compiled kernel (``fk`` or ``fk_jacob
 entries of ``T_world_tool`` first) and exists twice, on Python floats (one target) and on NumPy
 arrays (a batch), with the same formulas in the same order. These are the reference: the solver
 measures every answer with them and ``robot``'s own ``fk`` kernel; the iteration runs the same
-formulas written out by :mod:`robokin.ik._generated`.
+formulas written out by :mod:`robokin.ik.lm_codegen`.
 
 The orientation residual of a pose target is the rotation vector ``log(R_target R^T)`` in the
 world frame (axis times angle, angle in [0, pi]), so that a step along the world-frame angular

@@ -1,9 +1,9 @@
-"""One whole Levenberg-Marquardt start as one generated function, on Python floats.
+"""Code generation for the numeric solver: one whole Levenberg-Marquardt start as one function, on Python floats.
 
 The loop of :func:`robokin.ik.numeric.iterate`, with the step (freeze joints on a limit, LDL^T
 solve, scale to :data:`~robokin.ik.settings.MAX_STEP`, clip into the box), the evaluation at the
 trial (kernel and residual) and the normal equations written out inline from the pieces of
-:mod:`robokin.ik._generated`: the state lives in local variables, no tuple is built per step, and
+:mod:`robokin.ik.lm_codegen`: the state lives in local variables, no tuple is built per step, and
 ``A`` and ``g`` are only formed for accepted steps. The arithmetic is that of the vector path
 (:mod:`robokin.ik.numeric_batch`), expression for expression.
 """
@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from robokin.chain import Chain
+from robokin.chain_codegen import exec_function
 from robokin.ik import settings
-from robokin.ik._generated import _exec, environment, evaluation_lines, ldl_lines, upper_index
+from robokin.ik.lm_codegen import environment, evaluation_lines, ldl_lines, upper_index
 
 
 def _indent(lines: Sequence[str], by: int) -> list[str]:
@@ -127,4 +128,4 @@ def looper(
     for name in ("MAX_STEP", "STEP_MIN", "SLOW", "SLOW_STEPS", "FLAT", "FLAT_STEPS", "LAM_DOWN", "LAM_MIN", "LAM_MAX"):
         env[name] = getattr(settings, name)
     env["LAM_INIT"] = settings.LAM_INIT
-    return _exec("run", "\n".join(run) + "\n", env), _exec("start", "\n".join(start) + "\n", env)
+    return exec_function("run", "\n".join(run) + "\n", env), exec_function("start", "\n".join(start) + "\n", env)

@@ -1,24 +1,26 @@
-"""Straight-line Python for the pieces of a Levenberg-Marquardt step.
+"""Code generation for the numeric solver: straight-line Python for the pieces of a Levenberg-Marquardt step.
 
-For one robot and one task this module writes, as source code compiled once:
+This module writes source code and compiles it when a robot's solver first needs it (nothing is
+stored as a file). For one robot and one task it writes:
 
 * :func:`evaluation_lines` / :func:`evaluator`: from ``q`` and the target, the tool pose and
-  geometric Jacobian (the expressions of :mod:`robokin._compile`, made by its builder on the chain
-  with its constants snapped, :func:`snapped`, and with like terms collected), the cost
+  geometric Jacobian (the expressions of :mod:`robokin.chain_codegen`, made by its walker on the
+  chain with its constants snapped, :func:`snapped`, and with like terms collected), the cost
   ``E = |e|^2 / 2`` of the weighted residual ``e``, the position error (m), the angle error (rad),
   ``A = J^T J`` (upper triangle, row by row) and ``g = J^T e``. Row weights and the structural
   zeros of the Jacobian are folded in, equal Jacobian entries (parallel axes) share their
   products, and expressions the task does not use are dropped;
 * :func:`ldl_lines` / :func:`ldl_solver`: the ``n x n`` LDL^T solve of ``(A + lam I) x = g``.
 
-:mod:`robokin.ik._loop` builds a whole Levenberg-Marquardt start from these lines, on floats.
+:mod:`robokin.ik.lm_loop_codegen` builds a whole Levenberg-Marquardt start from these lines, on floats.
 The evaluator and the solver also run, in their ``vector`` form, on NumPy arrays (one value per
 target) with the same expressions in the same order, so a batch follows looped single solves: the
 same success, answers within about 1e-12 (NumPy's SIMD kernels and ``math`` may differ in the last bit).
 The residuals are those of :mod:`robokin.ik.residual`, written out.
 
-The builder (``_Builder`` and its helpers) is private to :mod:`robokin._compile`; it is used here,
-unchanged, so that the solver's kernel has exactly the structure of ``robot.fk``'s.
+The chain walker, the builder and the exec helper are :mod:`robokin.chain_codegen`'s, so that the
+solver's kernel has exactly the structure of ``robot.fk``'s (each joint composed on its own, without
+merging parallel axes).
 """
 
 from __future__ import annotations
@@ -31,22 +33,14 @@ from typing import Any
 
 import numpy as np
 
-from robokin._compile import Expr, _Builder, _compose, _const_frame, _cross, _flat, _motion
 from robokin.chain import Chain
+from robokin.chain_codegen import Builder, Expr, exec_function, flat, jacobian_entries, walk
 from robokin.ik.residual import SIN_EPS, TAU, near_pi_axis
 
-Fn = Callable[..., Any]
+Fn = Callable[..., tuple[Any, ...]]
 
 #: constants this close to 0 or +-1 are taken as exactly that in the solver's own kernel
 SNAP = 1e-15
-
-
-def _exec(name: str, source: str, env: dict[str, Any] | None = None) -> Fn:
-    namespace: dict[str, Any] = dict(env or {})
-    exec(compile(source, f"<robokin {name}>", "exec"), namespace)  # noqa: S102 - our own generated code
-    fn: Fn = namespace[name]
-    fn.__doc__ = source
-    return fn
 
 
 def _snap(a: np.ndarray) -> np.ndarray:
@@ -65,8 +59,8 @@ def snapped(chain: Chain) -> Chain:
     return Chain(joints, _snap(chain.base), _snap(chain.tool), chain.tool_name)
 
 
-class _Folding(_Builder):
-    """The expression builder of :mod:`robokin._compile`, also collecting like terms, so that
+class _Folding(Builder):
+    """The expression builder of :mod:`robokin.chain_codegen`, also collecting like terms, so that
     ``x - x`` vanishes and ``-(-x)`` is ``x`` (DH chains and tool frames at a joint's origin give
     many of both)."""
 
@@ -126,28 +120,10 @@ def kernel_source(
     constant. ``qsrc(i)`` is the source of joint ``i``'s value (default ``q[i]``)."""
     chain = snapped(chain)
     b = _Folding()
-    F = _const_frame(chain.base)
-    axes = []
-    for i, j in enumerate(chain.joints):
-        F = _compose(b, F, _const_frame(j.origin))
-        R, p = F
-        axes.append(([b.dot([(R[r][k], float(j.axis[k])) for k in range(3)]) for r in range(3)], p))
-        F = _compose(b, F, _motion(b, j.kind, j.axis, i))
-    F = _compose(b, F, _const_frame(chain.tool))
-    p_tool = F[1]
-    cols: list[list[Expr]] = []
-    for (z, p), j in zip(axes, chain.joints, strict=True):
-        if j.kind == "prismatic":
-            cols.append(list(z) + [0.0, 0.0, 0.0])
-        else:
-            lever = [b.dot([(p_tool[k], 1.0), (-1.0, p[k])]) for k in range(3)]
-            cols.append(_cross(b, z, lever) + list(z))
-    head = []
-    for i, j in enumerate(chain.joints):
-        v = qsrc(i)
-        head.append(f"    q{i} = {v}" if j.kind == "prismatic" else f"    c{i} = cos({v})\n    s{i} = sin({v})")
-    jac = [cols[c][r] for r in range(6) for c in range(chain.dof)]
-    return head + b.lines, _flat(F), jac
+    frames, axes = walk(b, chain, qsrc, merge_parallel=False)
+    jac = jacobian_entries(b, chain, frames, axes)
+    head = [f"    q{i} = {qsrc(i)}" for i, j in enumerate(chain.joints) if j.kind == "prismatic"]
+    return head + b.lines, flat(frames[-1]), jac
 
 
 _NAME = re.compile(r"\b[a-z]\w*\b")
@@ -361,7 +337,9 @@ def evaluator(
     """
     head, normal, outs = evaluation_lines(chain, mask, weight, pitch0, pitch_row, vector)
     ret = "    return (E, ep, eo, " + ", ".join(outs) + ",)"
-    return _exec("evaluate", "\n".join(["def evaluate(q, t):", *head, *normal, ret]) + "\n", environment(vector))
+    return exec_function(
+        "evaluate", "\n".join(["def evaluate(q, t):", *head, *normal, ret]) + "\n", environment(vector)
+    )
 
 
 def ldl_lines(n: int, a: Callable[[int, int], str], g: Callable[[int], str], out: str) -> list[str]:
@@ -403,4 +381,4 @@ def ldl_solver(n: int) -> Fn:
     na = n * (n + 1) // 2
     lines = ["def solve(ag, lam):", *ldl_lines(n, lambda i, j: f"ag[{index[i, j]}]", lambda i: f"ag[{na + i}]", "x")]
     lines.append("    return (" + ", ".join(f"x{i}" for i in range(n)) + ",)")
-    return _exec("solve", "\n".join(lines) + "\n")
+    return exec_function("solve", "\n".join(lines) + "\n")
