@@ -20,7 +20,6 @@ import re
 import traceback
 from collections.abc import Iterator
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -202,23 +201,27 @@ class _Recording:
     the backend's own checks)."""
 
     def __init__(self) -> None:
-        from robokin.viz.viewer import BackendLink
+        from robokin.backends import open_backend
+        from robokin.viz.viewer import backend_sender
 
-        self.link = BackendLink("sim", OMX)
+        self.backend = open_backend("sim", OMX)
+        self.send = backend_sender(OMX, self.backend)
         self.asked: list[np.ndarray] = []
         self.ran: list[np.ndarray] = []
-        backend = self.link.backend
-        real = backend._execute
+        real = self.backend._execute
 
         def tapped(trajectory: Any, *args: Any, **kwargs: Any) -> Any:
             self.ran.append(np.array(trajectory.q, dtype=float))
             return real(trajectory, *args, **kwargs)
 
-        backend._execute = tapped
+        self.backend._execute = tapped
+
+    def joints(self) -> np.ndarray:
+        return np.asarray(self.backend.read_joints(), dtype=float)
 
     def __call__(self, q: np.ndarray) -> np.ndarray | None:
         self.asked.append(np.array(q, dtype=float))
-        return self.link.send(q)
+        return self.send(q)
 
 
 @pytest.fixture(scope="module")
@@ -230,12 +233,12 @@ def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, _Rec
         mp.setenv("ROBOKIN_STATE_DIR", str(d))
         save_state(d / "sim-omx.json", SimState("omx", OMX.joint_names, START, 0.0))
         send = _Recording()
-        v = Viewer(OMX, port=0, send=send, backend_name="sim", q=send.link.joints())
+        v = Viewer(OMX, port=0, send=send, backend_name="sim", q=send.joints())
         try:
             yield v, send
         finally:
             v.stop()
-            send.link.close()
+            send.backend.close()
 
 
 VALUES = st.one_of(
@@ -264,18 +267,14 @@ def _act(v: Any, action: tuple[Any, ...]) -> str | None:
     kind = action[0]
     try:
         if kind == "slider":
-            v._quietly(lambda: setattr(v.sliders[action[1]], "value", action[2]))
-            v._on_slider(None)
+            v.move_slider(action[1], action[2])
         elif kind == "gizmo":
-            g = SimpleNamespace(position=tuple(action[1]), wxyz=tuple(action[2]))
-            v._on_gizmo(SimpleNamespace(target=g, phase=action[3]))
+            v.move_gizmo(tuple(action[1]), tuple(action[2]), action[3])
         elif kind == "pitch":
-            v._quietly(lambda: setattr(v.pitch_slider, "value", action[1]))
-            v._on_pitch(None)
+            v.move_pitch(action[1])
         elif kind == "choice":
             if action[1] in v.choice.options:
-                v._quietly(lambda: setattr(v.choice, "value", action[1]))
-                v._solve()
+                v.choose(action[1])
         elif kind in ("set_target", "set_joints"):
             with contextlib.suppress(robokin.RobokinError):  # how the public methods refuse: fine
                 getattr(v, kind)(*action[1:])
@@ -296,9 +295,9 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
     v, send = viewer
     for action in actions:
         asked, ran = len(send.asked), len(send.ran)
-        arm_before = np.array(send.link.joints(), dtype=float)
+        arm_before = np.array(send.joints(), dtype=float)
         escaped = _act(v, action)
-        arm_after = np.array(send.link.joints(), dtype=float)
+        arm_after = np.array(send.joints(), dtype=float)
         runs = send.ran[ran:]
         # commands are judged at the model's tolerance; the measured arm may track a hair past
         # a limit it was sent to (servo physics), never more than motion.validate.SNAP

@@ -24,7 +24,9 @@ import pytest
 from PIL import Image
 
 import robokin
-from robokin.viz.viewer import ARM_LINK, BackendLink, Viewer, check_host, rotation
+from robokin.backends import open_backend
+from robokin.viz.scene import ARM_LINK, rotation
+from robokin.viz.viewer import Viewer, backend_sender, check_host
 
 pytestmark = pytest.mark.slow
 
@@ -160,7 +162,7 @@ def test_moving_the_gizmo_through_the_api_updates_sliders_and_every_branch(viewe
     # every branch has a ghost, coloured by its limits; missing branches are hidden
     by_branch = {s.branch: s for s in result.solutions}
     assert len(by_branch) == 4
-    for ghost, label in zip(viewer.ghosts, viewer._ghost_labels, strict=True):
+    for ghost, label in zip(viewer.ghosts.arms, viewer.ghosts.labels, strict=True):
         s = by_branch[label.text.replace(" (breaks limits)", "")]
         assert ghost.nodes[0].visible
         assert tuple(ghost.parts[0].color) == ((40, 200, 90) if s.within_limits else (230, 50, 50))
@@ -173,7 +175,7 @@ def test_moving_the_gizmo_through_the_api_updates_sliders_and_every_branch(viewe
     assert [s.value for s in viewer.sliders] == before
     viewer.choice.value = "nearest allowed"
     viewer.set_target([1.0, 0.0, 0.1], pitch)
-    assert not any(g.nodes[0].visible for g in viewer.ghosts)
+    assert not any(g.nodes[0].visible for g in viewer.ghosts.arms)
     assert "unreachable" in viewer.solutions.content
     assert [s.value for s in viewer.sliders] == before
 
@@ -213,14 +215,11 @@ def test_dragging_the_gizmo_with_the_mouse_moves_the_arm(viewer, page, omx_robot
 def test_turning_the_gizmo_changes_the_pitch(viewer, page, omx_robot):
     home(viewer, omx_robot)
 
-    class Event:
-        phase = "update"
-        target = viewer.gizmo
-
     # what a browser turn about the gizmo's green (pitch) axis sends: the same position, pitched 30°
     p = np.asarray(viewer.gizmo.position, dtype=float)
-    viewer.gizmo.wxyz = viewer._target_wxyz(p, math.radians(30))
-    viewer._on_gizmo(Event())
+    wxyz = viewer.target_wxyz(p, math.radians(30))
+    viewer.gizmo.wxyz = wxyz  # the browser turns the handle, then reports where it is
+    viewer.move_gizmo(viewer.gizmo.position, viewer.gizmo.wxyz)
     assert viewer.pitch_slider.value == pytest.approx(30.0)
     assert float(omx_robot.pitch(viewer.q)) == pytest.approx(math.radians(30), abs=1e-12)
     assert float(omx_robot.pitch(np.radians([s.value for s in viewer.sliders]))) == pytest.approx(
@@ -240,13 +239,13 @@ def test_sliders_frames_and_dh_checkboxes(viewer, page, omx_robot):
     assert "tool (" in viewer.readout.content
     viewer.show_frames.value = True
     viewer.show_dh.value = True
-    assert all(n.visible for n in viewer._frame_axes + viewer._dh_axes)
+    assert all(n.visible for n in viewer.frame_axes + viewer.dh_axes)
     dh = viewer.dh_robot.fk_frames(q)
-    np.testing.assert_allclose(viewer._dh_axes[-1].position, dh[-1, :3, 3], atol=1e-9)
+    np.testing.assert_allclose(viewer.dh_axes[-1].position, dh[-1, :3, 3], atol=1e-9)
     np.testing.assert_allclose(dh[-1, :3, 3], frames[-1, :3, 3], atol=1e-9)  # the DH model agrees with fk
     viewer.show_frames.value = False
     viewer.show_dh.value = False
-    assert not any(n.visible for n in viewer._frame_axes + viewer._dh_axes)
+    assert not any(n.visible for n in viewer.frame_axes + viewer.dh_axes)
 
 
 def test_update_rate_while_dragging(viewer, page):
@@ -277,17 +276,16 @@ def test_send_passes_the_chosen_solution_to_the_callback(omx_robot):
 
 def test_send_to_the_simulator_backend(omx_robot, tmp_path, monkeypatch):
     monkeypatch.setenv("ROBOKIN_STATE_DIR", str(tmp_path))
-    link = BackendLink("sim", omx_robot)
-    v = Viewer(omx_robot, port=0, send=link.send, backend_name="sim", q=link.joints())
-    try:
-        v.follow.value = False
-        r = v.set_target([0.2, 0.05, 0.12], math.radians(70))
-        v.send()
-        np.testing.assert_allclose(link.joints(), r.best, atol=2e-3)
-        np.testing.assert_allclose(v.q, link.joints())  # the drawing shows the measured joints
-    finally:
-        v.stop()
-        link.close()
+    with open_backend("sim", omx_robot) as sim:
+        v = Viewer(omx_robot, port=0, send=backend_sender(omx_robot, sim), backend_name="sim", q=sim.read_joints())
+        try:
+            v.follow.value = False
+            r = v.set_target([0.2, 0.05, 0.12], math.radians(70))
+            v.send()
+            np.testing.assert_allclose(sim.read_joints(), r.best, atol=2e-3)
+            np.testing.assert_allclose(v.q, sim.read_joints())  # the drawing shows the measured joints
+        finally:
+            v.stop()
 
 
 def listeners(port: int) -> set[str]:
@@ -355,7 +353,7 @@ def test_an_arm_without_closed_form_gets_sliders_but_no_gizmo():
     ur5e = robokin.load("ur5e")
     v = Viewer(ur5e, port=0)
     try:
-        assert v.gizmo is None and not v.ghosts and len(v.sliders) == 6
+        assert v.gizmo is None and v.ghosts is None and len(v.sliders) == 6
         q = [0.3, -1.2, 1.3, -0.5, 1.2, 0.0]
         v.set_joints(q)
         np.testing.assert_allclose([s.value for s in v.sliders], np.degrees(q), atol=1e-3)

@@ -100,12 +100,19 @@ def cmd_view(args: argparse.Namespace) -> int:
     host = check_host(args.host, args.allow_remote)  # before anything is loaded or bound
     port = _whole(args.port, "--port", 0, 65535)
     robot = parse.robot_from(args)
-    from robokin.viz.viewer import serve
+    from robokin.viz.viewer import backend_sender, serve
 
     def announce(line: str) -> None:
         print(line, flush=True)
 
     if host != "127.0.0.1" and args.allow_remote:
         sys.stderr.write(f"robokin: warning: serving on {host}: anyone who reaches this port can move the arm\n")
-    serve(robot, host=host, port=port, allow_remote=args.allow_remote, backend=args.backend, announce=announce)
+    options: dict[str, Any] = {"host": host, "port": port, "allow_remote": args.allow_remote, "announce": announce}
+    if args.backend == "none":  # no arm behind "send": it only moves the drawing
+        serve(robot, **options)
+        return 0
+    from robokin.backends import open_backend
+
+    with open_backend(args.backend, robot) as backend:
+        serve(robot, send=backend_sender(robot, backend), backend_name=args.backend, q=backend.read_joints(), **options)
     return 0
