@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import robokin
+from robokin.backends.sim import SimBackend
 from robokin.tasks import pickplace
 
 TAUGHT = """\
@@ -48,8 +49,8 @@ def test_a_replay_puts_the_gripper_joint_where_the_teach_file_says(omx, tmp_path
 def test_pick_and_place_reports_fingers_that_closed_on_nothing(omx, tmp_path: Path, monkeypatch) -> None:
     real = pickplace.place_cube
 
-    def elsewhere(arm: robokin.Arm, xy: object) -> np.ndarray:
-        real(arm, (0.1, -0.2))  # the cube is not where the arm will grip
+    def elsewhere(backend: SimBackend, xy: object) -> np.ndarray:
+        real(backend, (0.1, -0.2))  # the cube is not where the arm will grip
         return np.array([*np.asarray(xy, dtype=float), pickplace.CUBE_HALF])
 
     monkeypatch.setattr(pickplace, "place_cube", elsewhere)
@@ -57,4 +58,4 @@ def test_pick_and_place_reports_fingers_that_closed_on_nothing(omx, tmp_path: Pa
         robokin.connect("sim", omx, scene="pick-place", state_dir=tmp_path) as arm,
         pytest.raises(robokin.RobokinError, match="the gripper closed on nothing"),
     ):
-        pickplace.pick_and_place(arm, (0.2, 0.1), (0.15, -0.12))
+        arm.pick_and_place((0.2, 0.1), (0.15, -0.12))

@@ -15,6 +15,7 @@ import pytest
 import robokin
 from robokin.backends.sim import SimBackend
 from robokin.tasks.pickplace import TOLERANCE, cube_position, pick_and_place, place_cube
+from robokin.tasks.scene import pick_place_mjcf
 
 pytestmark = pytest.mark.slow
 
@@ -29,17 +30,17 @@ def test_the_cube_is_carried_by_friction_and_placed_within_a_centimetre(scene):
     model = scene.backend.model
     assert model.neq == 0  # no weld or other equality constraint holds the cube
     assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
-    report = pick_and_place(scene, (0.2, 0.1), (0.15, -0.12))
+    report = scene.pick_and_place((0.2, 0.1), (0.15, -0.12))
     assert report.success
     assert report.lifted > 0.06  # it really was carried through the air
     assert report.held > scene.robot.gripper.lower + 0.005  # the fingers stopped on the cube
-    end = cube_position(scene)
+    end = cube_position(scene.backend)
     assert np.linalg.norm(end[:2] - [0.15, -0.12]) <= TOLERANCE
     assert end[2] == pytest.approx(0.0125, abs=1e-3)
 
 
 def test_an_empty_grasp_is_reported(scene):
-    place_cube(scene, (0.1, -0.2))
+    place_cube(scene.backend, (0.1, -0.2))
     scene.gripper("open")
     scene.move_to([0.2, 0.1, 0.08], 1.5708)
     scene.line_to([0.2, 0.1, 0.007], 1.5708)
@@ -50,7 +51,7 @@ def test_an_empty_grasp_is_reported(scene):
 def test_an_unreachable_place_is_refused_before_anything_moves(scene):
     before = scene.joints
     with pytest.raises(robokin.UnreachableError, match=r"the cube cannot be reached at --to \(0.400, 0.000\) m"):
-        pick_and_place(scene, (0.2, 0.1), (0.4, 0.0))
+        pick_and_place(scene.backend, (0.2, 0.1), (0.4, 0.0))
     np.testing.assert_allclose(scene.joints, before)
 
 
@@ -59,7 +60,33 @@ def test_the_default_simulator_keeps_contacts_off_and_has_no_cube(omx, tmp_path)
         assert sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
         assert "cube" not in [sim.model.body(i).name for i in range(sim.model.nbody)]
     with pytest.raises(robokin.InputError, match="unknown simulator scene 'kitchen'; known scenes: pick-place"):
-        SimBackend(omx, scene="kitchen")
+        robokin.connect("sim", omx, scene="kitchen", state_dir=tmp_path)
+    with pytest.raises(robokin.InputError, match="a simulator scene is a function"):
+        SimBackend(omx, scene="pick-place")  # type: ignore[arg-type]
+
+
+def test_the_task_hands_its_scene_to_the_simulator(omx, tmp_path):
+    with SimBackend(omx, scene=pick_place_mjcf, state_dir=tmp_path) as sim:
+        assert sim.model.joint("cube").qposadr[0] >= 0
+        np.testing.assert_allclose(place_cube(sim, (0.15, 0.05))[:2], [0.15, 0.05])
+
+
+def test_pick_and_place_needs_the_scene_with_the_cube(omx, tmp_path):
+    with SimBackend(omx, state_dir=tmp_path) as sim, pytest.raises(robokin.BackendError, match="pick-place scene"):
+        cube_position(sim)
+    with (
+        SimBackend(omx, scene=lambda robot, xml: xml, state_dir=tmp_path) as sim,
+        pytest.raises(robokin.BackendError, match="pick-place scene"),
+    ):
+        cube_position(sim)
+
+
+def test_a_saved_state_is_the_arms_whatever_the_scene(omx, tmp_path):
+    q = np.array([0.3, -0.5, 0.6, 0.2])
+    with robokin.connect("sim", omx, scene="pick-place", state_dir=tmp_path) as arm:
+        arm.move_joints(q)
+    with robokin.connect("sim", omx, state_dir=tmp_path) as arm:  # the next command, without the scene
+        np.testing.assert_allclose(arm.joints, q, atol=1e-3)
 
 
 def test_demo_pick_place_reports_mujocos_cube_position(tmp_path):

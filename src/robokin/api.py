@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from robokin.backends.base import Backend, Execution, Progress
     from robokin.motion.plan import MotionPlan
     from robokin.tasks.draw import Drawing, Tracking
+    from robokin.tasks.pickplace import PickPlaceReport
     from robokin.tasks.replay import ReplayPlan
 
 
@@ -261,9 +262,21 @@ class Arm:
         """Move through the waypoints of a teach file (docs/teach-files.md): a smooth motion
         within the joints' limits, the gripper moved where the file changes it. The whole file
         is read and every move planned before the first runs."""
+        return self.run_replay(self.plan_replay(path, **options))
+
+    def run_replay(self, plan: ReplayPlan) -> list[MoveResult]:
+        """Execute a planned replay (see :meth:`replay`); stops early when a move does not complete."""
         from robokin.tasks.replay import run_replay
 
-        return run_replay(self, self.plan_replay(path, **options))
+        return run_replay(plan, self.run, self.gripper_joint)
+
+    def pick_and_place(self, source: object, target: object, *, home: bool = True) -> PickPlaceReport:
+        """Pick the cube up at ``source`` and place it at ``target`` (x, y on the table, m), then go
+        home; the arm must be the simulator in the pick-place scene (``connect("sim",
+        scene="pick-place")``). See :func:`robokin.tasks.pickplace.pick_and_place`."""
+        from robokin.tasks.pickplace import pick_and_place
+
+        return pick_and_place(self.backend, source, target, home=home, progress=self.progress, cancel=self.cancel)
 
 
 def connect(
@@ -286,7 +299,8 @@ def connect(
         For :func:`robokin.load` when ``robot`` is a name.
     **options
         Given to the backend's constructor (e.g. ``port=`` for servos, ``realtime=True`` or
-        ``state_dir=`` for the simulator).
+        ``state_dir=`` for the simulator). A ``scene`` given by name (``"pick-place"``) is the
+        task's scene of that name (:data:`robokin.tasks.scene.SCENES`).
 
     Returns
     -------
@@ -297,6 +311,10 @@ def connect(
     from robokin.loader import load
 
     arm = robot if isinstance(robot, Robot) else load(robot, tool=tool, base=base)
+    if isinstance(options.get("scene"), str):
+        from robokin.tasks.scene import named_scene
+
+        options["scene"] = named_scene(options["scene"])
     return Arm(arm, open_backend(backend, arm, **options))
 
 

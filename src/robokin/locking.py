@@ -24,9 +24,9 @@ API for backends (the simulator uses :func:`sim_lock`)::
 Call :meth:`ResourceLock.acquire` in ``Backend._connect`` before touching the hardware and
 :meth:`ResourceLock.release` in ``Backend._close`` (and when ``_connect`` fails after acquiring).
 A lock is per open file, not per process: two backends of one process on the same arm exclude
-each other too. Lock files live in :func:`robokin.backends.state.state_dir` (``locks/`` for serial
-ports and ROS controllers); the lock of the simulator of robot ``omx`` is ``sim-omx.lock``, next
-to its state file.
+each other too. Lock files live in :func:`robokin.paths.lock_dir` (serial ports and ROS
+controllers); the lock of the simulator of robot ``omx`` is ``sim-omx.lock``, next to its state
+file (:func:`robokin.paths.state_path`).
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from pathlib import Path
 from types import TracebackType
 
 from robokin.errors import BackendError
+from robokin.paths import lock_dir
 
 #: attempts to lock when the lock file is replaced under us (a release in between)
 _ATTEMPTS = 20
@@ -181,11 +182,7 @@ class ResourceLock:
 
 
 def _lock_dir(directory: Path | None) -> Path:
-    if directory is not None:
-        return directory
-    from robokin.backends.state import state_dir
-
-    return state_dir() / "locks"
+    return directory if directory is not None else lock_dir()
 
 
 def sim_lock(state_file: Path, robot_name: str) -> ResourceLock:

@@ -12,18 +12,45 @@ and its heavy dependencies, are imported only then, so importing this package co
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from robokin.backends.base import Backend
     from robokin.model import Robot
 
-#: backend name -> "module:class", imported on first use; the first is the default
-REGISTRY: dict[str, str] = {
-    "sim": "robokin.backends.sim:SimBackend",
-    "dynamixel": "robokin.backends.dynamixel:DynamixelBackend",
-    "ros1": "robokin.backends.ros.ros1:Ros1Backend",
-    "ros2": "robokin.backends.ros.ros2:Ros2Backend",
+
+# one function per backend: its module (and its heavy imports) is imported when it is called
+def _sim() -> type[Backend]:
+    from robokin.backends.sim import SimBackend
+
+    return SimBackend
+
+
+def _dynamixel() -> type[Backend]:
+    from robokin.backends.dynamixel import DynamixelBackend
+
+    return DynamixelBackend
+
+
+def _ros1() -> type[Backend]:
+    from robokin.backends.ros.ros1 import Ros1Backend
+
+    return Ros1Backend
+
+
+def _ros2() -> type[Backend]:
+    from robokin.backends.ros.ros2 import Ros2Backend
+
+    return Ros2Backend
+
+
+#: backend name -> a function that imports the backend's class and returns it; the first is the default
+REGISTRY: dict[str, Callable[[], type[Backend]]] = {
+    "sim": _sim,
+    "dynamixel": _dynamixel,
+    "ros1": _ros1,
+    "ros2": _ros2,
 }
 
 

@@ -13,7 +13,6 @@ ports, ROS) are imported only then.
 
 from __future__ import annotations
 
-import importlib
 import threading
 import time
 from abc import ABC, abstractmethod
@@ -228,12 +227,10 @@ def open_backend(name: str, robot: Robot, **options: Any) -> Backend:
         When the backend's dependencies are missing or it cannot connect.
     """
     try:
-        target = REGISTRY[name]
+        backend_class = REGISTRY[name]
     except KeyError:
         raise InputError(f"unknown backend {name!r}; known backends: {', '.join(REGISTRY)}") from None
-    module_name, class_name = target.split(":")
-    module = importlib.import_module(module_name)
-    cls: type[Backend] = getattr(module, class_name)
+    cls = backend_class()
     validate.keywords(cls.__init__, options, f"the {name} backend", given=("robot",))
     backend = cls(robot, **options)
     backend.connect()

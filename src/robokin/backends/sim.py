@@ -6,17 +6,18 @@ PD servo that tracks the trajectory's position and velocity, tuned from the mode
 the actuators. Physics runs as fast as the computer allows unless ``realtime=True``.
 
 After every command the arm's joints and gripper are saved (:mod:`robokin.backends.state`), so
-that the next ``robokin`` command finds the arm where the last one left it.
+that the next ``robokin`` command finds the arm where the last one left it. The state is the arm's
+alone, whatever the scene: a scene is given with each connection, never saved.
 
-Optional extras, off by default: a *scene* around the arm (:data:`SCENES`, e.g. ``"pick-place"``:
-a table and a cube with contacts), a *recorder* called with MuJoCo's tool site at every physics
-step of a move, and *teach mode* (:meth:`SimBackend.set_torque`; with the torque off the arm does
-not execute trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
+Optional extras, off by default: a *scene* around the arm (a :data:`Scene`: a function that turns
+the arm's tuned MJCF into the scene's, handed in by whoever wants it, e.g. the pick-and-place task's
+table and cube), a *recorder* called with MuJoCo's tool site at every physics step of a move, and
+*teach mode* (:meth:`SimBackend.set_torque`; with the torque off the arm does not execute
+trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import threading
 import time
@@ -29,12 +30,13 @@ import numpy as np
 from robokin import extras
 from robokin.backends.base import Backend, Execution, Progress
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS, TOOL_SITE, mjcf
-from robokin.backends.state import SimState, clear_state, load_state, remove_orphans, save_state, state_path
+from robokin.backends.state import SimState, clear_state, load_state, remove_orphans, save_state
 from robokin.errors import BackendError, InputError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock, sim_lock
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
+from robokin.paths import state_path
 
 #: servo natural frequency (Hz): how stiffly each joint tracks the plan
 SERVO_HZ = 12.0
@@ -46,8 +48,9 @@ SETTLED_POSITION = 2e-5
 SETTLED_VELOCITY = 2e-4
 #: the longest a move may take to settle after its trajectory ends (s of simulated time)
 SETTLE_TIME = 1.0
-#: scene name -> "module:function" that turns the arm's tuned MJCF into the scene's
-SCENES: dict[str, str] = {"pick-place": "robokin.tasks.scene:pick_place_mjcf"}
+#: a scene around the arm: ``scene(robot, xml)`` is the MJCF the simulator runs, given ``xml``, the
+#: arm's own tuned MJCF (:func:`tuned_mjcf`): the arm with a table, objects, contacts turned on
+Scene = Callable[[Robot, str], str]
 
 #: called at every physics step of a move with the trajectory's time (s) and the tool site's
 #: position (3,) in the world (m) at that time
@@ -125,13 +128,14 @@ class SimBackend(Backend):
     robot : Robot
     state_dir : str or Path, optional
         Where to keep the arm's state between processes (default
-        :func:`robokin.backends.state.state_dir`).
+        :func:`robokin.paths.state_dir`).
     realtime : bool
         Pace the physics at wall-clock speed instead of as fast as possible.
     timestep : float
         Physics step (s).
-    scene : str, optional
-        A scene around the arm, from :data:`SCENES` (default: the arm alone, contacts off).
+    scene : Scene, optional
+        A scene around the arm (see :data:`Scene`; default: the arm alone, contacts off).
+        ``robokin.connect("sim", scene="pick-place")`` names the scenes robokin's tasks bring.
     recorder : callable, optional
         ``recorder(t, position)`` at every physics step of :meth:`execute` (see :data:`Recorder`);
         it may also be set later as the ``recorder`` attribute.
@@ -147,12 +151,15 @@ class SimBackend(Backend):
         state_dir: str | Path | None = None,
         realtime: bool = False,
         timestep: float = DEFAULT_TIMESTEP,
-        scene: str | None = None,
+        scene: Scene | None = None,
         recorder: Recorder | None = None,
     ) -> None:
         super().__init__(robot)
-        if scene is not None and scene not in SCENES:
-            raise InputError(f"unknown simulator scene {scene!r}; known scenes: {', '.join(SCENES)}")
+        if scene is not None and not callable(scene):
+            raise InputError(
+                f"a simulator scene is a function (robot, the arm's MJCF) -> the scene's MJCF, not {scene!r}; "
+                "robokin.connect('sim', scene=NAME) takes a scene's name"
+            )
         self.scene = scene
         self.recorder = recorder
         self._torque = True
@@ -200,8 +207,7 @@ class SimBackend(Backend):
         mj = _mujoco()
         xml = tuned_mjcf(self.robot, timestep=self.timestep)
         if self.scene is not None:
-            module, function = SCENES[self.scene].split(":")
-            xml = getattr(importlib.import_module(module), function)(self.robot, xml)
+            xml = self.scene(self.robot, xml)
         model = _compile(mj, self.robot, xml)
         self._mj, self._model, self._data = mj, model, mj.MjData(model)
         names = self.robot.joint_names

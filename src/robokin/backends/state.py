@@ -1,7 +1,7 @@
 """Where the simulated arm is between two ``robokin`` commands: one small JSON file per robot.
 
-The directory is ``$ROBOKIN_STATE_DIR`` when set, else ``$XDG_STATE_HOME/robokin``, else
-``~/.local/state/robokin``. The file of robot ``omx`` is ``sim-omx.json``::
+The file of robot ``omx`` is ``sim-omx.json`` in robokin's state directory
+(:func:`robokin.paths.state_path`)::
 
     {"format": 1, "robot": "omx", "joints": ["joint1", ...], "q": [...], "gripper": 0.0}
 
@@ -16,12 +16,17 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import tempfile
 from pathlib import Path
 from typing import NamedTuple
 
 from robokin.errors import BackendError
+
+# TRANSITIONAL (issue 14): the state locations moved to robokin.paths; cli/sim.py and cli/shell.py
+# still import them from here. Delete these two lines once they import robokin.paths (tests/test_layering.py
+# lists them in KNOWN and fails when they are fixed, as a reminder).
+from robokin.paths import state_dir as state_dir
+from robokin.paths import state_path as state_path
 
 FORMAT = 1
 
@@ -33,22 +38,6 @@ class SimState(NamedTuple):
     joints: tuple[str, ...]
     q: tuple[float, ...]
     gripper: float | None
-
-
-def state_dir() -> Path:
-    """The directory robokin keeps the simulator's state in (not created here)."""
-    env = os.environ.get("ROBOKIN_STATE_DIR")
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_STATE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".local" / "state"
-    return base / "robokin"
-
-
-def state_path(robot_name: str, directory: Path | None = None) -> Path:
-    """The state file of ``robot_name`` (unsafe characters become ``_``)."""
-    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", robot_name) or "robot"
-    return (directory if directory is not None else state_dir()) / f"sim-{safe}.json"
 
 
 def load_state(path: Path) -> SimState | None:

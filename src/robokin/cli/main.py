@@ -11,34 +11,68 @@ and gh do): an empty command line asks what robokin can do; it is no mistake to 
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any, NoReturn
 
 from robokin.errors import InputError, RobokinError
 
-#: modules that add subcommands; each has ``register(subparsers)``
-COMMAND_MODULES = (
-    "robokin.cli.kinematics",
-    "robokin.cli.motion",
-    "robokin.cli.hardware",
-    "robokin.cli.viz",
-    "robokin.cli.tasks",
-    "robokin.cli.ros",
-)
+#: adds a command module's subcommands to the parser's subparsers
+Register = Callable[[Any], None]
+
+
+# one function per command module, importing it only when called: `robokin fk` loads the kinematics
+# commands alone, not the motion, picture or ROS ones (and their imports)
+def _kinematics(sub: Any) -> None:
+    from robokin.cli import kinematics
+
+    kinematics.register(sub)
+
+
+def _motion(sub: Any) -> None:
+    from robokin.cli import motion
+
+    motion.register(sub)
+
+
+def _hardware(sub: Any) -> None:
+    from robokin.cli import hardware
+
+    hardware.register(sub)
+
+
+def _viz(sub: Any) -> None:
+    from robokin.cli import viz
+
+    viz.register(sub)
+
+
+def _tasks(sub: Any) -> None:
+    from robokin.cli import tasks
+
+    tasks.register(sub)
+
+
+def _ros(sub: Any) -> None:
+    from robokin.cli import ros
+
+    ros.register(sub)
+
+
+#: every command module, in the order of the help
+COMMAND_MODULES: tuple[Register, ...] = (_kinematics, _motion, _hardware, _viz, _tasks, _ros)
 #: which module registers each command, so that one command loads only its own module
-COMMANDS = {
-    **dict.fromkeys(("fk", "ik", "explain", "models"), "robokin.cli.kinematics"),
-    **dict.fromkeys(("move", "joints", "home", "state", "gripper", "sim", "shell"), "robokin.cli.motion"),
-    "scan": "robokin.cli.hardware",
-    **dict.fromkeys(("plot", "workspace", "view"), "robokin.cli.viz"),
-    **dict.fromkeys(("draw", "demo", "teach", "replay"), "robokin.cli.tasks"),
-    "ros": "robokin.cli.ros",
+COMMANDS: dict[str, Register] = {
+    **dict.fromkeys(("fk", "ik", "explain", "models"), _kinematics),
+    **dict.fromkeys(("move", "joints", "home", "state", "gripper", "sim", "shell"), _motion),
+    "scan": _hardware,
+    **dict.fromkeys(("plot", "workspace", "view"), _viz),
+    **dict.fromkeys(("draw", "demo", "teach", "replay"), _tasks),
+    "ros": _ros,
 }
 #: global options and how many values each takes
 _GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3}
@@ -124,8 +158,8 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     word = None if argv is None else _command_word(argv)
-    for name in (COMMANDS[word],) if word in COMMANDS else COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for register in (COMMANDS[word],) if word in COMMANDS else COMMAND_MODULES:
+        register(sub)
     return parser
 
 

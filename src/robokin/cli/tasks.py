@@ -191,7 +191,8 @@ def _draw_json(robot: str, drawing: Any, tracking: Any, completed: bool | None) 
 def cmd_pick_place(args: argparse.Namespace) -> int:
     from robokin.api import Arm
     from robokin.backends.sim import SimBackend
-    from robokin.tasks.pickplace import TOLERANCE, pick_and_place
+    from robokin.tasks.pickplace import TOLERANCE
+    from robokin.tasks.scene import pick_place_mjcf
 
     source = parse.lengths(args.source, ("--from X", "--from Y"), args.mm)
     target = parse.lengths(args.target, ("--to X", "--to Y"), args.mm)
@@ -200,10 +201,10 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
     # "did you mean --mm?" when --from or --to needs it
     with (
         parse.unit_hints(robot, hinted, args.mm),
-        SimBackend(robot, scene="pick-place") as backend,
+        SimBackend(robot, scene=pick_place_mjcf) as backend,
         Arm(robot, backend) as arm,
     ):
-        report = pick_and_place(arm, source, target)
+        report = arm.pick_and_place(source, target)
     if args.json:
         output.emit_json(
             {
@@ -284,11 +285,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
             )
         completed = True
         if not args.dry_run:
-            from robokin.tasks.replay import run_replay
-
             with interrupt_cancels() as cancel:
                 arm.cancel = cancel
-                results = run_replay(arm, plan)
+                results = arm.run_replay(plan)
             completed = len(results) == moves and all(r.completed for r in results)
         q = arm.joints
     if args.json:

@@ -6,10 +6,12 @@ above the cube (:data:`HOVER` m up, the tool pointing down); a straight line dow
 squeeze it); a line up; a joint move above the goal; a line down; open; a line up. Success is
 judged by MuJoCo's own position of the cube.
 
+The task drives a simulator backend whose scene is :func:`robokin.tasks.scene.pick_place_mjcf`;
+:meth:`robokin.Arm.pick_and_place` runs it on a connected arm:
+
 >>> import robokin
->>> from robokin.tasks.pickplace import pick_and_place
 >>> with robokin.connect("sim", scene="pick-place") as arm:     # doctest: +SKIP
-...     report = pick_and_place(arm, (0.2, 0.1), (0.2, -0.1))
+...     report = arm.pick_and_place((0.2, 0.1), (0.2, -0.1))
 ...     report.error < 0.01
 True
 """
@@ -17,17 +19,20 @@ True
 from __future__ import annotations
 
 import math
+import threading
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from robokin import extras, validate
+from robokin import gripper as gripper_
+from robokin.backends.base import Backend, Progress
 from robokin.errors import BackendError, InputError, JointLimitError, RobokinError, UnreachableError
 from robokin.geometry import Array
+from robokin.motion.plan import plan_joints, plan_pose_move
 from robokin.tasks.scene import CUBE, CUBE_HALF
 
 if TYPE_CHECKING:
-    from robokin.api import Arm
     from robokin.backends.sim import SimBackend
 
 #: the tool point's height above the table while carrying (m)
@@ -68,39 +73,42 @@ class PickPlaceReport(NamedTuple):
     success: bool
 
 
-def _sim(arm: Arm) -> SimBackend:
+def _sim(backend: Backend) -> SimBackend:
+    """``backend`` when it is the simulator with the cube of the pick-place scene."""
     from robokin.backends.sim import SimBackend
 
-    b = arm.backend
-    if not isinstance(b, SimBackend) or b.scene != "pick-place":
-        raise BackendError(
-            "pick and place runs in the simulator's pick-place scene: connect('sim', scene='pick-place')"
-        )
-    return b
+    if isinstance(backend, SimBackend) and backend.scene is not None:
+        try:
+            backend.model.joint(CUBE)
+        except KeyError:
+            pass
+        else:
+            return backend
+    raise BackendError("pick and place runs in the simulator's pick-place scene: connect('sim', scene='pick-place')")
 
 
-def cube_position(arm: Arm) -> Array:
+def cube_position(backend: Backend) -> Array:
     """``(3,)`` the cube's centre by MuJoCo (m)."""
-    sim = _sim(arm)
+    sim = _sim(backend)
     adr = sim.model.joint(CUBE).qposadr[0]
     out: Array = sim.data.qpos[adr : adr + 3].copy()
     return out
 
 
-def place_cube(arm: Arm, xy: object) -> Array:
+def place_cube(backend: Backend, xy: object) -> Array:
     """Put the cube at rest on the table at ``xy`` (m), turned to face joint 1's axis; returns
     its centre."""
-    sim = _sim(arm)
+    sim = _sim(backend)
     x, y = (float(v) for v in validate.finite_array(xy, "the cube's position").reshape(2))
     m, d = sim.model, sim.data
-    axis = arm.robot.chain.joints[0].origin[:3, 3]
+    axis = sim.robot.chain.joints[0].origin[:3, 3]
     yaw = math.atan2(y - axis[1], x - axis[0])
     adr = m.joint(CUBE).qposadr[0]
     vadr = m.joint(CUBE).dofadr[0]
     d.qpos[adr : adr + 7] = [x, y, CUBE_HALF, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
     d.qvel[vadr : vadr + 6] = 0.0
     extras.require("mujoco", "the pick-and-place demo", "sim").mj_forward(m, d)
-    return cube_position(arm)
+    return cube_position(sim)
 
 
 def _xy(value: object, what: str) -> Array:
@@ -115,8 +123,18 @@ def _m(x: float) -> str:
     return f"{x:.3f}" if abs(x) < 1e6 else f"{x:.4g}"
 
 
-def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = True) -> PickPlaceReport:
-    """Move the cube from ``source`` to ``target`` (x, y on the table, m); see the module.
+def pick_and_place(
+    backend: Backend,
+    source: object,
+    target: object,
+    *,
+    home: bool = True,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> PickPlaceReport:
+    """Move the cube from ``source`` to ``target`` (x, y on the table, m) with ``backend`` (the
+    simulator in the pick-place scene); see the module. ``progress`` and ``cancel`` are given to
+    every move (:meth:`robokin.backends.base.Backend.execute`).
 
     The cube is first put at ``source``. Every Cartesian point of the task (above, at and below
     both places) is checked reachable before anything moves. Raises
@@ -124,31 +142,40 @@ def pick_and_place(arm: Arm, source: object, target: object, *, home: bool = Tru
     cannot reach, and :class:`~robokin.RobokinError` when the cube slips.
     """
     a, b = _xy(source, "--from"), _xy(target, "--to")
-    robot = arm.robot
+    robot = backend.robot
+
+    def move(xyz: list[float], *, line: bool = False) -> None:
+        plan = plan_pose_move(robot, backend.read_joints(), xyz, PITCH, line=line)
+        backend.execute(plan.trajectory, progress=progress, cancel=cancel)
+
+    def grip(value: str) -> float:  # the joint value (m of finger travel), not the width
+        return backend.gripper(gripper_.target(robot, value))
+
     for where, (x, y) in (("--from", a), ("--to", b)):
         for z in (HOVER, GRASP):
             try:
                 robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
             except (UnreachableError, JointLimitError) as e:
                 raise type(e)(f"the cube cannot be reached at {where} ({_m(x)}, {_m(y)}) m: {e}") from None
-    start = place_cube(arm, a)
-    arm.gripper_joint("open")
-    arm.move_to([a[0], a[1], HOVER], PITCH)
-    arm.line_to([a[0], a[1], GRASP], PITCH)
-    held = arm.gripper_joint("close")  # the joint value (m of finger travel), not the width
+    start = place_cube(backend, a)
+    grip("open")
+    move([a[0], a[1], HOVER])
+    move([a[0], a[1], GRASP], line=True)
+    held = grip("close")
     g = robot.gripper
     assert g is not None
     if held < g.lower + 0.002:
         raise RobokinError("the gripper closed on nothing: the cube was not between the fingers")
-    arm.line_to([a[0], a[1], HOVER], PITCH)
-    lifted = float(cube_position(arm)[2] - start[2])
-    arm.move_to([b[0], b[1], HOVER], PITCH)
-    arm.line_to([b[0], b[1], GRASP + 0.001], PITCH)
-    arm.gripper_joint("open")
-    arm.line_to([b[0], b[1], HOVER], PITCH)
+    move([a[0], a[1], HOVER], line=True)
+    lifted = float(cube_position(backend)[2] - start[2])
+    move([b[0], b[1], HOVER])
+    move([b[0], b[1], GRASP + 0.001], line=True)
+    grip("open")
+    move([b[0], b[1], HOVER], line=True)
     if home:
-        arm.home()
-    end = cube_position(arm)
+        plan = plan_joints(robot, backend.read_joints(), robot.pose("home"))
+        backend.execute(plan.trajectory, progress=progress, cancel=cancel)
+    end = cube_position(backend)
     goal = np.array([b[0], b[1], CUBE_HALF])
     error = float(np.linalg.norm(end[:2] - goal[:2]))
     resting = abs(float(end[2]) - CUBE_HALF) < 0.003

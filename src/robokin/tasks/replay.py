@@ -10,14 +10,15 @@ shape-preserving (PCHIP, C1) cubic is used instead, which never passes beyond it
 ``stop=True`` stops at every waypoint instead (straight joint moves). Between runs the arm rests
 and the gripper moves.
 
-Every trajectory is planned and validated before the first moves.
+Every trajectory is planned and validated before the first moves. :func:`run_replay` runs a plan
+with the moves and gripper commands it is given (:meth:`robokin.Arm.replay` gives its own).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
@@ -28,9 +29,6 @@ from robokin.motion.plan import MotionPlan, plan_joints
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate
 from robokin.motion.validate import start_configuration, validate_trajectory
 from robokin.tasks.teachfile import TeachFile
-
-if TYPE_CHECKING:
-    from robokin.api import Arm, MoveResult
 
 #: the share of each joint's velocity and acceleration limits a replay uses at most
 LIMIT_SHARE = 0.95
@@ -260,14 +258,30 @@ def plan_replay(
     return ReplayPlan(steps, smooth and not stop, len(taught.waypoints), duration)
 
 
-def run_replay(arm: Arm, plan: ReplayPlan) -> list[MoveResult]:
-    """Execute a planned replay step by step; stops early when a move does not complete."""
+class Completed(Protocol):
+    """What a move reports: at least whether it ran to its end (a backend's
+    :class:`~robokin.backends.base.Execution`, the API's :class:`~robokin.api.MoveResult`)."""
+
+    @property
+    def completed(self) -> bool: ...
+
+
+Result = TypeVar("Result", bound=Completed)
+
+
+def run_replay(
+    plan: ReplayPlan, move: Callable[[MotionPlan], Result], gripper: Callable[[float], object]
+) -> list[Result]:
+    """Execute a planned replay step by step: ``move(plan)`` runs each move and reports it,
+    ``gripper(value)`` moves the gripper *joint* (m: a teach file holds joint values, not widths),
+    e.g. :meth:`robokin.backends.base.Backend.gripper`. Stops early when a move does not complete;
+    returns the reports of the moves that ran."""
     done = []
     for step in plan.steps:
         if step.gripper is not None:
-            arm.gripper_joint(step.gripper)  # a teach file holds the gripper joint, not a width
+            gripper(step.gripper)
         if step.plan is not None:
-            result = arm.run(step.plan)
+            result = move(step.plan)
             done.append(result)
             if not result.completed:
                 break

@@ -4,16 +4,22 @@ small cube to pick up.
 Built from the arm's tuned MJCF text with contacts turned on for the fingers, the cube and the
 table only (every other geom of the arm keeps ``contype = conaffinity = 0``): the fingers grip the
 cube by friction, not by a weld. The table's top is the world's ``z = 0`` plane (where the OMX's
-``link1`` frame is); the cube is a free body named :data:`CUBE`. Used by
-``SimBackend(robot, scene="pick-place")``.
+``link1`` frame is); the cube is a free body named :data:`CUBE`. The task hands it to the
+simulator: ``SimBackend(robot, scene=pick_place_mjcf)``, or by name,
+``robokin.connect("sim", scene="pick-place")`` (:data:`SCENES`, :func:`named_scene`).
 """
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
+from robokin.errors import InputError
 from robokin.model import Robot
+
+if TYPE_CHECKING:
+    from robokin.backends.sim import Scene
 
 #: the cube's body and free joint
 CUBE = "cube"
@@ -109,3 +115,15 @@ def pick_place_mjcf(robot: Robot, xml: str, cube: tuple[float, float] = CUBE_STA
                 a.set("kv", repr(FINGER_KV))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+#: the simulator scenes robokin's tasks bring, by name (``robokin.connect("sim", scene=NAME)``)
+SCENES: dict[str, Scene] = {"pick-place": pick_place_mjcf}
+
+
+def named_scene(name: str) -> Scene:
+    """The scene called ``name`` (:data:`SCENES`), or InputError naming the known ones."""
+    try:
+        return SCENES[name]
+    except KeyError:
+        raise InputError(f"unknown simulator scene {name!r}; known scenes: {', '.join(SCENES)}") from None
