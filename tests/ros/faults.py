@@ -1,4 +1,4 @@
-"""Test support for the ROS fault and lock tests of tests/ros1 and tests/ros2: real ``robokin``
+"""Test support for the ROS fault and lock tests of tests/ros (both versions): real ``robokin``
 processes, a read-only watcher of the served arm's joint states, and how a fault's outcome is
 counted for ``tests/_reliability.py``."""
 

@@ -1,5 +1,5 @@
-"""Test support shared by tests/ros1 and tests/ros2: the served simulator in its own process,
-fake ROS peers, and the gate that keeps these tests out of the main pytest run.
+"""Test support of the ROS suite (tests/ros): which ROS version this run is and what differs with
+it, the served simulator in its own process, fake ROS peers.
 
 The ROS tests run only from ``scripts/test-ros.sh``, in their own venvs, with
 ``ROBOKIN_ROS_TESTS`` set to ``ros1`` or ``ros2``; elsewhere their conftest ignores them.
@@ -14,9 +14,13 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+from robokin.backends.ros.base import RosBackend
 from robokin.backends.ros.messages import JointStateMsg
+from robokin.backends.ros.ros1 import Ros1Backend
+from robokin.backends.ros.ros2 import Ros2Backend
 from robokin.backends.ros.transport import Transport
 from robokin.backends.sim import initial_gripper
 from robokin.motion import plan_joint_move
@@ -25,9 +29,55 @@ from robokin.motion import plan_joint_move
 READY_TIMEOUT = 60.0
 
 
-def enabled(version: str) -> bool:
-    """True when this run is the ROS ``version`` ("ros1" or "ros2") test run."""
-    return os.environ.get("ROBOKIN_ROS_TESTS") == version
+#: this run's ROS version (1 or 2), None outside the ROS test runs
+VERSION: int | None = {"ros1": 1, "ros2": 2}.get(os.environ.get("ROBOKIN_ROS_TESTS", ""))
+
+
+@dataclass(frozen=True)
+class RosVersion:
+    """What differs between the ROS versions, for the tests that run on both."""
+
+    version: int
+    #: "ros1" or "ros2": the backend's name, and the reliability report's
+    name: str
+    backend: type[RosBackend]
+    #: the backend's command modes (``command=``), the default first
+    commands: tuple[str, ...]
+    #: the OMX's names in the served simulator's joint states, and their values at home
+    state_names: tuple[str, ...]
+    home_state: tuple[float, ...]
+    #: seconds a test lets a peer of this process be found (ROS 2's DDS discovery takes longer)
+    discovery: float
+    #: the connect timeout of a backend that must find a fake peer's topics
+    peer_timeout: float
+
+
+VERSIONS = {
+    1: RosVersion(
+        1,
+        "ros1",
+        Ros1Backend,
+        ("service", "topic"),
+        ("joint1", "joint2", "joint3", "joint4", "gripper"),
+        (0.0, -1.0, 1.0, 0.0, 0.0),
+        discovery=1.0,
+        peer_timeout=2.0,
+    ),
+    2: RosVersion(
+        2,
+        "ros2",
+        Ros2Backend,
+        ("topic",),
+        ("joint1", "joint2", "joint3", "joint4", "gripper_left_joint", "gripper_right_joint"),
+        (0.0, -1.0, 1.0, 0.0, 0.0, 0.0),
+        discovery=5.0,
+        peer_timeout=5.0,
+    ),
+}
+
+
+def version_info(version: int) -> RosVersion:
+    return VERSIONS[version]
 
 
 def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str | None:

@@ -1,6 +1,6 @@
-"""ROS 1: robokin move against the served simulator, ROBOTIS's service definition, the server's
-rate and refusals, name mapping, and every way a connection can fail ending in one sentence
-within its timeout."""
+"""Both ROS versions: robokin move against the served simulator, the server's rate and refusals,
+name mapping, and every way a connection can fail ending in one sentence within its timeout.
+(ROS 1's own: tests/ros/test_ros1_only.py; ROS 2's: tests/ros/test_ros2_only.py.)"""
 
 from __future__ import annotations
 
@@ -14,17 +14,12 @@ import pytest
 import robokin
 from robokin import BackendError
 from robokin.backends.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
-from robokin.backends.ros.open_manipulator import SET_JOINT_POSITION_MD5, set_joint_position
-from robokin.backends.ros.ros1 import Ros1Backend
-from robokin.backends.ros.rospy_io import check_master
 from robokin.backends.ros.transport import open_transport
 from robokin.motion import plan_joint_move
 from tests import _reliability
-from tests.ros1.conftest import free_port
-from tests.ros1.faults import not_one_sentence_error
-from tests.ros1.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
+from tests.ros.faults import not_one_sentence, not_one_sentence_error
+from tests.ros.served import FakeJointStates, Served, omx_with_ros_table, run_cli, run_python
 
-OMX_NAMES = ("joint1", "joint2", "joint3", "joint4", "gripper")
 #: slack (s) on a timeout for the error to be raised and reported: a loaded 2-core machine can pause
 #: a process for over a second; still less than the default connect timeout (ROS 1: 5 s, ROS 2: 10 s)
 #: minus the 1 s the tests give, so a timeout option that is ignored still fails them
@@ -37,112 +32,137 @@ def omx():
 
 
 @pytest.fixture
-def transport(master):
-    t = open_transport(1, "robokin_test_peer", 5.0)
+def transport(graph, ros):
+    t = open_transport(ros.version, "robokin_test_peer", 5.0)
     yield t
     t.close()
 
 
+def next_states(backend, count: int):
+    """Wait for ``count`` more joint states (each wait bounded by the backend's state timeout)."""
+    s = backend.states.wait_next(None)
+    for _ in range(count):
+        s = backend.states.wait_next(s)
+    return s
+
+
+def wait_for_subscriber(publisher, backend, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while publisher.subscribers() == 0 and time.monotonic() < deadline:
+        backend.states.wait_next(None)
+
+
 # ---------------------------------------------------------------------- robokin move
-@pytest.mark.parametrize("command", ["service", "topic"])
-def test_robokin_move_on_ros1_ends_within_2_mm_of_the_target(served, ros_env, command, tmp_path, omx):
-    robot_file = tmp_path / "omx-ros1.toml"
-    robot_file.write_text(omx_with_ros_table(f'[hardware.ros.ros1]\ncommand = "{command}"\n'))
+def test_robokin_move_ends_within_2_mm_of_the_target(served, graph, ros, command, tmp_path, omx):
+    robot_file = tmp_path / f"omx-{ros.name}.toml"
+    robot_file.write_text(omx_with_ros_table(f'[hardware.ros.{ros.name}]\ncommand = "{command}"\n'))
     target = [0.2, 0.05, 0.12]
-    args = ["--robot", str(robot_file), "move", *map(str, target), "1.2", "--backend", "ros1", "--json"]
-    done = run_cli(args, ros_env)
+    args = ["--robot", str(robot_file), "move", *map(str, target), "1.2", "--backend", ros.name, "--json"]
+    done = run_cli(args, graph)
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
-    assert report["completed"] and report["backend"] == "ros1"
+    assert report["completed"] and report["backend"] == ros.name
     assert np.linalg.norm(np.array(report["position"]) - target) < 2e-3
     # and the arm really is there, as another client reads it
-    with Ros1Backend(omx) as b:
+    with ros.backend(omx) as b:
         assert np.linalg.norm(omx.fk(b.read_joints())[:3, 3] - target) < 2e-3
 
 
-# ---------------------------------------------------------------------- ROBOTIS's definitions
-def test_the_built_set_joint_position_service_has_robotis_md5_sum():
-    cls = set_joint_position()
-    assert cls._type == "open_manipulator_msgs/SetJointPosition"
-    assert cls._md5sum == SET_JOINT_POSITION_MD5
-    req = cls._request_class(planning_group="arm", path_time=1.5)
-    req.joint_position.joint_name = ["joint1"]
-    assert req._md5sum == "ab867938df63c0b7946cf0ff4eeddfcc"
-    assert cls._response_class(is_planned=True).is_planned
-
-
 # ---------------------------------------------------------------------- the served simulator
-def test_the_served_simulator_publishes_joint_states_at_least_at_50_hz(served, omx):
-    with Ros1Backend(omx) as b:
+def test_the_served_simulator_publishes_joint_states_at_least_at_50_hz(served, ros, omx):
+    with ros.backend(omx) as b:
         first = b.states.wait_next(None)
-        s = first
-        for _ in range(100):
-            s = b.states.wait_next(s)
+        s = next_states(b, 100)
         rate = (s.number - first.number) / (s.time - first.time)
     assert rate >= 50.0, rate
 
 
-def test_the_served_simulator_refuses_a_goal_outside_the_limits_and_nothing_moves(served, transport, omx):
-    with Ros1Backend(omx) as b:
+def test_the_served_simulator_publishes_the_gripper_and_its_mimic_joint(served, ros, transport):
+    names: list[tuple[str, ...]] = []
+    got = threading.Event()
+
+    def note(m) -> None:
+        names.append(m.names)
+        got.set()
+
+    transport.subscribe_joint_states("/joint_states", note)
+    assert got.wait(10.0)
+    assert names[-1] == ros.state_names
+
+
+def test_the_served_simulator_refuses_a_command_outside_the_limits_and_nothing_moves(served, ros, transport, omx):
+    topic = ros.backend(omx).config.trajectory_topic
+    with ros.backend(omx) as b:
         before = b.read_joints()
-        call = transport.joint_path_client("/goal_joint_space_path", 5.0)
-        assert not call(JointPathRequest("arm", ("joint1", "joint2"), (0.0, 2.5), 1.0))
-        assert not call(JointPathRequest("arm", ("elbow",), (0.0,), 1.0))
-        tool = transport.joint_path_client("/goal_tool_control", 5.0)
-        assert not tool(JointPathRequest("arm", ("gripper",), (0.5,), 1.0))
-        # a trajectory beyond joint2's limit on the topic is refused too
-        pub = transport.trajectory_publisher("/arm_controller/command")
-        deadline = time.monotonic() + 5.0
-        while pub.subscribers() == 0 and time.monotonic() < deadline:
-            b.states.wait_next(None)
+        if ros.version == 1:  # ROBOTIS's services
+            call = transport.joint_path_client("/goal_joint_space_path", 5.0)
+            assert not call(JointPathRequest("arm", ("joint1", "joint2"), (0.0, 2.5), 1.0))
+            assert not call(JointPathRequest("arm", ("elbow",), (0.0,), 1.0))
+            tool = transport.joint_path_client("/goal_tool_control", 5.0)
+            assert not tool(JointPathRequest("arm", ("gripper",), (0.5,), 1.0))
+        # a trajectory beyond joint2's limit on the topic is refused, and one naming joints the arm has not
+        pub = transport.trajectory_publisher(topic)
+        wait_for_subscriber(pub, b, 5.0)
         bad = (*before[:1], 2.5, *before[2:])
         pub.publish(TrajectoryMsg(omx.joint_names, (TrajectoryPoint(tuple(bad), (), 2.0),)))
-        s = b.states.wait_next(None)
-        for _ in range(30):  # 0.3 s of joint states
-            s = b.states.wait_next(s)
+        pub.publish(TrajectoryMsg(("elbow",), (TrajectoryPoint((0.0,), (), 2.0),)))
+        next_states(b, 30)  # 0.3 s of joint states
         np.testing.assert_allclose(b.read_joints(), before, atol=1e-6)
-    assert "refused a command on /goal_joint_space_path" in served.stderr()
-    assert "refused a command on /arm_controller/command" in served.stderr()
+    log = served.stderr()
+    if ros.version == 1:
+        assert "refused a command on /goal_joint_space_path" in log
+    assert f"refused a command on {topic}: the trajectory breaks a joint limit" in log
+    assert "it names the joints elbow, but this arm's are joint1, joint2, joint3, joint4" in log
 
 
-def test_an_empty_trajectory_stops_the_served_arm_where_it_is(served, omx):
-    with Ros1Backend(omx, command="topic") as b:
+def test_an_empty_trajectory_stops_the_served_arm_where_it_is(served, ros, omx):
+    with ros.backend(omx, command="topic") as b:
         start = b.read_joints()
         goal = np.array([1.0, 0.3, -0.2, 0.5])
-        traj = plan_joint_move(omx, start, goal)
         halfway = threading.Event()
 
         def watch(fraction: float) -> None:
             if fraction >= 0.4:
                 halfway.set()
 
-        result = b.execute(traj, progress=watch, cancel=halfway)
+        result = b.execute(plan_joint_move(omx, start, goal), progress=watch, cancel=halfway)
         assert not result.completed
         held = b.read_joints()
         assert 0.1 < np.linalg.norm(held - start) < 0.9 * np.linalg.norm(goal - start)
-        s = b.states.wait_next(None)
-        for _ in range(30):
-            s = b.states.wait_next(s)
+        next_states(b, 30)
         np.testing.assert_allclose(b.read_joints(), held, atol=1e-4)
 
 
-def test_joint_names_come_from_the_hardware_ros_table(master, ros_env, tmp_path):
-    table = (
-        "[hardware.ros]\n"
-        'joints = { joint1 = "waist", joint2 = "shoulder", joint3 = "elbow", joint4 = "wrist", gripper = "hand" }\n'
-        'joint_states = "/mapped/joint_states"\n'
+#: the mapped names of the hardware.ros tables below, per version
+MAPPED = {
+    1: (
         "[hardware.ros.ros1]\n"
         'joint_path_service = "/mapped/goal_joint_space_path"\n'
         'tool_control_service = "/mapped/goal_tool_control"\n'
         'trajectory_topic = "/mapped/command"\n'
-        'gripper_topic = "/mapped/gripper"\n'
-    )
+        'gripper_topic = "/mapped/gripper"\n',
+        ("waist", "shoulder", "elbow", "wrist", "hand"),
+    ),
+    2: (
+        '[hardware.ros.ros2]\ntrajectory_topic = "/mapped/arm"\ngripper_topic = "/mapped/gripper"\n'
+        'gripper_mimic = ["hand_mirror"]\n',
+        ("waist", "shoulder", "elbow", "wrist", "hand", "hand_mirror"),
+    ),
+}
+
+
+def test_joint_names_come_from_the_hardware_ros_table(graph, ros, tmp_path):
+    table = (
+        "[hardware.ros]\n"
+        'joints = { joint1 = "waist", joint2 = "shoulder", joint3 = "elbow", joint4 = "wrist", gripper = "hand" }\n'
+        'joint_states = "/mapped/joint_states"\n'
+    ) + MAPPED[ros.version][0]
     robot_file = tmp_path / "mapped.toml"
     robot_file.write_text(omx_with_ros_table(table))
-    server = Served(1, tmp_path / "mapped", robot=str(robot_file))
+    server = Served(ros.version, tmp_path / "mapped", robot=str(robot_file))
     try:
         robot = robokin.load(robot_file)
-        peer = open_transport(1, "robokin_test_names", 5.0)
+        peer = open_transport(ros.version, "robokin_test_names", 5.0)
         names: list[tuple[str, ...]] = []
         got = threading.Event()
 
@@ -152,14 +172,14 @@ def test_joint_names_come_from_the_hardware_ros_table(master, ros_env, tmp_path)
 
         peer.subscribe_joint_states("/mapped/joint_states", note)
         try:
-            for command in ("service", "topic"):
-                with Ros1Backend(robot, command=command) as b:
-                    goal = np.array([0.3, -0.5, 0.6, 0.1]) if command == "service" else robot.pose("home")
+            for command in ros.commands:
+                with ros.backend(robot, command=command) as b:
+                    goal = np.array([0.3, -0.5, 0.6, 0.1]) if command == ros.commands[0] else robot.pose("home")
                     assert b.execute(plan_joint_move(robot, b.read_joints(), goal)).completed
                     np.testing.assert_allclose(b.read_joints(), goal, atol=2e-3)
                     assert b.gripper(0.01) == pytest.approx(0.01, abs=1e-3)
-            assert got.wait(5.0)
-            assert names[-1] == ("waist", "shoulder", "elbow", "wrist", "hand")
+            assert got.wait(10.0)
+            assert names[-1] == MAPPED[ros.version][1]
         finally:
             peer.close()
     finally:
@@ -167,106 +187,72 @@ def test_joint_names_come_from_the_hardware_ros_table(master, ros_env, tmp_path)
 
 
 # ---------------------------------------------------------------------- failures: one sentence, in time
-def test_a_missing_master_is_one_sentence_within_the_timeout(ros_env):
-    env = dict(ros_env, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}")
-    code = (
-        "import robokin\n"
-        "from robokin.backends.ros.ros1 import Ros1Backend\n"
-        "from robokin import BackendError\n"
-        "try:\n"
-        "    Ros1Backend(robokin.load('omx'), timeout=1.0).connect()\n"
-        "except BackendError as e:\n"
-        "    print(e)\n"
-    )
-    done, took = run_python(code, env, timeout=30.0)
-    tracebacks = int(done.returncode != 0 or done.stderr != "") + not_one_sentence_error(done.stdout)
-    _reliability.fault("ros1", "no master (connect)", tracebacks=tracebacks)
-    assert tracebacks == 0
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().startswith(f"no ROS master answers at {env['ROS_MASTER_URI']} within 1 s")
-    assert "roscore" in done.stdout
-    assert done.stdout.strip().count("\n") == 0
-    assert took < 1.0 + 10.0  # interpreter start and imports included
-
-
-def test_check_master_gives_up_within_its_timeout_on_a_silent_port():
-    with socket_listening() as port:  # accepts connections, never answers
-        t0 = time.monotonic()
-        with pytest.raises(BackendError, match="no ROS master answers") as e:
-            check_master(f"http://127.0.0.1:{port}", 0.5)
-        assert time.monotonic() - t0 < 0.5 + SLACK
-    tracebacks = not_one_sentence_error(str(e.value))
-    _reliability.fault("ros1", "a master port that never answers", tracebacks=tracebacks)
-    assert tracebacks == 0
-
-
-class socket_listening:
-    def __enter__(self) -> int:
-        import socket
-
-        self.s = socket.socket()
-        self.s.bind(("127.0.0.1", 0))
-        self.s.listen(1)
-        return int(self.s.getsockname()[1])
-
-    def __exit__(self, *exc: object) -> None:
-        self.s.close()
-
-
-def test_no_joint_states_is_one_sentence_within_the_timeout(master, omx):
+def test_no_joint_states_is_one_sentence_within_the_timeout(graph, ros, omx):
     t0 = time.monotonic()
     with pytest.raises(BackendError, match=r"^no joint states on /nobody/joint_states; .*\(waited 1 s\)$") as e:
-        Ros1Backend(omx, joint_states="/nobody/joint_states", timeout=1.0).connect()
+        ros.backend(omx, joint_states="/nobody/joint_states", timeout=1.0).connect()
     assert time.monotonic() - t0 < 1.0 + SLACK
     tracebacks = not_one_sentence_error(str(e.value))
-    _reliability.fault("ros1", "no joint states (connect)", tracebacks=tracebacks)
+    _reliability.fault(ros.name, "no joint states (connect)", tracebacks=tracebacks)
     assert tracebacks == 0
 
 
-def test_joint_states_without_the_robots_joints_say_which_names_they_have(transport, omx):
+def test_no_joint_states_from_the_command_line_is_one_line_and_exit_code_6(graph, ros, tmp_path):
+    robot_file = tmp_path / "nobody.toml"
+    robot_file.write_text(omx_with_ros_table('[hardware.ros]\njoint_states = "/nobody/joint_states"\ntimeout = 1.0\n'))
+    t0 = time.monotonic()
+    done = run_cli(["--robot", str(robot_file), "state", "--backend", ros.name], graph, timeout=60.0)
+    tracebacks = not_one_sentence(done.stderr)
+    _reliability.fault(ros.name, "no joint states (robokin state)", tracebacks=tracebacks)
+    assert tracebacks == 0
+    assert done.returncode == 6
+    assert done.stderr.startswith("robokin: error: no joint states on /nobody/joint_states; ")
+    assert done.stderr.count("\n") == 1
+    assert time.monotonic() - t0 < 1.0 + 15.0  # interpreter start and imports included
+
+
+def test_joint_states_without_the_robots_joints_say_which_names_they_have(transport, ros, omx):
     fake = FakeJointStates(transport, "/partial/joint_states", ("a", "b"), (0.0, 0.0))
     try:
         with pytest.raises(BackendError, match=r"name a, b but not every one of joint1, joint2, joint3, joint4") as e:
-            Ros1Backend(omx, joint_states="/partial/joint_states", timeout=1.0).connect()
+            ros.backend(omx, joint_states="/partial/joint_states", timeout=ros.discovery).connect()
     finally:
         fake.stop()
     tracebacks = not_one_sentence_error(str(e.value))
-    _reliability.fault("ros1", "joint states without the robot's joints", tracebacks=tracebacks)
+    _reliability.fault(ros.name, "joint states without the robot's joints", tracebacks=tracebacks)
     assert tracebacks == 0
 
 
-@pytest.mark.parametrize(
-    ("options", "message"),
-    [
-        ({"command": "service", "joint_path_service": "/lonely/goal"}, r"^no /lonely/goal service within 1 s; "),
-        ({"command": "topic", "trajectory_topic": "/lonely/command"}, r"^nothing subscribes to /lonely/command "),
-    ],
-)
-def test_no_controller_is_one_sentence_within_the_timeout(transport, omx, options, message):
-    fake = FakeJointStates(transport, "/lonely/joint_states", OMX_NAMES, (0.0, -1.0, 1.0, 0.0, 0.0))
+def test_no_controller_is_one_sentence_within_the_timeout(transport, ros, omx, command):
+    fake = FakeJointStates(transport, "/lonely/joint_states", ros.state_names, ros.home_state)
+    t = ros.discovery
+    options, message = {
+        "service": ({"joint_path_service": "/lonely/goal"}, rf"^no /lonely/goal service within {t:g} s; "),
+        "topic": ({"trajectory_topic": "/lonely/command"}, rf"^nothing subscribes to /lonely/command after {t:g} s; "),
+    }[command]
     try:
         t0 = time.monotonic()
         with pytest.raises(BackendError, match=message) as e:
-            Ros1Backend(omx, joint_states="/lonely/joint_states", timeout=1.0, **options).connect()
-        assert time.monotonic() - t0 < 1.0 + 1.0 + SLACK  # the joint states, then the controller
+            ros.backend(omx, joint_states="/lonely/joint_states", timeout=t, command=command, **options).connect()
+        assert time.monotonic() - t0 < 2 * t + SLACK  # the joint states, then the controller
     finally:
         fake.stop()
     tracebacks = not_one_sentence_error(str(e.value))
-    _reliability.fault("ros1", f"no controller ({options['command']} mode, connect)", tracebacks=tracebacks)
+    _reliability.fault(ros.name, f"no controller ({command} mode, connect)", tracebacks=tracebacks)
     assert tracebacks == 0
 
 
-def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transport, omx):
-    fake = FakeJointStates(transport, "/stuck/joint_states", OMX_NAMES, (0.0, -1.0, 1.0, 0.0, 0.0))
+def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transport, ros, omx):
+    fake = FakeJointStates(transport, "/stuck/joint_states", ros.state_names, ros.home_state)
     received = threading.Event()
     transport.subscribe_trajectory("/stuck/command", lambda m: received.set())
     try:
-        with Ros1Backend(
+        with ros.backend(
             omx,
             command="topic",
             joint_states="/stuck/joint_states",
             trajectory_topic="/stuck/command",
-            timeout=2.0,
+            timeout=ros.peer_timeout,
             settle_timeout=0.5,
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.1, -1.0, 1.0, 0.0])
@@ -280,20 +266,20 @@ def test_a_controller_that_does_not_move_the_arm_ends_in_a_backend_error(transpo
     finally:
         fake.stop()
     tracebacks = not_one_sentence_error(str(e.value))
-    _reliability.fault("ros1", "a controller that does not move the arm", tracebacks=tracebacks)
+    _reliability.fault(ros.name, "a controller that does not move the arm", tracebacks=tracebacks)
     assert tracebacks == 0
 
 
-def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transport, omx):
-    fake = FakeJointStates(transport, "/dying/joint_states", OMX_NAMES, (0.0, -1.0, 1.0, 0.0, 0.0))
+def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transport, ros, omx):
+    fake = FakeJointStates(transport, "/dying/joint_states", ros.state_names, ros.home_state)
     transport.subscribe_trajectory("/dying/command", lambda m: fake.stop())  # the "driver" dies on the command
     try:
-        with Ros1Backend(
+        with ros.backend(
             omx,
             command="topic",
             joint_states="/dying/joint_states",
             trajectory_topic="/dying/command",
-            timeout=2.0,
+            timeout=ros.peer_timeout,
             state_timeout=1.5,  # the fake's own joint states must not pause that long
         ) as b:
             traj = plan_joint_move(omx, b.read_joints(), [0.5, -1.0, 1.0, 0.0])
@@ -306,13 +292,15 @@ def test_joint_states_that_stop_during_a_move_end_it_in_a_backend_error(transpor
     finally:
         fake.stop()
     tracebacks = not_one_sentence_error(str(e.value)) + not_one_sentence_error(str(again.value))
-    _reliability.fault("ros1", "joint states stopping mid-move", tracebacks=tracebacks)
+    _reliability.fault(ros.name, "joint states stopping mid-move", tracebacks=tracebacks)
     assert tracebacks == 0
 
 
-def test_importing_robokin_and_its_ros_modules_does_not_import_rospy(ros_env):
+def test_importing_robokin_and_its_ros_modules_imports_no_ros(ros_env):
     code = (
-        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.servers.simulator\n"
+        "import sys, robokin, robokin.backends.ros.ros1, robokin.backends.ros.ros2, robokin.backends.ros.transport\n"
+        "import robokin.servers.simulator, robokin.servers.kinematics, robokin.cli.main\n"
+        "robokin.cli.main.build_parser()\n"
         "print(sorted(m for m in ('rospy', 'rclpy', 'genpy') if m in sys.modules))\n"
     )
     done, _ = run_python(code, ros_env, timeout=60.0)

@@ -7,7 +7,7 @@ import pytest
 import robokin
 from robokin import InputError, RobotFileError
 from robokin.backends.ros.config import ros_config
-from tests.ros1.served import omx_with_ros_table
+from tests.ros.served import omx_with_ros_table
 
 
 def load_with(tmp_path, table: str) -> robokin.Robot:

@@ -15,7 +15,7 @@ import pytest
 
 import robokin
 from robokin.servers.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, SERVICE_TYPE, transform_service
-from tests.ros1.served import wait_for_ready_line
+from tests.ros.served import wait_for_ready_line
 
 #: seconds the node may take to say it is ready
 READY_TIMEOUT = 60.0
@@ -179,7 +179,7 @@ def test_the_node_exits_cleanly_on_a_signal_and_withdraws_its_services(master, r
 
 
 def test_no_master_fails_in_one_line_with_exit_6(ros_env):
-    from tests.ros1.conftest import free_port
+    from tests.ros.conftest import free_port
 
     env = dict(ros_env, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}")
     done = subprocess.run(
