@@ -173,21 +173,14 @@ def run_python(code: str, env: dict[str, str], timeout: float) -> tuple[subproce
     return done, time.monotonic() - t0
 
 
-#: runs ``robokin move --backend NAME`` as it will be once the CLI offers the ROS backends
-CLI_WITH_ROS = """
-import sys
-from robokin.backends import REGISTRY
-REGISTRY.setdefault("ros1", "robokin.backends.ros.ros1:Ros1Backend")
-REGISTRY.setdefault("ros2", "robokin.backends.ros.ros2:Ros2Backend")
-from robokin.cli.main import main
-sys.exit(main(sys.argv[1:]))
-"""
+#: runs ``robokin ARGS`` (the ROS backends are robokin's own: nothing to register)
+CLI = "import sys\nfrom robokin.cli.main import main\nsys.exit(main(sys.argv[1:]))\n"
 
 
 def run_cli(args: list[str], env: dict[str, str], timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-    """``robokin ARGS`` (with the ROS backends registered) in a child process."""
+    """``robokin ARGS`` in a child process."""
     return subprocess.run(
-        [sys.executable, "-c", CLI_WITH_ROS, *args],
+        [sys.executable, "-c", CLI, *args],
         env=env,
         capture_output=True,
         text=True,
