@@ -230,7 +230,7 @@ def _commands(parser: Any) -> list[str]:
 def _history() -> History:
     from prompt_toolkit.history import FileHistory, InMemoryHistory
 
-    from robokin.backends.state import state_dir
+    from robokin.paths import state_dir
 
     directory = state_dir()
     try:

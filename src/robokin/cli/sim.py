@@ -43,8 +43,9 @@ def cmd_sim_reset(args: argparse.Namespace) -> int:
             backend.reset()
         robot = shared.robot
     else:
-        from robokin.backends.state import clear_state, state_path
+        from robokin.backends.state import clear_state
         from robokin.locking import sim_lock
+        from robokin.paths import state_path
 
         robot = shared.robot if shared is not None else parse.robot_from(args)
         path = state_path(robot.name)

@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-import robokin
 from robokin.backends.ros.config import RosConfig, ros_config
 from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
 from robokin.backends.ros.transport import Publisher, Transport, open_transport
 from robokin.errors import RobokinError
+from robokin.loader import load
 from robokin.model import Robot
 from robokin.motion.profile import MIN_DURATION
 from robokin.motion.trajectory import plan_joint_move
@@ -283,7 +283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--state-dir", help="where the simulator keeps the arm between processes")
     args = p.parse_args(argv)
     try:
-        return serve_until_signal(robokin.load(args.robot), args.version, rate=args.rate, state_dir=args.state_dir)
+        return serve_until_signal(load(args.robot), args.version, rate=args.rate, state_dir=args.state_dir)
     except RobokinError as e:
         print(f"robokin: error: {e}", file=sys.stderr)
         return e.exit_code
