@@ -272,12 +272,10 @@ def test_stop_with_a_stop_event_is_thread_safe_while_streaming(omx, emu, arm):
     assert arm.last_report is not None and not arm.last_report.completed
 
 
-def test_open_backend_finds_it_by_name(omx, emu, monkeypatch):
-    from robokin.backends import base
+def test_open_backend_finds_it_by_name(omx, emu):
+    from robokin.backends import open_backend
 
-    # the registry entry the backend needs (base.py's REGISTRY is owned by the motion layer)
-    monkeypatch.setitem(base.REGISTRY, "dynamixel", "robokin.backends.dynamixel:DynamixelBackend")
-    with base.open_backend("dynamixel", omx, port=emu.port, retries=RETRIES) as b:
+    with open_backend("dynamixel", omx, port=emu.port, retries=RETRIES) as b:
         assert isinstance(b, DynamixelBackend) and b.name == "dynamixel"
         np.testing.assert_allclose(b.read_joints(), np.zeros(4), atol=1e-9)
 

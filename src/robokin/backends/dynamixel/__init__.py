@@ -6,11 +6,15 @@ so importing this package is cheap and works without it.
 * :class:`DynamixelBackend`: the backend (``open_backend("dynamixel", robot, port=...)``).
 * :func:`scan`: find servos on a port across baud rates (``robokin scan``).
 * :class:`Bus`: Protocol 2.0 on one port, with one-sentence errors.
+
+Inside, by concept: ``connect`` (checking and setting up the servos), ``stream`` (streaming a
+trajectory, holding), ``ticks`` (every conversion to register units), ``control_table``,
+``config`` (the robot file's ``[hardware.dynamixel]``) and ``errors``.
 """
 
 from __future__ import annotations
 
-from robokin.backends.dynamixel.backend import DynamixelBackend, MoveReport, ServoStatus
+from robokin.backends.dynamixel.backend import DynamixelBackend, ServoStatus
 from robokin.backends.dynamixel.bus import Bus
 from robokin.backends.dynamixel.config import DynamixelConfig, from_robot
 from robokin.backends.dynamixel.errors import (
@@ -25,6 +29,7 @@ from robokin.backends.dynamixel.errors import (
     WrongModelError,
 )
 from robokin.backends.dynamixel.scan import DEFAULT_BAUDRATES, FoundServo, scan
+from robokin.backends.dynamixel.stream import MoveReport
 
 __all__ = [
     "DEFAULT_BAUDRATES",
