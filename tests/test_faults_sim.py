@@ -24,9 +24,10 @@ import pytest
 
 import robokin
 from robokin.backends.sim import SimBackend
-from robokin.backends.state import SimState, load_state, save_state, state_path
+from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli.main import main
 from robokin.motion import plan_joint_move
+from robokin.paths import state_path
 from tests import _reliability
 
 pytestmark = pytest.mark.slow

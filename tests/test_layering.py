@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -112,19 +114,10 @@ class Violation(NamedTuple):
         return self.path, self.target
 
 
-#: the known violations, (path, target) -> how to fix it; the integrator empties it
-KNOWN: dict[tuple[str, str], str] = {
-    ("robokin/servers/simulator.py", "robokin"): "`import robokin` -> `from robokin.loader import load`, "
-    "and `robokin.load(args.robot)` -> `load(args.robot)`",
-    ("robokin/cli/sim.py", "robokin.backends.state.state_path"): "`from robokin.backends.state import clear_state, "
-    "state_path` -> `from robokin.backends.state import clear_state` and `from robokin.paths import state_path`",
-    ("robokin/cli/shell.py", "robokin.backends.state.state_dir"): "`from robokin.backends.state import state_dir` "
-    "-> `from robokin.paths import state_dir`",
-    ("robokin/backends/state.py", "robokin.backends.state.state_dir"): "the transitional re-export: delete "
-    "`from robokin.paths import state_dir as state_dir` once cli/shell.py imports robokin.paths",
-    ("robokin/backends/state.py", "robokin.backends.state.state_path"): "the transitional re-export: delete "
-    "`from robokin.paths import state_path as state_path` once cli/sim.py imports robokin.paths",
-}
+#: the known violations, (path, target) -> how to fix it, e.g.
+#: ``("robokin/servers/simulator.py", "robokin"): "import robokin -> from robokin.loader import load"``;
+#: a violation may wait here while its file is another change's, and an entry must go when it is fixed
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def modules(src: Path, package: str = "robokin") -> dict[str, Path]:
@@ -285,6 +278,26 @@ def test_every_layer_may_import_its_own_and_nothing_above() -> None:
         assert layer in MAY_IMPORT[layer]
         assert not MAY_IMPORT[layer] & set(order[i + 1 :]), layer
     assert set(LAYERS.values()) == set(MAY_IMPORT)
+
+
+def test_a_command_loads_its_own_command_module_only() -> None:
+    """cli/main.py's explicit, lazy imports: ``robokin fk`` never loads motion, tasks, pictures,
+    backends or the API (start-up time), and ``robokin demo`` loads the task commands."""
+    above = ["robokin.cli.motion", "robokin.cli.viz", "robokin.cli.tasks", "robokin.cli.ros", "robokin.cli.hardware"]
+    above += ["robokin.motion", "robokin.viz", "robokin.tasks", "robokin.backends", "robokin.servers", "robokin.api"]
+    code = (
+        "import sys\n"
+        "from robokin.cli.main import build_parser, main\n"
+        "assert main(['fk', '0', '0', '0', '0']) == 0\n"
+        f"print(sorted(m for m in sys.modules if any(m == a or m.startswith(a + '.') for a in {above!r})))\n"
+        "build_parser(['demo', 'pick-place', '--help'])\n"
+        "print('robokin.cli.tasks' in sys.modules, 'robokin.cli.viz' in sys.modules)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    loaded, after = r.stdout.splitlines()[-2:]
+    assert loaded == "[]"
+    assert after == "True False"
 
 
 # ---------------------------------------------------------------------- the checker itself

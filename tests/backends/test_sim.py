@@ -15,9 +15,10 @@ from robokin import BackendError
 from robokin.backends.base import open_backend
 from robokin.backends.mjcf import mjcf, quaternion
 from robokin.backends.sim import SimBackend, tuned_mjcf
-from robokin.backends.state import state_dir, state_path
 from robokin.geometry import matrix_from_rpy
+from robokin.locking import serial_lock
 from robokin.motion import plan_joint_move, plan_pose_move
+from robokin.paths import lock_dir, state_dir, state_path
 
 
 @pytest.fixture
@@ -145,6 +146,8 @@ def test_a_corrupt_state_file_is_a_backend_error(omx, tmp_path):
 def test_the_state_directory_follows_robokin_state_dir(monkeypatch, tmp_path):
     monkeypatch.setenv("ROBOKIN_STATE_DIR", str(tmp_path / "s"))
     assert state_dir() == tmp_path / "s"
+    assert lock_dir() == tmp_path / "s" / "locks"  # serial ports' and ROS controllers' locks
+    assert serial_lock("/dev/ttyUSB9").path.parent == lock_dir()
     monkeypatch.delenv("ROBOKIN_STATE_DIR")
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "x"))
     assert state_dir() == tmp_path / "x" / "robokin"

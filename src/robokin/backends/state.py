@@ -22,12 +22,6 @@ from typing import NamedTuple
 
 from robokin.errors import BackendError
 
-# TRANSITIONAL (issue 14): the state locations moved to robokin.paths; cli/sim.py and cli/shell.py
-# still import them from here. Delete these two lines once they import robokin.paths (tests/test_layering.py
-# lists them in KNOWN and fails when they are fixed, as a reminder).
-from robokin.paths import state_dir as state_dir
-from robokin.paths import state_path as state_path
-
 FORMAT = 1
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse
-from robokin.cli.motion import EXIT_INTERRUPTED, _backend_options, interrupt_cancels, session_for
+from robokin.cli.session import EXIT_INTERRUPTED, add_backend_options, interrupt_cancels, session_for
 from robokin.errors import BackendError, InputError
 
 if TYPE_CHECKING:
@@ -50,7 +50,7 @@ def register(sub: Any) -> None:
         "--preview", metavar="OUT.png", default=None, help="draw the planned path over the workspace; no move"
     )
     p.add_argument("--json", action="store_true", help="print JSON (metres, radians, seconds)")
-    _backend_options(p)
+    add_backend_options(p)
     p.set_defaults(run=cmd_draw)
 
     p = sub.add_parser("demo", help="demonstrations in the simulator: pick-place")
@@ -80,7 +80,7 @@ def register(sub: Any) -> None:
     p.add_argument("--rate", default=None, metavar="HZ", help="record continuously this many times a second")
     p.add_argument("--keep-gripper", action="store_true", help="keep the gripper's torque on (drive it with 'gripper')")
     p.add_argument("--deg", action="store_true", help="typed joints are degrees, and the file is written in degrees")
-    _backend_options(p)
+    add_backend_options(p)
     p.set_defaults(run=cmd_teach)
 
     p = sub.add_parser(
@@ -93,7 +93,7 @@ def register(sub: Any) -> None:
     p.add_argument("--stop", action="store_true", help="stop at every waypoint instead of one smooth motion")
     p.add_argument("--dry-run", action="store_true", help="check and plan only; do not move")
     p.add_argument("--json", action="store_true", help="print JSON")
-    _backend_options(p)
+    add_backend_options(p)
     p.set_defaults(run=cmd_replay)
 
 
