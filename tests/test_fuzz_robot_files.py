@@ -31,7 +31,7 @@ def load_checked(entry: str, path: Path, text: str | bytes) -> robokin.Robot | N
         path.write_bytes(text)
     else:
         path.write_text(text, encoding="utf-8", errors="surrogatepass")
-    robokin.loader._load_path.cache_clear()
+    robokin.loader.clear_cache()
     try:
         robot = robokin.load(path)
     except robokin.RobotFileError as e:

@@ -16,6 +16,7 @@ import robokin
 from robokin.geometry import matrix_from_axis_angle, wrap_angle
 from robokin.ik import numeric_batch
 from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
+from robokin.ik.problem import NumericModel
 from tests.conftest import DATA
 
 
@@ -123,7 +124,7 @@ def test_near_keeps_the_solution_on_its_branch(ur5e, omx):
 @pytest.mark.parametrize("name", ["omx", "ur5e", str(DATA / "omx_x.urdf")])
 def test_the_solvers_own_kernel_agrees_with_fk_and_the_jacobian(name):
     arm = robokin.load(name)
-    model = arm._numeric
+    model = NumericModel.from_chain(arm.chain, arm.chain.kernels.fk, arm.planar)
     rng = np.random.default_rng(0)
     masks = ["pose", "position"] + (["position+pitch"] if arm.has_closed_form else [])
     w = 1.0 / model.scale

@@ -27,7 +27,7 @@ OMX_URDF = (DATA / "omx_x.urdf").read_text()
 def _own_state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ROBOKIN_STATE_DIR", str(tmp_path / "state"))
     monkeypatch.delenv("ROBOKIN_DEBUG", raising=False)
-    robokin.loader._load_path.cache_clear()
+    robokin.loader.clear_cache()
 
 
 def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:

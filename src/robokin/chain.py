@@ -12,11 +12,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from robokin.geometry import Array
+
+if TYPE_CHECKING:
+    from robokin.chain_codegen import CompiledChain
 
 JointKind = Literal["revolute", "prismatic"]
 
@@ -142,6 +145,14 @@ class Chain:
         """How far (m) ``point`` (world) is from :attr:`centre`."""
         cx, cy, cz = self.centre
         return math.hypot(float(point[0]) - cx, float(point[1]) - cy, float(point[2]) - cz)
+
+    @cached_property
+    def kernels(self) -> CompiledChain:
+        """The chain's FK, frames and Jacobian as generated Python (:mod:`robokin.chain_codegen`),
+        generated on first use: what ``robot.fk`` runs, and what the numeric solver measures with."""
+        from robokin.chain_codegen import compile_chain
+
+        return compile_chain(self)
 
     def with_base(self, base: Array) -> Chain:
         """The same chain on another base pose ``T_world_base``."""

@@ -35,6 +35,12 @@ def _load_path(path: str, tool: str | None) -> Robot:
     return load_robot_file(path)
 
 
+def clear_cache() -> None:
+    """Forget the robots loaded so far: the next :func:`load` of a path reads its file again (a file
+    changed on disk, or a test that writes one file many times)."""
+    _load_path.cache_clear()
+
+
 def load(name: str | Path, *, tool: str | None = None, base: ArrayLike | None = None) -> Robot:
     """A robot by built-in name (``"omx"``, ``"ur5e"``) or by path to a robokin TOML file or a URDF.
 

@@ -5,43 +5,25 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
-from typing import TYPE_CHECKING, Any, Literal, overload
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, Literal, Unpack, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from robokin import validate
-from robokin.chain import MAX_LENGTH, Chain, DHTable
-from robokin.chain_codegen import CompiledChain, compile_chain, evaluate
+from robokin.chain import LIMIT_TOLERANCE, MAX_LENGTH, Chain, DHTable
+from robokin.chain_codegen import CompiledChain, evaluate
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
-from robokin.ik.result import LIMIT_TOLERANCE, IKBatch, IKResult, Violation, violations_of
-from robokin.validate import looks_like_pose
+from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
+from robokin.ik.solve import IKSolver, Solver
 
 if TYPE_CHECKING:  # the numeric solver is imported on first use: `import robokin` stays light
-    from robokin.ik.numeric import NumericOptions
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
-    from robokin.ik.pose_closed_form import PoseClosedForm
-    from robokin.ik.problem import Mask, NumericModel
-
-Solver = Literal["auto", "closed-form", "numeric"]
-_SOLVERS: tuple[Solver, ...] = ("auto", "closed-form", "numeric")
-
-
-def _parse_solver(solver: object) -> Solver:
-    for s in _SOLVERS:
-        if solver == s:
-            return s
-    raise InputError(f"solver must be one of {', '.join(repr(s) for s in _SOLVERS)}, got {solver!r}")
-
-
-@lru_cache(maxsize=64)
-def _options(tol: float, tol_angle: float, max_iterations: int, restarts: int, seed: int) -> NumericOptions:
-    from robokin.ik.numeric import NumericOptions
-
-    return NumericOptions(tol, tol_angle, max_iterations, restarts, seed)
+    from robokin.ik.settings import NumericKeywords
+    from robokin.ik.targets import Mask
 
 
 @dataclass(frozen=True)
@@ -99,7 +81,7 @@ class Robot:
 
     @cached_property
     def _kernels(self) -> CompiledChain:
-        return compile_chain(self.chain)
+        return self.chain.kernels
 
     @cached_property
     def _fk_kernel(self) -> Any:
@@ -247,33 +229,19 @@ class Robot:
         return g.uniform(self.lower, self.upper, size=(count, self.dof))
 
     # ------------------------------------------------------------------ inverse kinematics
-    def _require_planar(self) -> PlanarArm:
+    @cached_property
+    def _ik(self) -> IKSolver:
+        """The dispatch of every IK call (:mod:`robokin.ik.solve`)."""
         arm, why = self._planar
-        if arm is None:
-            raise RobokinError(
-                f"{self.name} has no closed-form IK ({why}); position + pitch targets need an arm with "
-                "one yaw joint followed by three parallel pitch joints"
-            )
-        return arm
+        home = self.poses.get("home")
+        return IKSolver(self.name, self.chain, arm, why, [0.0] * self.dof if home is None else [float(v) for v in home])
+
+    def _require_planar(self) -> PlanarArm:
+        return self._ik.require_planar()
 
     @cached_property
     def _revolute(self) -> tuple[bool, ...]:
         return tuple(j.kind == "revolute" for j in self.chain.joints)
-
-    @cached_property
-    def _default_near(self) -> list[float]:
-        home = self.poses.get("home")
-        return [0.0] * self.dof if home is None else [float(v) for v in home]
-
-    def _near(self, near: object | None) -> list[float]:
-        if near is None:
-            return self._default_near
-        v = validate.joint_values(near, self.joint_names)
-        if not isinstance(v, list):
-            if v.ndim != 1:
-                raise InputError(f"near is one configuration of {self.dof} values, got shape {v.shape}")
-            return [float(x) for x in v]
-        return v
 
     @overload
     def ik(
@@ -291,11 +259,7 @@ class Robot:
         solver: Solver = "auto",
         rotation: object | None = None,
         mask: Mask | None = None,
-        tol: float = 1e-9,
-        tol_angle: float = 1e-9,
-        max_iterations: int = 100,
-        restarts: int = 30,
-        seed: int = 0,
+        **numeric: Unpack[NumericKeywords],
     ) -> NumericIKResult: ...
 
     @overload
@@ -308,11 +272,7 @@ class Robot:
         q0: object | None = None,
         solver: Literal["numeric"],
         mask: Mask | None = None,
-        tol: float = 1e-9,
-        tol_angle: float = 1e-9,
-        max_iterations: int = 100,
-        restarts: int = 30,
-        seed: int = 0,
+        **numeric: Unpack[NumericKeywords],
     ) -> NumericIKResult: ...
 
     def ik(
@@ -325,11 +285,7 @@ class Robot:
         solver: str = "auto",
         rotation: object | None = None,
         mask: str | None = None,
-        tol: float = 1e-9,
-        tol_angle: float = 1e-9,
-        max_iterations: int = 100,
-        restarts: int = 30,
-        seed: int = 0,
+        **numeric: Unpack[NumericKeywords],
     ) -> IKResult | NumericIKResult:
         """Inverse kinematics: the closed form where the model has one, numeric otherwise.
 
@@ -363,7 +319,9 @@ class Robot:
             closed form of a position + pitch target is exact and does not use them.
         max_iterations, restarts, seed : int
             Numeric: steps per start, random restarts after the first start, and the seed of the
-            start table (:mod:`robokin.ik.starts`).
+            start table (:mod:`robokin.ik.starts`). These five are the fields of
+            :class:`~robokin.ik.settings.NumericOptions`, which holds their defaults (1e-9, 1e-9,
+            100, 30, 0) and checks.
 
         Returns
         -------
@@ -377,58 +335,7 @@ class Robot:
         Neither raises for an unreachable target: ``best`` is None and ``reason`` says why; call
         ``.require()`` to get the answer or an exception.
         """
-        arm = self._planar[0]
-        if (
-            type(target) is list
-            and len(target) == 3
-            and type(pitch) is float
-            and -math.pi < pitch <= math.pi
-            and arm is not None
-            and rotation is None
-            and mask is None
-            and (solver == "auto" or solver == "closed-form")
-        ):  # the common single call, checked inline for speed (as validate.position and _near do)
-            nr = self._default_near if near is None else near
-            try:
-                if (
-                    type(nr) is list
-                    and len(nr) == 4
-                    and math.isfinite(math.fsum(target))
-                    and math.isfinite(math.fsum(nr))
-                ):
-                    x, y, z = target
-                    return arm.solve(self.chain, float(x), float(y), float(z), pitch, nr)
-            except (TypeError, ValueError, OverflowError):
-                pass  # the general path below says what is wrong
-        how = solver if solver == "auto" else _parse_solver(solver)
-        if (
-            pitch is not None
-            and rotation is None
-            and how != "numeric"
-            and (mask is None or mask == "position+pitch")
-            and not looks_like_pose(target)
-        ):  # the closed form of position + pitch, as it always was
-            arm = self._require_planar()
-            p = validate.position(target)
-            w = validate.angle(pitch, "pitch")
-            return arm.solve(self.chain, p[0], p[1], p[2], w, self._near(near))
-        from robokin.ik import pose_closed_form
-        from robokin.ik.targets import single_target
-
-        task, flat = single_target(target, pitch, rotation, mask)
-        opts = _options(tol, tol_angle, max_iterations, restarts, seed)
-        if how != "numeric" and task == "pose" and self.has_closed_form:
-            arm = self._require_planar()
-            closed = pose_closed_form.solve(self._pose_shape, arm, self._numeric, flat, self._near(near), opts)
-            if closed.success or how == "closed-form":
-                return closed
-        elif how == "closed-form":
-            raise RobokinError(
-                f"the closed form solves position + pitch targets and 4x4 poses of yaw + three-pitch arms; "
-                f"{self.name} {'has none' if not self.has_closed_form else f'cannot solve a {task!r} target with it'}: "
-                "use solver='numeric'"
-            )
-        return self._solve_numeric(task, flat, opts, near, q0)
+        return self._ik.solve(target, pitch, near, q0, solver, rotation, mask, numeric)
 
     def ik_numeric(
         self,
@@ -439,17 +346,14 @@ class Robot:
         q0: object | None = None,
         rotation: object | None = None,
         mask: Mask | None = None,
-        tol: float = 1e-9,
-        tol_angle: float = 1e-9,
-        max_iterations: int = 100,
-        restarts: int = 30,
-        seed: int = 0,
+        **numeric: Unpack[NumericKeywords],
     ) -> NumericIKResult:
         """Numeric IK of one target (Levenberg-Marquardt inside the joint limits, seeded restarts).
 
         ``target``, ``pitch``, ``rotation`` and ``mask`` make the task as in :meth:`ik`: a 4x4 pose
         (or a position with a ``rotation``) is a ``"pose"``, a position with a ``pitch`` is
-        ``"position+pitch"`` (yaw + three-pitch arms), a position alone is ``"position"``.
+        ``"position+pitch"`` (yaw + three-pitch arms), a position alone is ``"position"``;
+        ``tol``, ``tol_angle``, ``max_iterations``, ``restarts`` and ``seed`` are as in :meth:`ik`.
 
         The first start is ``q0``, else ``near``, else the configuration of the seeded start
         table whose pose is nearest the target; restarts take the next table rows, nearest first
@@ -464,10 +368,7 @@ class Robot:
             ``fk(q)`` and the limits after the solve; on failure ``q`` is the closest
             configuration found (finite, within the limits) and ``reason`` says how far it is.
         """
-        from robokin.ik.targets import single_target
-
-        task, flat = single_target(target, pitch, rotation, mask)
-        return self._solve_numeric(task, flat, _options(tol, tol_angle, max_iterations, restarts, seed), near, q0)
+        return self._ik.solve_numeric(target, pitch, near, q0, rotation, mask, numeric)
 
     def ik_numeric_batch(
         self,
@@ -477,11 +378,7 @@ class Robot:
         near: object | None = None,
         q0: object | None = None,
         mask: Mask | None = None,
-        tol: float = 1e-9,
-        tol_angle: float = 1e-9,
-        max_iterations: int = 100,
-        restarts: int = 30,
-        seed: int = 0,
+        **numeric: Unpack[NumericKeywords],
     ) -> NumericIKBatch:
         """Numeric IK of N targets in one vectorised call.
 
@@ -502,59 +399,8 @@ class Robot:
             ``residual_orientation_rad (N,)``, ``restarts (N,)``: row ``i`` is what
             :meth:`ik_numeric` returns for target ``i`` with the same arguments.
         """
-        from robokin.ik.numeric_batch import solve_batch
-        from robokin.ik.targets import batch_targets
-
-        task, flat = batch_targets(targets, pitches, mask)
-        opts = _options(tol, tol_angle, max_iterations, restarts, seed)
-        N = flat.shape[0]
-        nr = None if near is None else self._configurations(near, N, "near")
-        s0 = None if q0 is None else self._configurations(q0, N, "q0")
-        return solve_batch(self._numeric, task, flat, opts, q0=s0, near=nr, home=self._default_near)
-
-    # ------------------------------------------------------------------ numeric IK helpers
-    @cached_property
-    def _numeric(self) -> NumericModel:
-        from robokin.ik.problem import NumericModel
-
-        return NumericModel.from_chain(self.chain, self._kernels.fk, self.planar)
-
-    @cached_property
-    def _pose_shape(self) -> PoseClosedForm:
-        from robokin.ik.pose_closed_form import PoseClosedForm
-
-        return PoseClosedForm.from_chain(self.chain)
-
-    def _solve_numeric(
-        self, task: Mask, flat: list[float], opts: NumericOptions, near: object | None, q0: object | None
-    ) -> NumericIKResult:
-        nr = None if near is None else self._near(near)
-        s0 = None if q0 is None else self._near(q0)
-        from robokin.ik import numeric
-
-        return numeric.solve(self._numeric, task, flat, opts, q0=s0, near=nr, home=self._default_near)
-
-    def _configurations(self, q: object, count: int, what: str) -> Array:
-        """``q`` as ``(count, n)``: one configuration for every target, or one per target."""
-        a = np.asarray(validate.joint_values(q, self.joint_names), dtype=float)
-        if a.ndim == 1:
-            return np.broadcast_to(a, (count, self.dof))
-        if a.shape != (count, self.dof):
-            raise InputError(f"{what} is one configuration or one per target ({count}, {self.dof}), got {a.shape}")
-        return a
+        return self._ik.solve_numeric_batch(targets, pitches, near, q0, mask, numeric)
 
     def ik_batch(self, positions: object, pitches: object, *, near: object | None = None) -> IKBatch:
         """Closed-form IK of ``(N, 3)`` positions and ``(N,)`` (or one) pitches in one call."""
-        arm = self._require_planar()
-        P = validate.finite_array(positions, "target positions")
-        if P.ndim != 2 or P.shape[1] != 3:
-            raise InputError(f"target positions are an (N, 3) array in metres, got shape {P.shape}")
-        W0 = validate.finite_array(pitches, "pitches")
-        if W0.shape not in ((), (P.shape[0],)):
-            raise InputError(f"pitches are one number or one per target ({P.shape[0]},), got shape {W0.shape}")
-        W = validate.angles(np.broadcast_to(W0, (P.shape[0],)).astype(float))
-        if near is None:
-            nr = np.broadcast_to(np.array(self._near(None)), (P.shape[0], self.dof))
-        else:
-            nr = np.broadcast_to(np.asarray(validate.joint_values(near, self.joint_names)), (P.shape[0], self.dof))
-        return arm.solve_batch(self.chain, P, W, nr)
+        return self._ik.solve_batch(positions, pitches, near)

@@ -150,13 +150,6 @@ def angles(v: Array) -> Array:
     return out
 
 
-def looks_like_pose(target: object) -> bool:
-    """Whether ``target`` is shaped like a 4x4 pose (a 4 x 4 array, or 4 rows), cheaply."""
-    if type(target) is list or type(target) is tuple:
-        return len(target) == 4 and all(isinstance(r, list | tuple | np.ndarray) for r in target)
-    return isinstance(target, np.ndarray) and bool(target.shape == (4, 4))
-
-
 def keywords(fn: Any, options: dict[str, Any], what: str, given: Sequence[str] = ()) -> None:
     """Refuse keyword ``options`` that ``fn`` does not take, in one sentence naming the ones it
     does (instead of Python's TypeError). ``given`` are parameters the caller fills itself; a

@@ -2,7 +2,7 @@
 
 One start, on Python floats (the batched twin is :mod:`robokin.ik.numeric_batch`; the loop itself
 is generated per robot and task, :mod:`robokin.ik.lm_loop_codegen`; the constants are in
-:mod:`robokin.ik.settings`):
+:mod:`robokin.ik.settings`, with :class:`~robokin.ik.settings.NumericOptions`):
 
 1. Evaluate the tool pose and Jacobian at ``q``; the residual ``e`` (position rows divided by the
    chain's length, orientation as the rotation vector of ``R_target R^T``, or the pitch error; see
@@ -43,48 +43,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robokin.errors import InputError
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.geometry import Array
 from robokin.ik import residual
 from robokin.ik.numeric_result import NumericIKResult, not_found
-from robokin.ik.problem import Mask, NumericModel
-from robokin.ik.result import LIMIT_TOLERANCE
+from robokin.ik.problem import NumericModel
+from robokin.ik.settings import NumericOptions
 from robokin.ik.starts import StartTable, restart_order, start_table
-
-
-@dataclass(frozen=True)
-class NumericOptions:
-    """Tolerances and effort of the numeric solver.
-
-    Attributes
-    ----------
-    tol : float
-        Position tolerance (m) on ``|p_target - p(q)|``.
-    tol_angle : float
-        Orientation tolerance (rad): the angle of ``R_target R(q)^T``, or the pitch error.
-    max_iterations : int
-        Steps per start.
-    restarts : int
-        Random starts tried after the first one fails.
-    seed : int
-        Seed of the restart table (the same seed gives the same starts, hence the same answers).
-    """
-
-    tol: float = 1e-9
-    tol_angle: float = 1e-9
-    max_iterations: int = 100
-    restarts: int = 30
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name in ("tol", "tol_angle"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise InputError(f"{name} must be a positive number, got {v!r}")
-        for name in ("max_iterations", "restarts", "seed"):
-            v = getattr(self, name)
-            if not isinstance(v, int | np.integer) or isinstance(v, bool) or v < 0:
-                raise InputError(f"{name} must be a whole number >= 0, got {v!r}")
+from robokin.ik.targets import Mask
 
 
 def project(q: list[float], model: NumericModel) -> list[float]:

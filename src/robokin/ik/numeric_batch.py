@@ -25,16 +25,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.geometry import Array
 from robokin.ik import numeric as single
 from robokin.ik import residual, settings
 from robokin.ik.lm_codegen import upper_index
-from robokin.ik.numeric import NumericOptions
 from robokin.ik.numeric_result import NumericIKBatch
-from robokin.ik.problem import Mask, NumericModel
-from robokin.ik.result import LIMIT_TOLERANCE
-from robokin.ik.settings import MAX_STEP
+from robokin.ik.problem import NumericModel
+from robokin.ik.settings import MAX_STEP, NumericOptions
 from robokin.ik.starts import StartTable, restart_order, start_table
+from robokin.ik.targets import Mask
 
 Bools = NDArray[np.bool_]
 Ints = NDArray[np.intp]

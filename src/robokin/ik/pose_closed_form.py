@@ -23,6 +23,7 @@ from robokin.ik import numeric
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.numeric_result import NumericIKResult
 from robokin.ik.problem import NumericModel
+from robokin.ik.settings import NumericOptions
 
 Vec = tuple[float, float, float]
 
@@ -88,7 +89,7 @@ def solve(
     model: NumericModel,
     target: Sequence[float],
     near: Sequence[float],
-    opts: numeric.NumericOptions,
+    opts: NumericOptions,
 ) -> NumericIKResult:
     """Every closed-form candidate of the pose ``target`` (position, then rotation row-major),
     measured with ``fk``; the one within the tolerances and the limits nearest ``near``."""

@@ -7,12 +7,8 @@ position errors comparable with angles, and the generated code of each task, bui
 the evaluator and solve of :mod:`robokin.ik.lm_codegen` (the batch runs them on arrays) and the
 whole Levenberg-Marquardt loop of :mod:`robokin.ik.lm_loop_codegen` (one target, on floats).
 
-Tasks (``mask``):
-
-* ``"pose"``: position and orientation of the tool, 6 residuals;
-* ``"position"``: the tool point only, 3 residuals;
-* ``"position+pitch"``: the tool point and the pitch of the yaw + three-pitch family
-  (``pitch0 + s2 q2 + s3 q3 + s4 q4``, see ``docs/conventions.md``), 4 residuals.
+The tasks (``mask``, :data:`robokin.ik.targets.MASKS`) have 6 residuals (``"pose"``), 3
+(``"position"``) or 4 (``"position+pitch"``).
 """
 
 from __future__ import annotations
@@ -21,26 +17,16 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from robokin.chain import Chain, Joint
-from robokin.errors import InputError, RobokinError
+from robokin.errors import RobokinError
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.lm_codegen import evaluator, ldl_solver
 from robokin.ik.lm_loop_codegen import looper
-
-Mask = Literal["pose", "position", "position+pitch"]
-MASKS: tuple[Mask, ...] = ("pose", "position", "position+pitch")
-
-
-def parse_mask(mask: object) -> Mask:
-    """``mask`` as one of :data:`MASKS`, or InputError naming the valid ones."""
-    for m in MASKS:
-        if mask == m:
-            return m
-    raise InputError(f"mask must be one of {', '.join(repr(m) for m in MASKS)}, got {mask!r}")
+from robokin.ik.targets import Mask
 
 
 @dataclass(frozen=True, eq=False)

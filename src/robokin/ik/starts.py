@@ -21,7 +21,8 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from robokin.geometry import Array
-from robokin.ik.problem import Mask, NumericModel
+from robokin.ik.problem import NumericModel
+from robokin.ik.targets import Mask
 
 #: the least number of configurations in a start table
 TABLE_SIZE = 1024

@@ -11,6 +11,13 @@ position + pitch       ``"position+pitch"``           ``"position"``
 position               ``"position"``                 --
 =====================  =============================  ===========================
 
+The tasks are
+
+* ``"pose"``: position and orientation of the tool;
+* ``"position"``: the tool point only;
+* ``"position+pitch"``: the tool point and the pitch of the yaw + three-pitch family
+  (``pitch0 + s2 q2 + s3 q3 + s4 q4``, see ``docs/conventions.md``).
+
 The flat target is the position, then the 9 rotation entries (row-major) for ``"pose"`` or the
 pitch for ``"position+pitch"``.
 """
@@ -18,14 +25,32 @@ pitch for ``"position+pitch"``.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 
 from robokin import validate
 from robokin.errors import InputError
 from robokin.geometry import Array
-from robokin.ik.problem import Mask, parse_mask
-from robokin.validate import looks_like_pose as looks_like_pose  # re-exported
+
+Mask = Literal["pose", "position", "position+pitch"]
+MASKS: tuple[Mask, ...] = ("pose", "position", "position+pitch")
+
+
+def parse_mask(mask: object) -> Mask:
+    """``mask`` as one of :data:`MASKS`, or InputError naming the valid ones."""
+    for m in MASKS:
+        if mask == m:
+            return m
+    raise InputError(f"mask must be one of {', '.join(repr(m) for m in MASKS)}, got {mask!r}")
+
+
+def looks_like_pose(target: object) -> bool:
+    """Whether ``target`` is shaped like a 4x4 pose (a 4 x 4 array, or 4 rows), cheaply."""
+    if type(target) is list or type(target) is tuple:
+        return len(target) == 4 and all(isinstance(r, list | tuple | np.ndarray) for r in target)
+    return isinstance(target, np.ndarray) and bool(target.shape == (4, 4))
+
 
 #: how far from orthonormal (largest entry of R^T R - I) a target rotation may be
 ROTATION_TOLERANCE = 1e-6

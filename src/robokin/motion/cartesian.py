@@ -19,9 +19,9 @@ import math
 import numpy as np
 
 from robokin import validate
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import JointLimitError, UnreachableError
 from robokin.geometry import Array
-from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
 from robokin.motion import profile as prof
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate, still, too_fast, too_slow

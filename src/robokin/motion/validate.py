@@ -13,10 +13,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robokin import validate
-from robokin.chain import Joint
+from robokin.chain import LIMIT_TOLERANCE, Joint
 from robokin.errors import InputError, JointLimitError
 from robokin.geometry import Array
-from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
 
 if TYPE_CHECKING:
