@@ -17,6 +17,7 @@ import contextlib
 import io
 import math
 import re
+import shlex
 import traceback
 from collections.abc import Iterator
 from pathlib import Path
@@ -92,14 +93,22 @@ def _line(head: str, args: list[str], quote: int) -> str:
         if args[i] not in ("--realtime", "-o", "--samples"):
             out.append(args[i])
         i += 1
-    if head.lower() in ("setpos", "position") and not out:
-        out = ["nan"]  # setPos alone asks for values (test_shell.py)
     words = [head, *out]
     if quote == 1:
-        return " ".join(f"'{w}'" for w in words)
-    if quote == 2:
-        return " ".join(words) + ' "'
-    return " ".join(words)
+        line = " ".join(f"'{w}'" for w in words)
+    elif quote == 2:
+        line = " ".join(words) + ' "'
+    else:
+        line = " ".join(words)
+    try:
+        alone = len(shlex.split(line)) == 1
+    except ValueError:  # unbalanced quotes: the shell refuses the line
+        alone = False
+    if head.lower() in ("setpos", "position") and alone:
+        # setPos alone asks for its values at a prompt (test_shell.py) that this test never answers;
+        # empty or blank words ("", " ") vanish when the line is split, so look at the split line
+        line += " nan"
+    return line
 
 
 def _type(sh: Shell, line: str) -> tuple[bool, str, str, str | None]:
