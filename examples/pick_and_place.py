@@ -4,10 +4,10 @@ Run: python examples/pick_and_place.py
 """
 
 import robokin
-from robokin.tasks.pickplace import cube_position, pick_and_place
+from robokin.tasks.pickplace import cube_position
 
 with robokin.connect("sim", scene="pick-place") as arm:  # a table and a 25 mm cube
-    report = pick_and_place(arm, (0.2, 0.1), (0.15, -0.12))
+    report = arm.pick_and_place((0.2, 0.1), (0.15, -0.12))
     print(f"cube lifted {report.lifted * 1000:.1f} mm, held at a gripper of {report.held * 1000:.2f} mm")
-    print(f"cube now at {cube_position(arm).round(4)} m: {report.error * 1000:.1f} mm from the goal")
+    print(f"cube now at {cube_position(arm.backend).round(4)} m: {report.error * 1000:.1f} mm from the goal")
     print("success" if report.success else "missed")

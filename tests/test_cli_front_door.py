@@ -229,7 +229,7 @@ def test_the_word_that_is_not_a_number_is_named_before_the_values_are_counted(st
 def test_the_shell_names_the_command_typed(state, capsys, monkeypatch):
     import io
 
-    from robokin.cli.motion import Session
+    from robokin.cli.session import Session
     from robokin.cli.shell import Shell
 
     monkeypatch.setattr(sys, "stdin", io.StringIO("setPos a b\nposition 1 2\n"))  # read as a script
