@@ -18,6 +18,7 @@ from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
+from robokin.ik.settings import check_keywords
 from robokin.ik.solve import IKSolver, Solver
 
 if TYPE_CHECKING:  # the numeric solver is imported on first use: `import robokin` stays light
@@ -171,6 +172,10 @@ class Robot:
                 return np.array(self._fk_kernel(self._reduced(v), math.cos, math.sin)).reshape(4, 4)
         return self._finite(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
 
+    @cached_property
+    def _revolute(self) -> tuple[bool, ...]:
+        return tuple(j.kind == "revolute" for j in self.chain.joints)
+
     def _reduced(self, v: list[float] | Array) -> Array:
         """Revolute angles beyond 1e300 rad reduced exactly (``atan2(sin, cos)``): the kinematics
         are periodic in them, and sums of such angles (parallel joints) overflow."""
@@ -238,10 +243,6 @@ class Robot:
 
     def _require_planar(self) -> PlanarArm:
         return self._ik.require_planar()
-
-    @cached_property
-    def _revolute(self) -> tuple[bool, ...]:
-        return tuple(j.kind == "revolute" for j in self.chain.joints)
 
     @overload
     def ik(
@@ -335,6 +336,12 @@ class Robot:
         Neither raises for an unreachable target: ``best`` is None and ``reason`` says why; call
         ``.require()`` to get the answer or an exception.
         """
+        if numeric:
+            check_keywords(numeric, "Robot.ik")
+        if rotation is None and mask is None and (solver == "auto" or solver == "closed-form"):
+            done = self._ik.fast_closed_form(target, pitch, near)  # the common call, without a frame more
+            if done is not None:
+                return done
         return self._ik.solve(target, pitch, near, q0, solver, rotation, mask, numeric)
 
     def ik_numeric(
@@ -368,6 +375,8 @@ class Robot:
             ``fk(q)`` and the limits after the solve; on failure ``q`` is the closest
             configuration found (finite, within the limits) and ``reason`` says how far it is.
         """
+        if numeric:
+            check_keywords(numeric, "Robot.ik_numeric")
         return self._ik.solve_numeric(target, pitch, near, q0, rotation, mask, numeric)
 
     def ik_numeric_batch(
@@ -399,6 +408,8 @@ class Robot:
             ``residual_orientation_rad (N,)``, ``restarts (N,)``: row ``i`` is what
             :meth:`ik_numeric` returns for target ``i`` with the same arguments.
         """
+        if numeric:
+            check_keywords(numeric, "Robot.ik_numeric_batch")
         return self._ik.solve_numeric_batch(targets, pitches, near, q0, mask, numeric)
 
     def ik_batch(self, positions: object, pitches: object, *, near: object | None = None) -> IKBatch:

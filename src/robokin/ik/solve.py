@@ -5,7 +5,8 @@ its ``ik``, ``ik_numeric``, ``ik_numeric_batch`` and ``ik_batch`` call it). What
 
 * a position + pitch target goes to the closed form (:mod:`robokin.ik.analytic`) unless
   ``solver="numeric"``; the common single call (a list of 3 floats and a float pitch in
-  ``(-pi, pi]``) is recognised first, by :meth:`IKSolver.fast_closed_form`, with no conversion;
+  ``(-pi, pi]``) is recognised first, by :meth:`IKSolver.fast_closed_form` (``Robot.ik`` calls it
+  before anything else), with no conversion;
 * any other target is parsed by :mod:`robokin.ik.targets` into a task (``mask``) and flat numbers;
   a 4x4 pose on a yaw + three-pitch arm tries the pose closed form first
   (:mod:`robokin.ik.pose_closed_form`), everything else goes to the numeric solver
@@ -34,7 +35,7 @@ from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult
-from robokin.ik.settings import NumericOptions, check_keywords, numeric_options
+from robokin.ik.settings import NumericOptions, numeric_options
 from robokin.ik.targets import Mask, batch_targets, looks_like_pose, single_target
 
 if TYPE_CHECKING:
@@ -125,16 +126,22 @@ class IKSolver:
     def fast_closed_form(self, target: object, pitch: object, near: object | None) -> IKResult | None:
         """The closed form of the common single call, checked inline for speed (as
         ``validate.position`` and :meth:`near` would): a list of 3 finite numbers, a float pitch
-        in ``(-pi, pi]`` and ``near`` None or a list of 4 finite numbers, on a closed-form arm.
-        None for anything else: the general path then says what is wrong, if anything."""
+        in ``(-pi, pi]`` and ``near`` None (then :attr:`home`) or a list of 4 finite numbers, on a
+        closed-form arm. None for anything else: the general path then says what is wrong, if
+        anything."""
         arm = self.planar
         if arm is None or type(target) is not list or len(target) != 3 or type(pitch) is not float:
             return None
         if not -math.pi < pitch <= math.pi:
             return None
-        nr = self.home if near is None else near
         try:
-            if type(nr) is list and len(nr) == 4 and math.isfinite(math.fsum(target)) and math.isfinite(math.fsum(nr)):
+            if near is None:
+                nr = self.home  # 4 finite numbers: the arm has the closed form
+            elif type(near) is list and len(near) == 4 and math.isfinite(math.fsum(near)):
+                nr = near
+            else:
+                return None
+            if math.isfinite(math.fsum(target)):  # a finite sum <=> every value is a finite number
                 x, y, z = target
                 return arm.solve(self.chain, float(x), float(y), float(z), pitch, nr)
         except (TypeError, ValueError, OverflowError):
@@ -152,14 +159,11 @@ class IKSolver:
         mask: object | None,
         numeric: Mapping[str, object],
     ) -> IKResult | NumericIKResult:
-        """What ``Robot.ik`` returns (see its docstring); ``numeric`` are the keywords of
-        :class:`NumericOptions` the user passed."""
-        if numeric:
-            check_keywords(numeric, "Robot.ik")
-        if rotation is None and mask is None and (solver == "auto" or solver == "closed-form"):
-            done = self.fast_closed_form(target, pitch, near)
-            if done is not None:
-                return done
+        """What ``Robot.ik`` returns (see its docstring). ``numeric`` are the keywords of
+        :class:`NumericOptions` the user passed, their names checked (``Robot`` checks them with
+        :func:`~robokin.ik.settings.check_keywords`, as Python would). ``Robot.ik`` tries
+        :meth:`fast_closed_form` first (when no rotation or mask is given and the solver may be the
+        closed form); this answers every target, that one's too."""
         how = solver if solver == "auto" else parse_solver(solver)
         if (
             pitch is not None
@@ -199,7 +203,6 @@ class IKSolver:
         numeric: Mapping[str, object],
     ) -> NumericIKResult:
         """What ``Robot.ik_numeric`` returns."""
-        check_keywords(numeric, "Robot.ik_numeric")
         task, flat = single_target(target, pitch, rotation, mask)
         return self._numeric(task, flat, numeric_options(numeric), near, q0)
 
@@ -225,7 +228,6 @@ class IKSolver:
         """What ``Robot.ik_numeric_batch`` returns."""
         from robokin.ik.numeric_batch import solve_batch
 
-        check_keywords(numeric, "Robot.ik_numeric_batch")
         task, flat = batch_targets(targets, pitches, mask)
         opts = numeric_options(numeric)
         N = flat.shape[0]
