@@ -23,11 +23,6 @@ if TYPE_CHECKING:
     from robokin.model import Robot
     from robokin.motion.plan import MotionPlan
 
-# TEMPORARY, until src/robokin/cli/tasks.py imports these from robokin.cli.session (see the split's report):
-# its current `from robokin.cli.motion import EXIT_INTERRUPTED, _backend_options, interrupt_cancels, session_for`
-__all__ = ["EXIT_INTERRUPTED", "interrupt_cancels", "session_for"]
-_backend_options = add_backend_options
-
 PITCH_HELP = "tool pitch: +90° (+pi/2) points the tool straight down, 0 forward, -90° up (pitch = q2 + q3 + q4)"
 
 
