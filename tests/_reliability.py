@@ -82,8 +82,8 @@ def counts(duration: float) -> dict[str, Any]:
 
 SUITES = {
     "main": "`python -m pytest` in the main venv (simulator, DYNAMIXEL emulator, CLI, API)",
-    "ros1": "`tests/ros1` against a real rosmaster (Debian's rospy)",
-    "ros2": "`tests/ros2` in a loopback-only network namespace (PyPI's rclpy wheels)",
+    "ros1": "`tests/ros` on ROS 1 against a real rosmaster (Debian's rospy)",
+    "ros2": "`tests/ros` on ROS 2 in a loopback-only network namespace (PyPI's rclpy wheels)",
 }
 
 

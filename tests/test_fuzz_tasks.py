@@ -1207,7 +1207,7 @@ def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_runn
 
 @pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve")
 def test_a_refused_sim_serve_writes_no_state_file(state_dir: Path) -> None:
-    """Once a bug (src/robokin/ros/serve.py): a `sim serve` that could not start (ROS missing)
+    """Once a bug (src/robokin/servers/simulator.py): a `sim serve` that could not start (ROS missing)
     saved its never-started arm, leaving a new state file behind."""
     run = invoke(["sim", "serve", "--ros2"])
     written = sorted(p.name for p in state_dir.glob("sim-*.json"))

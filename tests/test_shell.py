@@ -21,7 +21,7 @@ from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 
 import robokin
-from robokin.backends.state import state_path
+from robokin.paths import state_path
 from robokin.cli.session import Session
 from robokin.cli.shell import Shell
 

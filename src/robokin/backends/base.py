@@ -22,7 +22,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from robokin import validate
+from robokin import gripper, validate
 from robokin.backends import REGISTRY
 from robokin.errors import BackendError, InputError, RobokinError
 from robokin.geometry import Array
@@ -157,9 +157,7 @@ class Backend(ABC):
         """Move the gripper to ``position`` (m, within the robot's gripper range); returns the
         measured position."""
         self._require_open()
-        g = self.robot.gripper
-        if g is None:
-            raise RobokinError(f"{self.robot.name} has no gripper in its robot file")
+        g = gripper.of(self.robot)
         x = validate.finite_scalar(position, "gripper position")
         if not g.lower <= x <= g.upper:
             raise InputError(

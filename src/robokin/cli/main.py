@@ -39,6 +39,18 @@ def _motion(sub: Any) -> None:
     motion.register(sub)
 
 
+def _sim(sub: Any) -> None:
+    from robokin.cli import sim
+
+    sim.register(sub)
+
+
+def _shell(sub: Any) -> None:
+    from robokin.cli import shell
+
+    shell.register(sub)
+
+
 def _hardware(sub: Any) -> None:
     from robokin.cli import hardware
 
@@ -64,11 +76,13 @@ def _ros(sub: Any) -> None:
 
 
 #: every command module, in the order of the help
-COMMAND_MODULES: tuple[Register, ...] = (_kinematics, _motion, _hardware, _viz, _tasks, _ros)
+COMMAND_MODULES: tuple[Register, ...] = (_kinematics, _motion, _sim, _shell, _hardware, _viz, _tasks, _ros)
 #: which module registers each command, so that one command loads only its own module
 COMMANDS: dict[str, Register] = {
     **dict.fromkeys(("fk", "ik", "explain", "models"), _kinematics),
-    **dict.fromkeys(("move", "joints", "home", "state", "gripper", "sim", "shell"), _motion),
+    **dict.fromkeys(("move", "joints", "home", "state", "gripper"), _motion),
+    "sim": _sim,
+    "shell": _shell,
     "scan": _hardware,
     **dict.fromkeys(("plot", "workspace", "view"), _viz),
     **dict.fromkeys(("draw", "demo", "teach", "replay"), _tasks),

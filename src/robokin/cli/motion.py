@@ -89,12 +89,6 @@ def register(sub: Any) -> None:
     add_backend_options(p)
     p.set_defaults(run=cmd_gripper)
 
-    # `sim` and `shell` follow, as before the split, until cli/main.py's COMMANDS names their modules
-    from robokin.cli import shell, sim
-
-    sim.register(sub)
-    shell.register(sub)
-
 
 # ---------------------------------------------------------------------- parsing
 def _duration(args: argparse.Namespace) -> float | None:

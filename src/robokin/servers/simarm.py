@@ -19,11 +19,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robokin import extras
+from robokin import extras, gripper
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS
 from robokin.backends.sim import SimBackend
 from robokin.backends.state import SimState, save_state
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion.trajectory import Trajectory
@@ -210,9 +210,7 @@ class SimArm:
 
     def gripper(self, position: float) -> float:
         """Move the gripper to ``position`` (m) at its velocity limit; returns how long it takes (s)."""
-        g = self.robot.gripper
-        if g is None:
-            raise RobokinError(f"{self.robot.name} has no gripper in its robot file")
+        g = gripper.of(self.robot)
         x = float(position)
         if not (np.isfinite(x) and g.lower <= x <= g.upper):
             raise InputError(f"gripper position {x} m is outside its range {g.lower:.4f} m to {g.upper:.4f} m")
