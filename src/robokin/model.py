@@ -18,12 +18,11 @@ from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
-from robokin.ik.settings import check_keywords
-from robokin.ik.solve import IKSolver, Solver
 
-if TYPE_CHECKING:  # the numeric solver is imported on first use: `import robokin` stays light
+if TYPE_CHECKING:  # IK dispatch and the numeric solver are imported on first use: `import robokin` stays light
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
     from robokin.ik.settings import NumericKeywords
+    from robokin.ik.solve import IKSolver, Solver
     from robokin.ik.targets import Mask
 
 
@@ -237,6 +236,8 @@ class Robot:
     @cached_property
     def _ik(self) -> IKSolver:
         """The dispatch of every IK call (:mod:`robokin.ik.solve`)."""
+        from robokin.ik.solve import IKSolver
+
         arm, why = self._planar
         home = self.poses.get("home")
         return IKSolver(self.name, self.chain, arm, why, [0.0] * self.dof if home is None else [float(v) for v in home])
@@ -336,10 +337,8 @@ class Robot:
         Neither raises for an unreachable target: ``best`` is None and ``reason`` says why; call
         ``.require()`` to get the answer or an exception.
         """
-        if numeric:
-            check_keywords(numeric, "Robot.ik")
-        if rotation is None and mask is None and (solver == "auto" or solver == "closed-form"):
-            done = self._ik.fast_closed_form(target, pitch, near)  # the common call, without a frame more
+        if not numeric:  # the common call, answered without a frame more
+            done = self._ik.fast_closed_form(target, pitch, near, solver, rotation, mask)
             if done is not None:
                 return done
         return self._ik.solve(target, pitch, near, q0, solver, rotation, mask, numeric)
@@ -375,8 +374,6 @@ class Robot:
             ``fk(q)`` and the limits after the solve; on failure ``q`` is the closest
             configuration found (finite, within the limits) and ``reason`` says how far it is.
         """
-        if numeric:
-            check_keywords(numeric, "Robot.ik_numeric")
         return self._ik.solve_numeric(target, pitch, near, q0, rotation, mask, numeric)
 
     def ik_numeric_batch(
@@ -408,8 +405,6 @@ class Robot:
             ``residual_orientation_rad (N,)``, ``restarts (N,)``: row ``i`` is what
             :meth:`ik_numeric` returns for target ``i`` with the same arguments.
         """
-        if numeric:
-            check_keywords(numeric, "Robot.ik_numeric_batch")
         return self._ik.solve_numeric_batch(targets, pitches, near, q0, mask, numeric)
 
     def ik_batch(self, positions: object, pitches: object, *, near: object | None = None) -> IKBatch:

@@ -7,6 +7,7 @@ its ``ik``, ``ik_numeric``, ``ik_numeric_batch`` and ``ik_batch`` call it). What
   ``solver="numeric"``; the common single call (a list of 3 floats and a float pitch in
   ``(-pi, pi]``) is recognised first, by :meth:`IKSolver.fast_closed_form` (``Robot.ik`` calls it
   before anything else), with no conversion;
+* the names of the numeric options are checked first, as Python checks keywords;
 * any other target is parsed by :mod:`robokin.ik.targets` into a task (``mask``) and flat numbers;
   a 4x4 pose on a yaw + three-pitch arm tries the pose closed form first
   (:mod:`robokin.ik.pose_closed_form`), everything else goes to the numeric solver
@@ -35,7 +36,7 @@ from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult
-from robokin.ik.settings import NumericOptions, numeric_options
+from robokin.ik.settings import NumericOptions, check_keywords, numeric_options
 from robokin.ik.targets import Mask, batch_targets, looks_like_pose, single_target
 
 if TYPE_CHECKING:
@@ -123,14 +124,24 @@ class IKSolver:
         return a
 
     # ------------------------------------------------------------------ one target
-    def fast_closed_form(self, target: object, pitch: object, near: object | None) -> IKResult | None:
+    def fast_closed_form(
+        self,
+        target: object,
+        pitch: object,
+        near: object | None,
+        solver: object = "auto",
+        rotation: object | None = None,
+        mask: object | None = None,
+    ) -> IKResult | None:
         """The closed form of the common single call, checked inline for speed (as
         ``validate.position`` and :meth:`near` would): a list of 3 finite numbers, a float pitch
         in ``(-pi, pi]`` and ``near`` None (then :attr:`home`) or a list of 4 finite numbers, on a
-        closed-form arm. None for anything else: the general path then says what is wrong, if
-        anything."""
+        closed-form arm, with no rotation or mask and a solver that may be the closed form. None
+        for anything else: :meth:`solve` then says what is wrong, if anything."""
         arm = self.planar
         if arm is None or type(target) is not list or len(target) != 3 or type(pitch) is not float:
+            return None
+        if rotation is not None or mask is not None or not (solver == "auto" or solver == "closed-form"):
             return None
         if not -math.pi < pitch <= math.pi:
             return None
@@ -159,11 +170,14 @@ class IKSolver:
         mask: object | None,
         numeric: Mapping[str, object],
     ) -> IKResult | NumericIKResult:
-        """What ``Robot.ik`` returns (see its docstring). ``numeric`` are the keywords of
-        :class:`NumericOptions` the user passed, their names checked (``Robot`` checks them with
-        :func:`~robokin.ik.settings.check_keywords`, as Python would). ``Robot.ik`` tries
-        :meth:`fast_closed_form` first (when no rotation or mask is given and the solver may be the
-        closed form); this answers every target, that one's too."""
+        """What ``Robot.ik`` returns (see its docstring); ``numeric`` are the keywords of
+        :class:`NumericOptions` the user passed. Without them ``Robot.ik`` has tried
+        :meth:`fast_closed_form` already; with them it is tried here, once their names are checked."""
+        if numeric:
+            check_keywords(numeric, "Robot.ik")  # as Python would, before anything else
+            done = self.fast_closed_form(target, pitch, near, solver, rotation, mask)
+            if done is not None:
+                return done
         how = solver if solver == "auto" else parse_solver(solver)
         if (
             pitch is not None
@@ -203,6 +217,7 @@ class IKSolver:
         numeric: Mapping[str, object],
     ) -> NumericIKResult:
         """What ``Robot.ik_numeric`` returns."""
+        check_keywords(numeric, "Robot.ik_numeric")
         task, flat = single_target(target, pitch, rotation, mask)
         return self._numeric(task, flat, numeric_options(numeric), near, q0)
 
@@ -228,6 +243,7 @@ class IKSolver:
         """What ``Robot.ik_numeric_batch`` returns."""
         from robokin.ik.numeric_batch import solve_batch
 
+        check_keywords(numeric, "Robot.ik_numeric_batch")
         task, flat = batch_targets(targets, pitches, mask)
         opts = numeric_options(numeric)
         N = flat.shape[0]
