@@ -84,7 +84,7 @@ def test_models_lists_the_built_in_robots():
         (("ik", "0.2", "0", "0.1", "-90", "--deg"), 4, "break joint limits"),
         (("ik", "0.2", "0", "0.1", "0", "--near", "0", "0"), 2, "expected 4 values"),
         (("--robot", "nope", "fk", "0", "0", "0", "0"), 5, "unknown robot 'nope'"),
-        (("--robot", "ur5e", "ik", "0.3", "0", "0.3", "0"), 1, "no closed-form IK"),
+        (("--robot", "ur5e", "ik", "0.3", "0", "0.3", "0"), 8, "no closed-form IK"),
         (("fly",), 2, "invalid choice"),
         (("--base", "0", "0", "q", "fk", "0", "0", "0", "0"), 2, "base z must be a number"),
     ],

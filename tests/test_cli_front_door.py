@@ -247,14 +247,14 @@ def test_the_shell_names_the_command_typed(state, capsys, monkeypatch):
 
 # ---------------------------------------------------------------------- 5. no closed form
 def test_ik_without_a_closed_form_points_to_pose_and_position(state, capsys):
-    err = refused(capsys, state, 1, "--robot", "ur5e", "ik", "0.3", "0", "0.3", "0")
+    err = refused(capsys, state, 8, "--robot", "ur5e", "ik", "0.3", "0", "0.3", "0")
     assert "no closed-form IK" in err and "--pose X Y Z ROLL PITCH YAW" in err and "--position X Y Z" in err
     code, _, err = robokin_(capsys, "--robot", "ur5e", "ik", "--position", "0.3", "0.1", "0.3")
     assert code == 0, err  # the target the message suggests works
 
 
 def test_move_without_a_closed_form_points_to_ik_and_joints(state, capsys):
-    err = refused(capsys, state, 1, "--robot", "ur5e", "move", "0.3", "0", "0.3", "0")
+    err = refused(capsys, state, 8, "--robot", "ur5e", "move", "0.3", "0", "0.3", "0")
     assert "robokin ik --pose" in err and "robokin joints" in err
 
 

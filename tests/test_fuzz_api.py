@@ -268,10 +268,10 @@ def test_wrong_types_and_extreme_durations_are_refused_in_one_sentence(sim: SimB
     """Once open bugs (where they were is in the third column); each now raises an InputError
     (or another RobokinError), and none of them moves the arm."""
     cases = list(TYPE_MISUSE) + [
-        ("Backend.execute(None)", lambda: sim.execute(None), "AttributeError: src/robokin/motion/validate.py "  # type: ignore[arg-type]
+        ("Backend.execute(None)", lambda: sim.execute(None), "AttributeError: src/robokin/motion/limits.py "  # type: ignore[arg-type]
          "validate_trajectory reads trajectory.t"),
         ("Backend.execute(Trajectory(None, None, ''))", lambda: sim.execute(Trajectory(None, None, "")),  # type: ignore[arg-type]
-         "src/robokin/motion/validate.py validate_trajectory"),
+         "src/robokin/motion/limits.py validate_trajectory"),
     ]  # fmt: skip
     q0, before = sim.read_joints(), _bytes(sim)
     for text, f, where in cases:

@@ -35,7 +35,7 @@ import robokin
 from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli.session import Session
 from robokin.cli.shell import Shell
-from robokin.motion.validate import SNAP
+from robokin.motion.limits import SNAP
 from tests import _reliability
 from tests.test_fuzz_cli import DURATIONS, FLAGS, NUMBERS
 
@@ -309,7 +309,7 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
         arm_after = np.array(send.joints(), dtype=float)
         runs = send.ran[ran:]
         # commands are judged at the model's tolerance; the measured arm may track a hair past
-        # a limit it was sent to (servo physics), never more than motion.validate.SNAP
+        # a limit it was sent to (servo physics), never more than motion.limits.SNAP
         unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(arm_after, SNAP)
         moved = not runs and not np.array_equal(arm_before, arm_after)
         _reliability.fuzzed(f"view ({action[0]})", tracebacks=int(escaped is not None),

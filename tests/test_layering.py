@@ -50,8 +50,7 @@ LAYERS: dict[str, str] = {
     "robokin.loader": CORE,
     "robokin.model": CORE,
     "robokin.gripper": CORE,
-    "robokin._compile": CORE,  # the kernel generator, by its old name ...
-    "robokin.chain_codegen": CORE,  # ... and its new one
+    "robokin.chain_codegen": CORE,  # the FK/Jacobian code generator
     "robokin.ik": CORE,
     "robokin.motion": CORE,
     "robokin.locking": CORE,

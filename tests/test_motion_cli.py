@@ -121,7 +121,7 @@ def test_sim_mjcf_prints_the_model_mujoco_builds():
         (("gripper", "70", "--mm"), 2, "WIDTH 70 mm is outside the gripper's range: 0 (closed) to 58 mm (open)"),
         (("gripper", "-1", "--mm"), 2, "WIDTH -1 mm is outside the gripper's range"),
         (("gripper", "wide"), 2, "open, close or a width in m between the fingers, got 'wide'"),
-        (("--robot", "ur5e", "gripper", "open"), 1, "ur5e has no gripper"),
+        (("--robot", "ur5e", "gripper", "open"), 8, "ur5e has no gripper"),
     ],
 )
 def test_bad_input_and_impossible_moves_are_one_line_nonzero_and_the_arm_does_not_move(run, args, code, words):

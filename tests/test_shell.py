@@ -21,9 +21,9 @@ from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 
 import robokin
-from robokin.paths import state_path
 from robokin.cli.session import Session
 from robokin.cli.shell import Shell
+from robokin.paths import state_path
 
 pytestmark = pytest.mark.slow
 

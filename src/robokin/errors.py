@@ -52,6 +52,13 @@ class MissingExtraError(RobokinError, ImportError):
     exit_code = 7
 
 
+class UnsupportedError(RobokinError):
+    """What was asked is valid, but this robot or backend cannot do it: no closed-form IK, no
+    gripper, no DH table, no teach mode. Exit code 8, so that it never reads as a bug (1)."""
+
+    exit_code = 8
+
+
 class BackendError(RobokinError):
     """A backend (simulator, servos, ROS) failed or refused a command."""
 

@@ -13,7 +13,7 @@ limits.
 from __future__ import annotations
 
 from robokin import validate
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError, UnsupportedError
 from robokin.model import Gripper, Robot
 
 #: how far (m) past an end of the range a width may be and still be taken as that end (rounding)
@@ -21,9 +21,9 @@ TOLERANCE = 1e-9
 
 
 def of(robot: Robot) -> Gripper:
-    """``robot``'s gripper, or RobokinError (exit code 1) saying it has none."""
+    """``robot``'s gripper, or UnsupportedError (exit code 8) saying it has none."""
     if robot.gripper is None:
-        raise RobokinError(f"{robot.name} has no gripper in its robot file")
+        raise UnsupportedError(f"{robot.name} has no gripper in its robot file")
     return robot.gripper
 
 
@@ -52,7 +52,7 @@ def target(robot: Robot, value: object) -> float:
 
     Raises
     ------
-    RobokinError
+    UnsupportedError
         ``robot`` has no gripper.
     InputError
         ``value`` is another word, not a finite number, or an opening outside 0 to the widest

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from robokin import validate
 from robokin.chain import LIMIT_TOLERANCE, MAX_LENGTH, Chain, DHTable
 from robokin.chain_codegen import CompiledChain, evaluate
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
@@ -99,7 +99,7 @@ class Robot:
     def dh_chain(self) -> Chain:
         """The chain of this robot's DH table (the paper's model), on the same base."""
         if self.dh is None:
-            raise RobokinError(f"{self.name} has no DH table in its robot file")
+            raise UnsupportedError(f"{self.name} has no DH table in its robot file")
         return self.dh.to_chain(self.chain.joints, self.chain.base, self.chain.tool_name)
 
     @property

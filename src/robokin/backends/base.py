@@ -24,12 +24,12 @@ import numpy as np
 
 from robokin import gripper, validate
 from robokin.backends import REGISTRY
-from robokin.errors import BackendError, InputError, RobokinError
+from robokin.errors import BackendError, InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock
 from robokin.model import Robot
+from robokin.motion.limits import validate_trajectory
 from robokin.motion.trajectory import Trajectory
-from robokin.motion.validate import validate_trajectory
 
 #: called with the fraction (0..1) of the trajectory's time executed so far
 Progress = Callable[[float], None]
@@ -135,7 +135,7 @@ class Backend(ABC):
         """Run ``trajectory`` and return when it has ended, been cancelled or been stopped.
 
         The trajectory is validated first against the robot's limits and the present joints
-        (:func:`~robokin.motion.validate.validate_trajectory`); on any problem this raises and
+        (:func:`~robokin.motion.limits.validate_trajectory`); on any problem this raises and
         nothing moves. Setting ``cancel`` (or calling :meth:`stop` from another thread) ends the
         move early with the arm holding where it is.
         """
@@ -208,10 +208,10 @@ class Backend(ABC):
         """Hold the present position (called by :meth:`stop`, possibly from another thread)."""
 
     def _gripper(self, position: float) -> float:
-        raise RobokinError(f"the {self.name} backend does not drive a gripper")
+        raise UnsupportedError(f"the {self.name} backend does not drive a gripper")
 
     def _read_gripper(self) -> float:
-        raise RobokinError(f"the {self.name} backend does not read a gripper")
+        raise UnsupportedError(f"the {self.name} backend does not read a gripper")
 
 
 def open_backend(name: str, robot: Robot, **options: Any) -> Backend:

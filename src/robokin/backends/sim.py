@@ -372,7 +372,7 @@ class SimBackend(Backend):
     def guide(self, q: object) -> Array:
         """Move the arm by hand to joints ``q`` (within the limits) while the torque is off: the
         simulated stand-in for a person moving a limp arm. Returns the joints."""
-        from robokin.motion.validate import goal_configuration
+        from robokin.motion.limits import goal_configuration
 
         self._require_open()
         if self._torque:

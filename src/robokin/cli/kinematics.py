@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from robokin.cli import output, parse
-from robokin.errors import InputError, JointLimitError, RobokinError, UnreachableError
+from robokin.errors import InputError, JointLimitError, RobokinError, UnreachableError, UnsupportedError
 from robokin.loader import builtin_models, load
 
 
@@ -88,13 +88,13 @@ def cmd_fk(args: argparse.Namespace) -> int:
     return 0
 
 
-def no_closed_form(robot: Any, error: RobokinError, command: str = "ik") -> RobokinError:
+def no_closed_form(robot: Any, error: RobokinError, command: str = "ik") -> UnsupportedError:
     """The closed form's refusal of an X Y Z PITCH target, with the targets that work for ``robot``
     (the numeric solver takes a full pose or a position; a pitch alone needs the planar structure)."""
     targets = "--pose X Y Z ROLL PITCH YAW (a full pose) or --position X Y Z (numeric IK)"
     if command == "ik":
-        return RobokinError(f"{error}; for {robot.name} give {targets}")
-    return RobokinError(
+        return UnsupportedError(f"{error}; for {robot.name} give {targets}")
+    return UnsupportedError(
         f"{error}; for {robot.name} find joint values with robokin ik {targets}, then robokin joints Q..."
     )
 
@@ -121,7 +121,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
         try:
             result = robot.ik([x, y, z], pitch, near=near, solver=args.solver)
         except RobokinError as e:
-            if robot.has_closed_form or type(e) is not RobokinError:
+            if robot.has_closed_form or not isinstance(e, UnsupportedError):
                 raise
             raise no_closed_form(robot, e) from None
         if args.json:

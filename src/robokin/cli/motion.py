@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse, reports
 from robokin.cli.session import EXIT_INTERRUPTED, Session, add_backend_options, interrupt_cancels, session_for
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError, RobokinError, UnsupportedError
 
 if TYPE_CHECKING:
     from robokin.model import Robot
@@ -122,7 +122,7 @@ def cmd_move(args: argparse.Namespace) -> int:
                     session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile
                 )
             except RobokinError as e:
-                if session.robot.has_closed_form or type(e) is not RobokinError:
+                if session.robot.has_closed_form or not isinstance(e, UnsupportedError):
                     raise
                 from robokin.cli.kinematics import no_closed_form
 

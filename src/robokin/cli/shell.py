@@ -167,11 +167,11 @@ class Shell:
 
         name = typed or words[0]
         if words[0].startswith("-"):
-            raise RobokinError("global options (--robot, --base, --tool) are set when starting the shell")
+            raise InputError("global options (--robot, --base, --tool) are set when starting the shell")
         if words[0] == "shell":
-            raise RobokinError("the shell is already running")
+            raise InputError("the shell is already running")
         if words[0] not in self.commands:
-            raise RobokinError(f"unknown command {shown(words[0])}; help (or ?) lists the commands")
+            raise InputError(f"unknown command {shown(words[0])}; help (or ?) lists the commands")
         parser = build_parser()
         try:
             args = parse_command_line(parser, _protect_negative_numbers([*self.prefix, *words]))

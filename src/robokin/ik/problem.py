@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from robokin.chain import Chain, Joint
-from robokin.errors import RobokinError
+from robokin.errors import UnsupportedError
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.lm_codegen import evaluator, ldl_solver
 from robokin.ik.lm_loop_codegen import looper
@@ -144,7 +144,7 @@ class NumericModel:
     def require_pitch(self) -> tuple[float, ...]:
         """``pitch_row``, or RobokinError when the arm has no pitch (not a yaw + three-pitch arm)."""
         if self.pitch_row is None:
-            raise RobokinError(
+            raise UnsupportedError(
                 "position + pitch targets need an arm with one yaw joint followed by three parallel pitch "
                 "joints; give a 4x4 pose or a position only"
             )

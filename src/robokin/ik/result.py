@@ -9,7 +9,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from robokin.chain import LIMIT_TOLERANCE as LIMIT_TOLERANCE  # re-exported for solvers
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import JointLimitError, UnreachableError
 from robokin.geometry import Array
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from robokin import validate
 from robokin.chain import Chain
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult
@@ -96,7 +96,7 @@ class IKSolver:
     def require_planar(self) -> PlanarArm:
         """The closed-form geometry, or RobokinError saying why the arm has none."""
         if self.planar is None:
-            raise RobokinError(
+            raise UnsupportedError(
                 f"{self.name} has no closed-form IK ({self.no_closed_form}); position + pitch targets need an arm "
                 "with one yaw joint followed by three parallel pitch joints"
             )
@@ -199,7 +199,7 @@ class IKSolver:
             if closed.success or how == "closed-form":
                 return closed
         elif how == "closed-form":
-            raise RobokinError(
+            raise UnsupportedError(
                 f"the closed form solves position + pitch targets and 4x4 poses of yaw + three-pitch arms; "
                 f"{self.name} {'has none' if self.planar is None else f'cannot solve a {task!r} target with it'}: "
                 "use solver='numeric'"

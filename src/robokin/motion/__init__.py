@@ -12,10 +12,10 @@ True
 from __future__ import annotations
 
 from robokin.motion.cartesian import plan_line
+from robokin.motion.limits import validate_trajectory
 from robokin.motion.plan import MotionPlan, plan_joints, plan_pose_move
 from robokin.motion.profile import PROFILES, TimeScaling
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, plan_joint_move
-from robokin.motion.validate import validate_trajectory
 
 __all__ = [
     "DEFAULT_RATE",

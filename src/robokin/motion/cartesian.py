@@ -24,8 +24,8 @@ from robokin.errors import JointLimitError, UnreachableError
 from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion import profile as prof
+from robokin.motion.limits import limit_text, start_configuration, validate_trajectory, value_text
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate, still, too_fast, too_slow
-from robokin.motion.validate import limit_text, start_configuration, validate_trajectory, value_text
 
 #: largest distance (m) between neighbouring points of the dense path
 LINE_STEP = 1e-3

@@ -17,7 +17,7 @@ from robokin.errors import InputError, JointLimitError
 from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion import profile as prof
-from robokin.motion.validate import goal_configuration, start_configuration, validate_trajectory
+from robokin.motion.limits import goal_configuration, start_configuration, validate_trajectory
 
 #: samples per second of a planned trajectory, unless the caller asks for another rate
 DEFAULT_RATE = 100.0
@@ -136,7 +136,7 @@ def plan_joint_move(
     robot : Robot
     start, goal : (n,) array_like
         Joint values (rad or m). ``goal`` must be within the joint limits; ``start`` too, up to
-        :data:`robokin.motion.validate.SNAP` (it is then moved onto the limit).
+        :data:`robokin.motion.limits.SNAP` (it is then moved onto the limit).
     duration : float, optional
         Seconds. Default: the shortest that keeps every joint within its velocity and
         acceleration limits. A shorter one raises :class:`JointLimitError` naming the minimum.

@@ -26,8 +26,8 @@ from robokin.backends.state import SimState, save_state
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
+from robokin.motion.limits import validate_trajectory
 from robokin.motion.trajectory import Trajectory
-from robokin.motion.validate import validate_trajectory
 
 #: joint states per second, unless the caller asks for another rate
 DEFAULT_RATE = 100.0
@@ -65,7 +65,7 @@ def trajectory_from_points(robot: Robot, start: Array, times: Sequence[float], p
     Raises
     ------
     InputError, JointLimitError
-        As :func:`robokin.motion.validate.validate_trajectory` does.
+        As :func:`robokin.motion.limits.validate_trajectory` does.
     """
     t = np.asarray(times, dtype=float).reshape(-1)
     q = np.asarray(positions, dtype=float).reshape(len(t), robot.dof)

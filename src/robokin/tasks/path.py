@@ -24,13 +24,13 @@ from typing import NamedTuple
 import numpy as np
 
 from robokin import validate
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import InputError, JointLimitError, UnreachableError
 from robokin.geometry import Array
-from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
+from robokin.motion.limits import limit_text, start_configuration, validate_trajectory, value_text
 from robokin.motion.profile import MAX_DURATION
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate
-from robokin.motion.validate import limit_text, start_configuration, validate_trajectory, value_text
 
 #: a joint change (rad or m) this large between neighbouring dense points is a jump
 JUMP = 0.2

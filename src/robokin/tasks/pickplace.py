@@ -27,7 +27,7 @@ import numpy as np
 from robokin import extras, validate
 from robokin import gripper as gripper_
 from robokin.backends.base import Backend, Progress
-from robokin.errors import BackendError, InputError, JointLimitError, RobokinError, UnreachableError
+from robokin.errors import BackendError, InputError, JointLimitError, UnreachableError
 from robokin.geometry import Array
 from robokin.motion.plan import plan_joints, plan_pose_move
 from robokin.tasks.scene import CUBE, CUBE_HALF
@@ -165,7 +165,7 @@ def pick_and_place(
     g = robot.gripper
     assert g is not None
     if held < g.lower + 0.002:
-        raise RobokinError("the gripper closed on nothing: the cube was not between the fingers")
+        raise BackendError("the gripper closed on nothing: the cube was not between the fingers")
     move([a[0], a[1], HOVER], line=True)
     lifted = float(cube_position(backend)[2] - start[2])
     move([b[0], b[1], HOVER])

@@ -25,9 +25,9 @@ import numpy as np
 from robokin.errors import JointLimitError
 from robokin.geometry import Array
 from robokin.model import Robot
+from robokin.motion.limits import start_configuration, validate_trajectory
 from robokin.motion.plan import MotionPlan, plan_joints
 from robokin.motion.trajectory import DEFAULT_RATE, Trajectory, check_rate
-from robokin.motion.validate import start_configuration, validate_trajectory
 from robokin.tasks.teachfile import TeachFile
 
 #: the share of each joint's velocity and acceleration limits a replay uses at most

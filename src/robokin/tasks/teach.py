@@ -33,7 +33,7 @@ import numpy as np
 
 from robokin import gripper, validate
 from robokin.backends.base import Backend
-from robokin.errors import BackendError, InputError, RobokinError
+from robokin.errors import BackendError, InputError, RobokinError, UnsupportedError
 from robokin.geometry import Array
 from robokin.tasks.teachfile import TeachFile, Waypoint
 
@@ -86,7 +86,7 @@ class _TorqueSwitch:
             self._backend.torque_on()
         else:
             if keep_gripper:
-                raise RobokinError(
+                raise UnsupportedError(
                     f"the {self._backend.name} backend turns every servo's torque off together, so it cannot keep "
                     "the gripper's; teach without --keep-gripper"
                 )
@@ -100,7 +100,7 @@ def teach_mode(backend: Backend) -> TeachMode:
         return backend
     if callable(getattr(backend, "torque_off", None)) and callable(getattr(backend, "torque_on", None)):
         return _TorqueSwitch(backend)
-    raise RobokinError(
+    raise UnsupportedError(
         f"the {backend.name} backend cannot turn its torque off for teaching; teach on the sim or dynamixel backend"
     )
 

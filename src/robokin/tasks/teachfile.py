@@ -33,7 +33,7 @@ from robokin import validate
 from robokin.errors import InputError, JointLimitError
 from robokin.geometry import Array
 from robokin.model import Robot
-from robokin.motion.validate import limit_text
+from robokin.motion.limits import limit_text
 from robokin.tasks._files import file_name, read_text_file, text_lines
 
 FORMAT = 1

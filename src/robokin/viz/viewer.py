@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robokin import extras, validate
-from robokin.errors import InputError, RobokinError
+from robokin.errors import InputError, RobokinError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import BRANCHES
 from robokin.ik.result import IKResult
@@ -335,7 +335,7 @@ class Viewer:
         :data:`~robokin.ik.analytic.BRANCHES`, or "nearest allowed"): the target is solved again and
         the arm follows that solution when it is allowed."""
         if self.gizmo is None:
-            raise RobokinError(f"{self.robot.name} has no closed-form IK, so the viewer has no solution list")
+            raise UnsupportedError(f"{self.robot.name} has no closed-form IK, so the viewer has no solution list")
         if branch not in self.choice.options:
             raise InputError(f"a solution is one of {', '.join(self.choice.options)}, got {branch!r}")
         self._quietly(lambda: setattr(self.choice, "value", branch))
@@ -374,7 +374,7 @@ class Viewer:
         """Put the gizmo at ``position`` (m) with ``pitch`` (rad; default: keep it) and solve, as a
         drag in the browser does; returns the IK result."""
         if self.gizmo is None:
-            raise RobokinError(f"{self.robot.name} has no closed-form IK, so the viewer has no target gizmo")
+            raise UnsupportedError(f"{self.robot.name} has no closed-form IK, so the viewer has no target gizmo")
         p = np.array(validate.position(position))
         w = (self.target[1] if self.target else 0.0) if pitch is None else validate.finite_scalar(pitch, "pitch")
         with self._lock:
@@ -404,7 +404,7 @@ class Viewer:
         if q is not None:
             self.set_joints(q)
         self.status.content = "sending..."
-        from robokin.motion.validate import SNAP
+        from robokin.motion.limits import SNAP
 
         # joints shown from a measured arm can rest a hair past a limit (servo tracking): those
         # are sent as the limit, as a move starting there would be; anything further is refused

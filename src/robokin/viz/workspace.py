@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robokin import validate
+from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import InputError
 from robokin.geometry import Array, wrap_angle
-from robokin.ik.result import LIMIT_TOLERANCE
 from robokin.model import Robot
 from robokin.viz._figure import IGNORING_COLOR, LINK_COLOR, WITHIN_COLOR, new_figure, require_matplotlib, save
 
