@@ -14,8 +14,8 @@ def free_port() -> int:
 
 
 def start_master(env: dict[str, str]) -> subprocess.Popen[bytes]:
+    from robokin.backends.ros.rospy_io import check_master
     from robokin.errors import BackendError
-    from robokin.ros.ros1 import check_master
 
     uri = env["ROS_MASTER_URI"]
     master = subprocess.Popen(

@@ -1,4 +1,4 @@
-"""ROS latency and joint-state rate against the served simulator (``python -m robokin.ros.serve``).
+"""ROS latency and joint-state rate against the served simulator (``python -m robokin.servers.simulator``).
 
 For each ROS version it starts the served OMX in a child process (and, for ROS 1, a rosmaster on
 127.0.0.1 on a free port), connects robokin's backend, and measures
@@ -48,7 +48,7 @@ MOVED = 1e-5
 
 
 def start_server(version: int, state_dir: str, rate: float) -> subprocess.Popen[str]:
-    command = [sys.executable, "-m", "robokin.ros.serve", f"--ros{version}", "--state-dir", state_dir]
+    command = [sys.executable, "-m", "robokin.servers.simulator", f"--ros{version}", "--state-dir", state_dir]
     server = subprocess.Popen([*command, "--rate", str(rate)], stdout=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     assert server.stdout is not None

@@ -90,8 +90,8 @@ def timed(call: Callable[[list[float]], Any], inputs: list[list[float]]) -> dict
 def bench(calls: int) -> dict[str, dict[str, float]]:
     import rospy  # type: ignore[import-not-found,import-untyped,unused-ignore]
 
-    from robokin.ros.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, transform_service
-    from robokin.ros.ros1 import open_transport
+    from robokin.backends.ros.rospy_io import open_transport
+    from robokin.servers.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, transform_service
 
     robot = robokin.load("omx")
     rng = np.random.default_rng(0)
