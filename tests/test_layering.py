@@ -59,13 +59,6 @@ LAYERS: dict[str, str] = {
     "robokin.backends": BACKENDS,
     # what serves ROS (the simulator as a ROS robot, kinematics services), above the backends
     "robokin.servers": SERVERS,
-    # the old robokin/ros package (being split): its plumbing belongs with the backends, the rest serves
-    "robokin.ros": SERVERS,
-    "robokin.ros.config": BACKENDS,
-    "robokin.ros.messages": BACKENDS,
-    "robokin.ros.transport": BACKENDS,
-    "robokin.ros.ros1": BACKENDS,
-    "robokin.ros.ros2": BACKENDS,
     "robokin.tasks": TASKS,
     "robokin.viz": VIZ,
     # the API; the package itself re-exports it
