@@ -106,6 +106,17 @@ class Robot:
     def has_closed_form(self) -> bool:
         return self._planar[0] is not None
 
+    @property
+    def no_closed_form(self) -> str:
+        """Why the arm has no closed-form IK, in a few words ("joint 1 is not a vertical (yaw) axis");
+        empty when it has one."""
+        return self._planar[1]
+
+    def require_planar(self) -> PlanarArm:
+        """:attr:`planar`, or :class:`~robokin.errors.UnsupportedError` saying why the arm has no
+        closed form (position + pitch targets and :meth:`pitch` need one)."""
+        return self._ik.require_planar()
+
     def with_base(self, base: ArrayLike) -> Robot:
         """This robot standing on another base: ``base`` is a 3-vector (m) or a 4x4 ``T_world_base``."""
         b = validate.finite_array(base, "base")
@@ -208,7 +219,7 @@ class Robot:
 
     def pitch(self, q: object) -> Array:
         """Tool pitch (rad, +pi/2 = pointing down) of ``(..., n)``; only for closed-form arms."""
-        arm = self._require_planar()
+        arm = self.require_planar()
         out: Array = np.asarray(arm.pitch(validate.joint_values(q, self.joint_names)), dtype=float)
         return out
 
@@ -241,9 +252,6 @@ class Robot:
         arm, why = self._planar
         home = self.poses.get("home")
         return IKSolver(self.name, self.chain, arm, why, [0.0] * self.dof if home is None else [float(v) for v in home])
-
-    def _require_planar(self) -> PlanarArm:
-        return self._ik.require_planar()
 
     @overload
     def ik(

@@ -129,7 +129,7 @@ def cmd_ik(args: argparse.Namespace) -> int:
                 {"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict()
             )
         else:
-            _print_ik(robot, result, (x, y, z), pitch, args)
+            print_ik(robot, result, (x, y, z), pitch, args)
         if result.best is None:
             error = UnreachableError if not result.reachable else JointLimitError
             raise error(result.reason or "no solution")
@@ -167,7 +167,7 @@ def _numeric_ik(
     return 0
 
 
-def _print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: float, args: argparse.Namespace) -> None:
+def print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: float, args: argparse.Namespace) -> None:
     from rich.table import Table
 
     con = output.console()

@@ -178,7 +178,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
-def _protect_negative_numbers(argv: Sequence[str]) -> list[str]:
+def protect_negative_numbers(argv: Sequence[str]) -> list[str]:
     """argparse reads "-inf" or "-1e-3" as options; a leading space keeps them values (float()
     ignores it), so that such input reaches our own checks and gets a proper message."""
     out = []
@@ -193,6 +193,10 @@ def _protect_negative_numbers(argv: Sequence[str]) -> list[str]:
         else:
             out.append(a)
     return out
+
+
+#: the old name, while tests still import it (tests/test_readme.py, tests/test_fuzz_tasks.py)
+_protect_negative_numbers = protect_negative_numbers
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -243,7 +247,7 @@ def _main(args_in: list[str]) -> int:
     if not args_in:  # a bare `robokin` asks what it can do: the help, as --help gives it
         build_parser().print_help()
         return 0
-    argv = _protect_negative_numbers(args_in)
+    argv = protect_negative_numbers(args_in)
     parser = build_parser(argv)
     try:
         args = parse_command_line(parser, argv)

@@ -85,12 +85,12 @@ def show_plan(robot: Robot, plan: MotionPlan, target: tuple[list[float], float] 
     """Verbose: every IK branch of the target and each transform of the chain at the goal."""
     import numpy as np
 
-    from robokin.cli.kinematics import _print_ik
+    from robokin.cli.kinematics import print_ik
     from robokin.geometry import invert_transform
 
     if plan.ik is not None and target is not None:
         x, y, z = target[0]
-        _print_ik(robot, plan.ik, (x, y, z), target[1], argparse.Namespace(all=True, deg=deg))
+        print_ik(robot, plan.ik, (x, y, z), target[1], argparse.Namespace(all=True, deg=deg))
     frames = robot.fk_frames(plan.goal)
     con = output.console()
     names = ["base", *robot.joint_names, robot.chain.tool_name]

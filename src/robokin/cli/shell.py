@@ -15,8 +15,7 @@ import shlex
 import sys
 from typing import TYPE_CHECKING, Any
 
-from robokin.cli import parse
-from robokin.cli.session import DEFAULT_BACKEND, Session, add_backend_options, parse_baud
+from robokin.cli.session import Session, add_backend_options, session_for
 from robokin.errors import InputError, RobokinError
 from robokin.validate import shown
 
@@ -163,7 +162,7 @@ class Shell:
     def command(self, words: list[str], typed: str | None = None) -> None:
         """Run a robokin command line (without ``robokin``) on the shell's session. Its errors are
         raised naming the command as the user ``typed`` it ("setPos: X must be a number, ...")."""
-        from robokin.cli.main import UsageError, _protect_negative_numbers, build_parser, parse_command_line
+        from robokin.cli.main import UsageError, build_parser, parse_command_line, protect_negative_numbers
 
         name = typed or words[0]
         if words[0].startswith("-"):
@@ -174,7 +173,7 @@ class Shell:
             raise InputError(f"unknown command {shown(words[0])}; help (or ?) lists the commands")
         parser = build_parser()
         try:
-            args = parse_command_line(parser, _protect_negative_numbers([*self.prefix, *words]))
+            args = parse_command_line(parser, protect_negative_numbers([*self.prefix, *words]))
         except SystemExit:
             return  # --help has printed the help
         except UsageError as e:
@@ -260,19 +259,8 @@ def cmd_shell(args: argparse.Namespace) -> int:
     from robokin import extras
 
     extras.require("prompt_toolkit", "robokin shell", "sim")  # exit code 7 with the pip hint
-    baud = getattr(args, "baud", None)
-    session = Session(
-        parse.robot_from(args),
-        args.backend or DEFAULT_BACKEND,
-        realtime=args.realtime,
-        port=getattr(args, "port", None),
-        baud=None if baud is None else parse_baud(baud),
-        watch=getattr(args, "watch", False),
-    )
-    try:
+    with session_for(args) as session:  # a new session (there is no shell's), closed afterwards
         return Shell(session, prefix=_global_options(args)).run()
-    finally:
-        session.close()
 
 
 def _global_options(args: argparse.Namespace) -> list[str]:

@@ -63,8 +63,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     robot = parse.robot_from(args)
     q = parse.joint_values(args.q, robot, args.deg, strict=False)  # drawn anyway, with notes
     dpi = _dpi(args.dpi)
-    from robokin.viz._figure import STILL_SUFFIXES, output_path
     from robokin.viz.arm import plot_pose
+    from robokin.viz.figure import STILL_SUFFIXES, output_path
 
     output_path(args.output, STILL_SUFFIXES)
     t0 = time.perf_counter()
@@ -82,7 +82,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     pitch = None if args.pitch is None else parse.angle(args.pitch, "--pitch", args.deg)
     samples = _whole(args.samples, "--samples", 1000, 50_000_000)
     dpi = _dpi(args.dpi)
-    from robokin.viz._figure import STILL_SUFFIXES, output_path
+    from robokin.viz.figure import STILL_SUFFIXES, output_path
     from robokin.viz.workspace import plot_workspace, workspace_map
 
     output_path(args.output, STILL_SUFFIXES)

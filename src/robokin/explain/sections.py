@@ -180,7 +180,7 @@ def _section_fk(robot: Robot, sc: SymbolicChain) -> list[Block]:
 
 
 def _section_ik(robot: Robot) -> list[Block]:
-    arm, why = robot._planar
+    arm, why = robot.planar, robot.no_closed_form
     if arm is None:
         return [
             Heading("4. Inverse kinematics: no closed form"),

@@ -96,9 +96,9 @@ def solve(
     q1, beta = shape.yaw_pitch_turn(target[3:12])
     pitch = arm.pitch0 + beta
     res = arm.solve(model.chain, target[0], target[1], target[2], pitch, [q1, *near[1:]])
-    # the candidates as the closed form made them, (q, within limits, branch): IKResult keeps them
-    # raw and builds `solutions` (arrays, violations) only when asked, which costs more than this
-    allowed = [q for q, ok, _ in res._raw if ok]
+    # the candidates as the closed form made them, (q, within limits, branch): IKResult builds
+    # `solutions` (arrays, violations) only when asked, which costs more than this
+    allowed = [q for q, ok, _ in res.candidates if ok]
     allowed.sort(key=lambda q: sum((a - b) ** 2 for a, b in zip(q, near, strict=True)))
     best: tuple[list[float], float, float] | None = None
     closest: tuple[float, list[float], float, float] | None = None

@@ -119,6 +119,12 @@ class IKResult:
         self.reason = reason
 
     @property
+    def candidates(self) -> Sequence[tuple[list[float], bool, str]]:
+        """The solutions as the solver made them, ``(q, within limits, branch)``, in the order of
+        :attr:`solutions` (cheaper than those when only the allowed ``q`` are wanted)."""
+        return self._raw
+
+    @property
     def solutions(self) -> tuple[IKSolution, ...]:
         if self._solutions is None:
             self._solutions = tuple(

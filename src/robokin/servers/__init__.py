@@ -5,6 +5,7 @@
   its controller's services (``robokin sim serve``, ``python -m robokin.servers.simulator``);
 - :mod:`robokin.servers.kinematics`: robokin's solvers as the original project's ROS 1 kinematics
   services (``robokin ros kinematics --ros1``).
+- :mod:`robokin.servers.serving`: what both do to serve until stopped (an event, or SIGINT/SIGTERM).
 
 They talk ROS through the backends' plumbing (:mod:`robokin.backends.ros`: transports, messages,
 names). Nothing here imports ``rospy``, ``rclpy`` or ``mujoco`` at import time.

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import math
-import signal
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -31,6 +30,7 @@ from typing import Any
 from robokin import extras
 from robokin.errors import InputError, RobokinError
 from robokin.model import Robot
+from robokin.servers.serving import serve_until_stopped, until_signal
 
 #: the original project's package and service type
 PACKAGE = "robot_kinematics"
@@ -138,7 +138,7 @@ class KinematicsServer:
         forward_service: str = FORWARD_SERVICE,
         timeout: float = DEFAULT_TIMEOUT,
     ) -> None:
-        robot._require_planar()  # position + pitch needs the closed form: say so before ROS starts
+        robot.require_planar()  # position + pitch needs the closed form: say so before ROS starts
         self.robot = robot
         self.inverse_service = inverse_service
         self.forward_service = forward_service
@@ -214,14 +214,7 @@ def serve_kinematics(
     **options
         ``inverse_service``, ``forward_service``, ``timeout``, as :class:`KinematicsServer` takes them.
     """
-    server = KinematicsServer(robot, **options)
-    try:
-        server.start()
-        if ready is not None:
-            ready(server)
-        (stop or threading.Event()).wait()
-    finally:
-        server.close()
+    serve_until_stopped(KinematicsServer(robot, **options), stop, ready)
 
 
 def serve_kinematics_until_signal(robot: Robot, **options: Any) -> int:
@@ -231,17 +224,4 @@ def serve_kinematics_until_signal(robot: Robot, **options: Any) -> int:
     ``options`` are :func:`serve_kinematics`'s. Call it from the main thread (it sets signal
     handlers for its duration). Raises :class:`~robokin.errors.RobokinError` when serving cannot start.
     """
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop.set()
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        serve_kinematics(
-            robot, stop=stop, ready=lambda s: print(f"{s.describe()} (Ctrl-C stops)", flush=True), **options
-        )
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return 0
+    return until_signal(lambda stop, ready: serve_kinematics(robot, stop=stop, ready=ready, **options))

@@ -22,7 +22,6 @@ saved there when the server stops.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -39,6 +38,7 @@ from robokin.loader import load
 from robokin.model import Robot
 from robokin.motion.profile import MIN_DURATION
 from robokin.motion.trajectory import plan_joint_move
+from robokin.servers.serving import serve_until_stopped, until_signal
 from robokin.servers.simarm import DEFAULT_RATE, ArmState, SimArm
 
 #: the simulator's node name
@@ -241,14 +241,7 @@ def serve(
     **options
         ``rate``, ``state_dir``, ``log`` and ROS names, as :class:`RosServer` takes them.
     """
-    server = RosServer(robot, version, **options)
-    try:
-        server.start()
-        if ready is not None:
-            ready(server)
-        (stop or threading.Event()).wait()
-    finally:
-        server.close()
+    serve_until_stopped(RosServer(robot, version, **options), stop, ready)
 
 
 def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
@@ -258,18 +251,7 @@ def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
     ``options`` are :func:`serve`'s. Call it from the main thread (it sets signal handlers for its
     duration). Raises :class:`~robokin.errors.RobokinError` when serving cannot start.
     """
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop.set()
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        serve(robot, version, stop=stop, ready=lambda s: print(f"{s.describe()} (Ctrl-C stops)", flush=True), **options)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return 0
+    return until_signal(lambda stop, ready: serve(robot, version, stop=stop, ready=ready, **options))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -182,7 +182,7 @@ def preview(robot: Robot, drawing: Drawing, path: str | os.PathLike[str]) -> Fig
     top view by x and y.
     """
     from robokin.viz import plot_workspace
-    from robokin.viz._figure import output_path, save
+    from robokin.viz.figure import output_path, save
 
     output_path(path, (".png", ".svg", ".pdf", ".jpg", ".jpeg", ".webp"))
     P = drawing.stroke.points

@@ -18,7 +18,7 @@ from robokin import validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
-from robokin.viz._figure import AXIS_COLORS, BAD_COLOR, JOINT_FACE, LINK_COLOR, TOOL_COLOR, new_figure, save
+from robokin.viz.figure import AXIS_COLORS, BAD_COLOR, JOINT_FACE, LINK_COLOR, TOOL_COLOR, new_figure, save
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

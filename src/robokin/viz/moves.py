@@ -17,8 +17,8 @@ from robokin import extras, validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
-from robokin.viz._figure import BAD_COLOR, TOOL_COLOR, new_figure, output_path, save
 from robokin.viz.arm import PLANE_TITLES, PLANES, Arm2D, arm_size, bounds, fmt_q_deg, set_square_limits
+from robokin.viz.figure import BAD_COLOR, TOOL_COLOR, new_figure, output_path, save
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

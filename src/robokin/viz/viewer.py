@@ -19,7 +19,9 @@ Everything drawn is reachable through the server's API (``viewer.server``, ``vie
 :meth:`~Viewer.choose`), which is also how the tests play the browser.
 
 The scene (:mod:`robokin.viz.scene`), the joint sliders (:mod:`robokin.viz.controls`) and the IK
-target with its ghosts (:mod:`robokin.viz.target`) have modules of their own.
+target with its ghosts (:mod:`robokin.viz.target`) have modules of their own. This one is about 500
+lines because what is left is one class, :class:`Viewer`, wiring them together: splitting it further
+would split that class.
 """
 
 from __future__ import annotations

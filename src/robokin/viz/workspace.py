@@ -28,7 +28,7 @@ from robokin.chain import LIMIT_TOLERANCE
 from robokin.errors import InputError
 from robokin.geometry import Array, wrap_angle
 from robokin.model import Robot
-from robokin.viz._figure import IGNORING_COLOR, LINK_COLOR, WITHIN_COLOR, new_figure, require_matplotlib, save
+from robokin.viz.figure import IGNORING_COLOR, LINK_COLOR, WITHIN_COLOR, new_figure, require_matplotlib, save
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
