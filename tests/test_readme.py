@@ -36,13 +36,13 @@ NOT_RUN = {
     "bash scripts/check.sh": "this is the whole test run (it runs this test)",
     "python -m pytest -m 'not slow'": "the test run itself",
     "robokin shell": "interactive: reads commands from a terminal until exit",
-    "robokin teach -o moves.yaml": "interactive: a person records waypoints (tested in tests/test_tasks_teach.py)",
-    "robokin view": "a web server that runs until Ctrl-C (tested in tests/test_viz_viewer.py)",
+    "robokin teach -o moves.yaml": "interactive: a person records waypoints (tested in tests/tasks/test_teach.py)",
+    "robokin view": "a web server that runs until Ctrl-C (tested in tests/viz/test_viewer.py)",
     "robokin scan": "needs a U2D2 adapter and DYNAMIXEL servos on a serial port",
     "robokin move 0.2 0 0.1 90 --deg --backend dynamixel --port /dev/ttyUSB0": "needs the real arm on /dev/ttyUSB0",
     "robokin home --backend dynamixel": "needs the real arm on a serial port",
-    "robokin sim serve --ros2": "needs ROS 2 (tests/ros2, run by scripts/test-ros.sh); serves until stopped",
-    "robokin move 0.2 0 0.1 90 --deg --backend ros2": "needs ROS 2 and a served arm (tests/ros2)",
+    "robokin sim serve --ros2": "needs ROS 2 (tests/ros, run by scripts/test-ros.sh); serves until stopped",
+    "robokin move 0.2 0 0.1 90 --deg --backend ros2": "needs ROS 2 and a served arm (tests/ros)",
 }
 
 #: input files the commands read, written to the working directory first

@@ -1,7 +1,7 @@
 """Fuzz the task commands and their files: ``robokin draw``, ``demo pick-place``, ``teach``,
 ``replay`` (with mutated teach files), ``sim serve``, and ``Arm.draw`` / ``Arm.replay``.
 
-The conventions of tests/test_fuzz_cli.py: hypothesis runs derandomized with fixed example
+The conventions of tests/cli/test_fuzz.py: hypothesis runs derandomized with fixed example
 counts; each case runs :func:`robokin.cli.main.main` in this process, with the simulator's state
 in the test's own ``ROBOKIN_STATE_DIR`` (a sample runs through real processes). Every case ends in
 a correct answer (exit 0, and a real motion ends where fk of the plan says) or one
@@ -315,7 +315,7 @@ NUMBERS = [
     "1,5", "None", "[1]",
 ]  # fmt: skip
 #: printable text and a few controls, no line breaks (argparse echoing one is an open bug of
-#: src/robokin/cli/main.py, see tests/test_fuzz_cli.py) and no lone surrogates
+#: src/robokin/cli/main.py, see tests/cli/test_fuzz.py) and no lone surrogates
 TEXT = st.characters(blacklist_categories=("Cs",), blacklist_characters="\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
 FLAGS = ["--mm", "--deg", "--json", "--help", "-h", "--bogus", "--stop", "--dry-run", "--keep-gripper", "--preview",
          "--center", "--size", "--speed", "--from", "--to", "-o", "--rate", "--ros1", "--ros2", "-x"]  # fmt: skip
@@ -1187,7 +1187,7 @@ def _fds() -> int:
 ROS_INSTALLED = importlib.util.find_spec("rclpy") is not None or importlib.util.find_spec("rospy") is not None
 
 
-@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve (tests/ros1, tests/ros2)")
+@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve (tests/ros)")
 @_settings(80)
 @given(argv=serve_argv())
 def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_running(

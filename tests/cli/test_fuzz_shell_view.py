@@ -37,7 +37,7 @@ from robokin.cli.session import Session
 from robokin.cli.shell import Shell
 from robokin.motion.limits import SNAP
 from tests import _reliability
-from tests.test_fuzz_cli import DURATIONS, FLAGS, NUMBERS
+from tests.cli.test_fuzz import DURATIONS, FLAGS, NUMBERS
 
 pytestmark = pytest.mark.slow
 

@@ -35,6 +35,7 @@ import robokin
 from robokin.backends.dynamixel import DynamixelBackend
 from robokin.locking import LockedError, ResourceLock, serial_lock
 from tests import _reliability
+from tests.cli.test_fuzz import invoke, problems
 from tests.support.dxl_emulator import DxlEmulator
 from tests.support.dxl_testing import (
     TICKS_PER_RAD,
@@ -44,7 +45,6 @@ from tests.support.dxl_testing import (
     writes_after,
 )
 from tests.test_fuzz_api import OMX, SETTINGS, anything, junk, number, trajectories
-from tests.test_fuzz_cli import invoke, problems
 
 pytestmark = pytest.mark.slow
 
