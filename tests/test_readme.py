@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from robokin.cli.main import _protect_negative_numbers, build_parser, parse_command_line
+from robokin.cli.main import build_parser, parse_command_line, protect_negative_numbers
 
 pytestmark = pytest.mark.slow
 
@@ -87,7 +87,7 @@ def every_command() -> list[list[str]]:
 
 def parse(words: list[str]) -> None:
     """Parse a robokin command line as robokin would (raises on a wrong command or option)."""
-    argv = _protect_negative_numbers(words[1:])
+    argv = protect_negative_numbers(words[1:])
     try:
         parse_command_line(build_parser(argv), argv)
     except SystemExit as e:  # argparse's exit: 0 after --help or --version

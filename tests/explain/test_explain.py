@@ -246,7 +246,7 @@ def test_latex_output_has_the_same_sections_as_latex_matrices_and_only_ascii(omx
 def test_the_ur5e_says_why_it_has_no_closed_form_and_that_ik_is_numeric(ur5e):
     text = explain.render(ur5e)
     ik = section(text, 4)
-    assert ur5e._planar[1] in flat(ik)
+    assert ur5e.no_closed_form in flat(ik)
     assert "inverse kinematics is numeric" in flat(ik)
     assert "not a full sympy simplify" in flat(section(text, 3))
 

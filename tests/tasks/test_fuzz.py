@@ -38,7 +38,7 @@ from hypothesis import strategies as st
 import robokin
 from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli import parse
-from robokin.cli.main import UsageError, _protect_negative_numbers, build_parser, main, parse_command_line
+from robokin.cli.main import UsageError, build_parser, main, parse_command_line, protect_negative_numbers
 from robokin.tasks.draw import DEFAULT_SPEED, plan_drawing
 from robokin.tasks.pickplace import TOLERANCE
 from robokin.tasks.shapes import read_polyline
@@ -192,7 +192,7 @@ def check(
 def _parsed(argv: list[str]) -> Any:
     """The namespace argparse makes of ``argv`` (which must parse)."""
     with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
-        words = _protect_negative_numbers(argv)
+        words = protect_negative_numbers(argv)
         return parse_command_line(build_parser(words), words)
 
 

@@ -19,7 +19,7 @@ from PIL import Image
 
 import robokin
 from robokin.viz import animate, plot_joints, plot_pose, plot_workspace, workspace_map
-from robokin.viz._figure import IGNORING_COLOR, TOOL_COLOR, WITHIN_COLOR
+from robokin.viz.figure import IGNORING_COLOR, TOOL_COLOR, WITHIN_COLOR
 
 pytestmark = pytest.mark.slow
 
