@@ -125,8 +125,9 @@ def test_a_signal_mid_move_holds_the_arm_saves_a_consistent_state_and_says_so(
     assert ok and "Traceback" not in err
     if len(signals) == 1:
         assert "stopped after" in out and err == ""  # the move itself stopped and held
-    else:
-        assert err in ("", "robokin: interrupted\n")
+    else:  # a second SIGTERM after the move's handler is gone ends robokin with "terminated"
+        allowed = ("", "robokin: interrupted\n") + (("robokin: terminated\n",) if signals[-1] == signal.SIGTERM else ())
+        assert err in allowed, err
     q = _q(tmp_path)
     assert home[0] < q[0] < 1.2  # stopped part of the way, and saved there
     assert not OMX.check_limits(q)
