@@ -265,7 +265,7 @@ def test_cli_plot_and_workspace_write_pictures_and_fail_in_one_line(tmp_path):
         (("plot", "0", "0", "0", "0", "-o", str(tmp_path / "nope" / "x.png")), 2, "does not exist"),
         (("plot", "0", "0", "0", "0"), 2, "-o/--output"),
         (("workspace", "-o", str(tmp_path / "w.png"), "--samples", "1e9"), 2, "--samples"),
-        (("--robot", "ur5e", "workspace", "-o", str(tmp_path / "w.png"), "--pitch", "0"), 1, "no closed-form IK"),
+        (("--robot", "ur5e", "workspace", "-o", str(tmp_path / "w.png"), "--pitch", "0"), 8, "no closed-form IK"),
     ):
         r = run(*args)
         assert r.returncode == code, (args, r.stderr)

@@ -195,10 +195,6 @@ def protect_negative_numbers(argv: Sequence[str]) -> list[str]:
     return out
 
 
-#: the old name, while tests still import it (tests/test_readme.py, tests/test_fuzz_tasks.py)
-_protect_negative_numbers = protect_negative_numbers
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     terminated: list[int] = []

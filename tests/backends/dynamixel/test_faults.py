@@ -631,7 +631,7 @@ def test_a_second_robokin_on_the_same_port_is_refused_in_use_by_pid_and_the_firs
     the first move's setpoints stay one smooth monotonic ramp per joint (nothing interleaved)."""
     with DxlEmulator() as emu:
         start = emu[11].goal_writes
-        argv = ["move", *map(str, TARGET), "90", "--deg", "--duration", "3", "--backend", "dynamixel",
+        argv = ["move", *map(str, TARGET), "90", "--deg", "--duration", "10", "--backend", "dynamixel",
                 "--port", emu.port, "--json"]  # fmt: skip
         first = subprocess.Popen([*EXE, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  env=_env(tmp_path))  # fmt: skip

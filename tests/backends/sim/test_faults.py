@@ -110,7 +110,7 @@ def test_a_signal_mid_move_holds_the_arm_saves_a_consistent_state_and_says_so(
 ) -> None:
     home = OMX.pose("home")
     p = _mover(tmp_path)
-    time.sleep(0.4)
+    time.sleep(3.0)  # well into the move (its first 0.4 s move it by 0.1 mrad), even on a loaded machine
     for s in signals:
         p.send_signal(s)
         time.sleep(0.05)
