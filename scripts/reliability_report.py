@@ -28,8 +28,9 @@ from tests import _reliability  # noqa: E402 - the repository root is on sys.pat
 #: the main venv's tests that record counts (the full pytest run records the same ones)
 SUITE = sorted(
     str(p.relative_to(ROOT))
-    for pattern in ("test_fuzz_*.py", "test_concurrency.py", "test_faults*.py")
-    for p in (ROOT / "tests").glob(pattern)
+    for pattern in ("test_fuzz*.py", "test_concurrency.py", "test_faults*.py")
+    for p in (ROOT / "tests").rglob(pattern)
+    if p.relative_to(ROOT / "tests").parts[0] != "ros"  # the ROS suites run in their own venvs (--ros)
 )
 
 
