@@ -157,7 +157,9 @@ class BackendContract:
         before = backend.read_joints()
         with pytest.raises(error):
             backend.execute(traj)
-        np.testing.assert_allclose(backend.read_joints(), before, atol=1e-9)
+        # a physics simulator holding its arm drifts by ~1e-9 rad on a loaded machine; any command would
+        # move it by far more than a microradian
+        np.testing.assert_allclose(backend.read_joints(), before, atol=1e-6)
 
     def test_a_trajectory_outside_the_joint_limits_is_refused_before_anything_moves(self, robot, backend):
         start = backend.read_joints()

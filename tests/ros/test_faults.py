@@ -55,7 +55,9 @@ def test_a_second_robokin_move_is_refused_in_use_by_pid_and_the_first_move_compl
     target = [0.18, -0.08 if start[0] > 0 else 0.08, 0.1]
     t0 = time.monotonic()
     first = Robokin(
-        ["move", *map(str, target), "90", "--deg", "--duration", "3", "--backend", ros.name, "--json"], ros_env
+        # 8 s: the second robokin and a robokin state must both start and finish during it, on a loaded machine
+        ["move", *map(str, target), "90", "--deg", "--duration", "8", "--backend", ros.name, "--json"],
+        ros_env,
     )
     try:
         watch.wait_until_away(start, 0.05, START, first)  # the first move is under way
@@ -81,7 +83,7 @@ def test_a_second_robokin_move_is_refused_in_use_by_pid_and_the_first_move_compl
     assert tracebacks == 0 and motions == 0, (err2, err, off, end, report["q"])
     assert mid_move and code2 == 6 and out2 == "", (code2, err2)
     assert code3 == 0 and err3 == "", (code3, err3)
-    if ros.version == 1:  # a ROS 2 process takes longer to start and connect than the move's 3 s
+    if ros.version == 1:  # a ROS 2 process may take longer to start and connect than the move lasts
         assert state_mid_move
     seen = np.array(json.loads(out3)["q"])
     assert off_segment(seen[None, :], start, np.array(report["q"])) <= 5e-3, seen  # on the first move's path
