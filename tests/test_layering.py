@@ -49,6 +49,9 @@ LAYERS: dict[str, str] = {
     "robokin.urdf": CORE,
     "robokin.loader": CORE,
     "robokin.model": CORE,
+    "robokin.shapes": CORE,  # collision primitives
+    "robokin.scene": CORE,  # the table and the obstacles
+    "robokin.collision": CORE,  # distances, the robot's collision model, the trajectory check
     "robokin.gripper": CORE,
     "robokin.chain_codegen": CORE,  # the FK/Jacobian code generator
     "robokin.ik": CORE,

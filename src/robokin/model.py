@@ -18,6 +18,7 @@ from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
+from robokin.shapes import Shape
 
 if TYPE_CHECKING:  # IK dispatch and the numeric solver are imported on first use: `import robokin` stays light
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
@@ -52,6 +53,8 @@ class Robot:
     gripper: Gripper | None = None
     hardware: Mapping[str, Any] = field(default_factory=dict)
     source: str = ""
+    #: collision shapes on its links (:mod:`robokin.shapes`), from the robot file or the URDF
+    shapes: tuple[Shape, ...] = ()
 
     # ------------------------------------------------------------------ facts
 
@@ -149,6 +152,7 @@ class Robot:
             self.gripper,
             self.hardware,
             self.source,
+            self.shapes,
         )
 
     def pose(self, name: str) -> Array:
