@@ -63,3 +63,40 @@ class BackendError(RobokinError):
     """A backend (simulator, servos, ROS) failed or refused a command."""
 
     exit_code = 6
+
+
+class CollisionError(RobokinError):
+    """A planned motion would bring two bodies (two parts of the arm, the arm and an obstacle, the
+    arm and the table) closer than the clearance margin. Exit code 9; nothing moves.
+
+    Attributes (for JSON output): ``a`` and ``b`` (the two bodies' names), ``time`` (s into the
+    move), ``tool`` (the tool point then, world, m), ``distance`` (their signed distance at the
+    worst moment, m: negative = how deep one goes into the other), ``margin`` (m).
+    """
+
+    exit_code = 9
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        a: str = "",
+        b: str = "",
+        time: float = 0.0,
+        tool: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        distance: float = 0.0,
+        margin: float = 0.0,
+    ) -> None:
+        super().__init__(message)
+        self.a, self.b, self.time, self.tool, self.distance, self.margin = a, b, time, tool, distance, margin
+
+    def fields(self) -> dict[str, object]:
+        """What ``--json`` prints: the bodies, when, where the tool is (m) and how deep (m)."""
+        return {
+            "collision": [self.a, self.b],
+            "time": self.time,
+            "tool": list(self.tool),
+            "distance": self.distance,
+            "depth": max(0.0, -self.distance),
+            "margin": self.margin,
+        }

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal, Unpack, overload
 
@@ -18,8 +18,11 @@ from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
+from robokin.scene import Scene
 from robokin.shapes import Shape
 
+if TYPE_CHECKING:  # IK dispatch, the numeric solver and the collision model are imported on first use
+    from robokin.collision.model import CollisionModel
 if TYPE_CHECKING:  # IK dispatch and the numeric solver are imported on first use: `import robokin` stays light
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
     from robokin.ik.settings import NumericKeywords
@@ -55,6 +58,9 @@ class Robot:
     source: str = ""
     #: collision shapes on its links (:mod:`robokin.shapes`), from the robot file or the URDF
     shapes: tuple[Shape, ...] = ()
+    allowed_pairs: tuple[tuple[str, str, str], ...] = ()
+    #: the world it moves in (table, obstacles, clearance); None: the default :class:`~robokin.scene.Scene`
+    scene: Scene | None = None
 
     # ------------------------------------------------------------------ facts
 
@@ -120,6 +126,23 @@ class Robot:
         closed form (position + pitch targets and :meth:`pitch` need one)."""
         return self._ik.require_planar()
 
+    @property
+    def world(self) -> Scene:
+        """The scene its motions are checked against: :attr:`scene`, or the default (the table at
+        z = 0, no obstacles, a 5 mm margin)."""
+        return Scene() if self.scene is None else self.scene
+
+    def with_scene(self, scene: Scene | None) -> Robot:
+        """This robot in another world (``None``: the default scene)."""
+        return replace(self, scene=scene)
+
+    @cached_property
+    def collision(self) -> CollisionModel:
+        """Where its shapes are at a configuration, and which pairs are checked (:mod:`robokin.collision`)."""
+        from robokin.collision.model import CollisionModel
+
+        return CollisionModel(self)
+
     def with_base(self, base: ArrayLike) -> Robot:
         """This robot standing on another base: ``base`` is a 3-vector (m) or a 4x4 ``T_world_base``."""
         b = validate.finite_array(base, "base")
@@ -153,6 +176,8 @@ class Robot:
             self.hardware,
             self.source,
             self.shapes,
+            self.allowed_pairs,
+            scene=self.scene,
         )
 
     def pose(self, name: str) -> Array:

@@ -110,14 +110,18 @@ def _check_shapes(robot: Robot, traj: Trajectory) -> tuple[Array, Array, Array]:
     return t, q, qd
 
 
-def validate_trajectory(robot: Robot, traj: Trajectory, *, start: object | None = None) -> None:
+def validate_trajectory(
+    robot: Robot, traj: Trajectory, *, start: object | None = None, opening: float | None = None
+) -> None:
     """Raise unless every sample of ``traj`` may be sent to ``robot``.
 
     Checks, in order: shapes and finite values (:class:`InputError`); the first sample is within
     :data:`START_TOLERANCE` of ``start`` (the arm's joints, when given; :class:`InputError`);
     every position within its limits, every velocity within its limit, no step between samples
-    faster than the velocity limit, and rest at both ends (:class:`JointLimitError`). Messages name
-    the joint, the time and the value.
+    faster than the velocity limit, and rest at both ends (:class:`JointLimitError`); then clear of
+    the table, the obstacles of ``robot.world`` and the arm itself by the scene's margin all along,
+    with the gripper ``opening`` (m; default fully open) (:class:`~robokin.errors.CollisionError`,
+    :mod:`robokin.collision.check`). Messages name the joint or the two bodies, the time and the value.
     """
     t, q, qd = _check_shapes(robot, traj)
     joints = robot.chain.joints
@@ -155,3 +159,6 @@ def validate_trajectory(robot: Robot, traj: Trajectory, *, start: object | None 
     for k, where in ((0, "start"), (-1, "end")):
         if np.max(np.abs(qd[k])) > REST:
             raise JointLimitError(f"a trajectory must {where} at rest, but its velocities there are {qd[k].tolist()}")
+    from robokin.collision.check import check_trajectory
+
+    check_trajectory(robot, traj, opening=opening)

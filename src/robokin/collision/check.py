@@ -1,0 +1,232 @@
+"""The collision check every planned motion passes before anything moves.
+
+:func:`check_trajectory` samples the motion densely enough that no point of any shape moves more
+than :func:`step` (at most 1 mm) between two checked configurations, using each joint's lever arm
+(:attr:`~robokin.collision.model.CollisionModel.levers`), and measures every checked pair
+(:mod:`robokin.collision.model`) at every sample: bounding spheres first, exact distances where
+those come within the margin. A pair closer than the margin at a sample is refused.
+
+What that guarantees: between two samples each body moves at most ``s`` (the step), so the
+distance of a pair changes by at most ``2 s`` over the interval and stays at least
+``margin - s`` in it. With the default 5 mm margin and 1 mm steps, two bodies the check lets
+pass never come closer than 4 mm; with any margin of at least the step, they never touch.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from robokin.collision.model import Clearances, CollisionModel, clearances, witness
+from robokin.errors import CollisionError
+from robokin.geometry import Array
+from robokin.scene import TABLE, Scene
+
+if TYPE_CHECKING:
+    from robokin.model import Robot
+    from robokin.motion.trajectory import Trajectory
+
+#: the most (m) any point of the arm moves between two checked configurations
+MAX_STEP = 0.001
+#: the least: a margin below this is checked at this step (contact to within it)
+MIN_STEP = 0.00025
+#: configurations measured per batch (bounds the memory of a long move)
+CHUNK = 4096
+
+
+def step(margin: float) -> float:
+    """The sampling step (m) for a clearance ``margin``: 1 mm, finer for margins under 1 mm."""
+    return min(MAX_STEP, max(margin, MIN_STEP))
+
+
+class Contact(NamedTuple):
+    """The worst moment of the first pair that comes too close along a motion.
+
+    ``distance`` is the signed distance (m; negative = depth) at ``time`` (s), where the tool was
+    at ``tool`` (world, m); ``first`` is when the pair first came within the margin.
+    """
+
+    a: str
+    b: str
+    distance: float
+    time: float
+    first: float
+    tool: tuple[float, float, float]
+    point: tuple[float, float, float]
+    margin: float
+
+
+def densify(robot: Robot, t: Array, q: Array, s: float) -> tuple[Array, Array]:
+    """Times ``(M,)`` and joints ``(M, n)`` along the piecewise-linear ``q(t)`` ``(K, n)`` such that no
+    point of any shape moves more than ``s`` (m) between consecutive samples."""
+    if len(t) < 2:
+        return t, q
+    bound = robot.collision.step_bound(np.diff(q, axis=0))
+    pieces = np.maximum(1, np.ceil(bound / s)).astype(int)
+    k = np.repeat(np.arange(len(t) - 1), pieces)
+    first = np.cumsum(pieces) - pieces
+    f = (np.arange(int(pieces.sum())) - first[k]) / pieces[k]
+    tt = np.append(t[k] + f * (t[k + 1] - t[k]), t[-1])
+    qq = np.concatenate([q[k] + f[:, None] * (q[k + 1] - q[k]), q[-1:]])
+    return tt, qq
+
+
+def measure(robot: Robot, q: Array, *, opening: float | None = None, scene: Scene | None = None) -> Clearances:
+    """Every checked pair's signed distance at configurations ``q`` ``(K, n)``, exact wherever it is
+    below the margin (plus a step)."""
+    world = robot.world if scene is None else scene
+    frames = robot.fk_frames(q)
+    return clearances(robot.collision, world, frames, world.margin + step(world.margin), opening=opening)
+
+
+def first_contact(
+    robot: Robot,
+    t: Array,
+    q: Array,
+    *,
+    opening: float | None = None,
+    scene: Scene | None = None,
+) -> Contact | None:
+    """The first pair to come within the margin along ``q(t)`` (linear between samples), or None."""
+    world = robot.world if scene is None else scene
+    model = robot.collision
+    pairs = model.pairs(world)
+    if pairs.count == 0:
+        return None
+    s = step(world.margin)
+    tt, qq = densify(robot, np.asarray(t, dtype=float), np.asarray(q, dtype=float), s)
+    threshold = world.margin + s
+    # a pair already within the margin where the motion starts (an arm resting on the table) may
+    # move apart, or stay as close, but not come closer than it started by more than a step
+    d0 = clearances(model, world, robot.fk_frames(qq[:1]), threshold, opening=opening, pairs=pairs).distance[0]
+    limit = np.where(d0 < world.margin, np.minimum(world.margin, d0 - s), world.margin)
+    if len(tt) == 1:
+        limit = np.full_like(d0, world.margin)  # one configuration: is it clear?
+    for lo in range(0, len(tt), CHUNK):
+        frames = robot.fk_frames(qq[lo : lo + CHUNK])
+        c = clearances(model, world, frames, threshold, opening=opening, pairs=pairs)
+        bad = c.distance < limit
+        if not bad.any():
+            continue
+        k0 = int(np.argmax(bad.any(axis=1)))
+        # the worst moment of that pair over its first stretch below the margin (maybe past this chunk)
+        p = int(np.argmin(np.where(bad[k0], c.distance[k0], np.inf)))
+        run = _stretch(robot, model, world, tt, qq, lo + k0, p, threshold, opening, float(limit[p]))
+        k = int(np.argmin(run)) + lo + k0
+        fr = robot.fk_frames(qq[k])
+        d = witness(model, world, fr, p, opening=opening)
+        tool = fr[-1, :3, 3]
+        a, b = pairs.names[p]
+        return Contact(
+            a,
+            b,
+            float(d.distance),
+            float(tt[k]),
+            float(tt[lo + k0]),
+            (float(tool[0]), float(tool[1]), float(tool[2])),
+            (float(d.point_a[0]), float(d.point_a[1]), float(d.point_a[2])),
+            world.margin,
+        )
+    return None
+
+
+def _stretch(
+    robot: Robot,
+    model: CollisionModel,
+    world: Scene,
+    tt: Array,
+    qq: Array,
+    k0: int,
+    p: int,
+    threshold: float,
+    opening: float | None,
+    limit: float,
+) -> Array:
+    """Pair ``p``'s distances from sample ``k0`` while it stays below ``limit``."""
+    pairs = model.pairs(world)
+    out: list[Array] = []
+    for lo in range(k0, len(tt), CHUNK):
+        frames = robot.fk_frames(qq[lo : lo + CHUNK])
+        d = clearances(model, world, frames, threshold, opening=opening, pairs=pairs).distance[:, p]
+        above = np.nonzero(d >= limit)[0]
+        if len(above):
+            out.append(d[: int(above[0])])
+            break
+        out.append(d)
+    return np.concatenate(out) if out else np.zeros(1)
+
+
+def contact_text(c: Contact, duration: float | None = None) -> str:
+    """One sentence: which two bodies, how deep (or how close), when and where the tool was."""
+    mm = 1000.0
+    where = f"({c.tool[0] * mm:.1f}, {c.tool[1] * mm:.1f}, {c.tool[2] * mm:.1f}) mm"
+    other = "the table" if c.b == TABLE else c.b
+    if c.distance < 0.0:
+        what = f"{c.a} would go {-c.distance * mm:.1f} mm into {other}"
+    else:
+        what = (
+            f"{c.a} would pass {c.distance * mm:.1f} mm from {other}, inside the {c.margin * mm:g} mm clearance margin"
+        )
+    if math.isnan(c.time):
+        return f"{what} there, with the tool at {where}"
+    when = f"{c.time:.2f} s" if duration is None else f"{c.time:.2f} s of the {duration:.2f} s move"
+    first = f" (first within the margin at {c.first:.2f} s)" if c.first < c.time - 0.005 else ""
+    return f"{what} at {when}{first}, with the tool at {where}"
+
+
+def collision_error(c: Contact, duration: float | None = None, prefix: str = "collision: ") -> CollisionError:
+    return CollisionError(
+        prefix + contact_text(c, duration),
+        a=c.a,
+        b=c.b,
+        time=c.time,
+        tool=c.tool,
+        distance=c.distance,
+        margin=c.margin,
+    )
+
+
+def check_trajectory(
+    robot: Robot, traj: Trajectory, *, opening: float | None = None, scene: Scene | None = None
+) -> None:
+    """Raise :class:`~robokin.errors.CollisionError` when any checked pair comes within the margin
+    anywhere along ``traj`` (see the module docstring for what is guaranteed between samples)."""
+    t = np.asarray(traj.t, dtype=float)
+    c = first_contact(robot, t, np.asarray(traj.q, dtype=float), opening=opening, scene=scene)
+    if c is not None:
+        raise collision_error(c, float(t[-1]) if len(t) > 1 else None)
+
+
+def check_configuration(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> None:
+    """Raise :class:`~robokin.errors.CollisionError` when the arm at ``q`` ``(n,)`` is within the margin
+    of something."""
+    qq = np.asarray(q, dtype=float).reshape(1, -1)
+    c = first_contact(robot, np.zeros(1), qq, opening=opening, scene=scene)
+    if c is not None:
+        raise collision_error(c._replace(time=math.nan, first=math.nan))
+
+
+def in_collision(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> Array:
+    """``(...)`` bool: whether each configuration ``q`` ``(..., n)`` is within the margin of something."""
+    qq = np.asarray(q, dtype=float)
+    flat = qq.reshape(-1, robot.dof)
+    world = robot.world if scene is None else scene
+    if robot.collision.pairs(world).count == 0:
+        return np.zeros(qq.shape[:-1], dtype=bool)
+    d = measure(robot, flat, opening=opening, scene=world).distance
+    out: Array = (d < world.margin).any(axis=-1).reshape(qq.shape[:-1])
+    return out
+
+
+def collision_note(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> str | None:
+    """For one configuration: None if clear, else "finger_left 3.2 mm into the table"-like words."""
+    qq = np.asarray(q, dtype=float).reshape(1, -1)
+    c = first_contact(robot, np.zeros(1), qq, opening=opening, scene=scene)
+    if c is None:
+        return None
+    other = "the table" if c.b == TABLE else c.b
+    if c.distance < 0.0:
+        return f"{c.a} {-c.distance * 1000:.1f} mm into {other}"
+    return f"{c.a} {c.distance * 1000:.1f} mm from {other} (margin {c.margin * 1000:g} mm)"
