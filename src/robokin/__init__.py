@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from robokin.errors import (
     BackendError,
+    CollisionError,
     InputError,
     JointLimitError,
     RobokinError,
@@ -24,6 +25,8 @@ from robokin.errors import (
 from robokin.ik.result import IKBatch, IKResult, IKSolution, Violation
 from robokin.loader import builtin_models, load
 from robokin.model import Robot
+from robokin.scene import Scene, load_scene
+from robokin.shapes import Shape
 
 if TYPE_CHECKING:
     from robokin.api import Arm
@@ -41,6 +44,7 @@ def connect(backend: str = "sim", robot: Robot | str = "omx", **options: Any) ->
 
 __all__ = [
     "BackendError",
+    "CollisionError",
     "IKBatch",
     "IKResult",
     "IKSolution",
@@ -49,10 +53,13 @@ __all__ = [
     "RobokinError",
     "Robot",
     "RobotFileError",
+    "Scene",
+    "Shape",
     "UnknownRobotError",
     "UnreachableError",
     "Violation",
     "builtin_models",
     "connect",
     "load",
+    "load_scene",
 ]

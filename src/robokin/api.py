@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import threading
+from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -31,6 +32,7 @@ from robokin import gripper as gripper_
 from robokin import validate
 from robokin.geometry import Array
 from robokin.model import Robot
+from robokin.scene import Scene, load_scene
 
 if TYPE_CHECKING:
     from robokin.backends.base import Backend, Execution, Progress
@@ -299,7 +301,9 @@ def connect(
         For :func:`robokin.load` when ``robot`` is a name.
     **options
         Given to the backend's constructor (e.g. ``port=`` for servos, ``realtime=True`` or
-        ``state_dir=`` for the simulator). A ``scene`` given by name (``"pick-place"``) is the
+        ``state_dir=`` for the simulator). ``scene`` is the world motions are checked against and
+        the simulator shows: a :class:`robokin.Scene` (the table, obstacles, the clearance margin)
+        or a scene file (``.toml``, ``docs/scenes.md``); by name (``"pick-place"``) it is the
         task's scene of that name (:data:`robokin.tasks.scene.SCENES`).
 
     Returns
@@ -311,10 +315,15 @@ def connect(
     from robokin.loader import load
 
     arm = robot if isinstance(robot, Robot) else load(robot, tool=tool, base=base)
-    if isinstance(options.get("scene"), str):
+    scene = options.get("scene")
+    if isinstance(scene, Scene):
+        arm = arm.with_scene(options.pop("scene"))
+    elif isinstance(scene, Path) or (isinstance(scene, str) and scene.endswith(".toml")):
+        arm = arm.with_scene(load_scene(options.pop("scene")))
+    elif isinstance(scene, str):
         from robokin.tasks.scene import named_scene
 
-        options["scene"] = named_scene(options["scene"])
+        options["scene"] = named_scene(scene)
     return Arm(arm, open_backend(backend, arm, **options))
 
 

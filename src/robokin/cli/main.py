@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any, NoReturn
 
+from robokin.cli import output
 from robokin.errors import InputError, RobokinError
 
 #: adds a command module's subcommands to the parser's subparsers
@@ -90,7 +91,7 @@ COMMANDS: dict[str, Register] = {
     "ros": _ros,
 }
 #: global options and how many values each takes
-_GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3}
+_GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3, "--scene": 1, "--clearance": 1, "--no-table": 0}
 
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
@@ -170,6 +171,18 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     parser.add_argument(
         "--base", nargs=3, metavar=("X", "Y", "Z"), default=None, help="put the robot's base at X Y Z (metres)"
     )
+    parser.add_argument(
+        "--scene", metavar="FILE", default=None, help="obstacles around the arm, a TOML scene file (docs/scenes.md)"
+    )
+    parser.add_argument(
+        "--no-table", action="store_true", help="no table under the arm (default: the table top at z = 0)"
+    )
+    parser.add_argument(
+        "--clearance",
+        metavar="MM",
+        default=None,
+        help="keep every part of the arm this far from the table, obstacles and itself (mm; default 5)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     word = None if argv is None else _command_word(argv)
@@ -245,6 +258,7 @@ def _main(args_in: list[str]) -> int:
         return 0
     argv = protect_negative_numbers(args_in)
     parser = build_parser(argv)
+    args: argparse.Namespace | None = None
     try:
         args = parse_command_line(parser, argv)
         code: int = args.run(args)
@@ -254,6 +268,10 @@ def _main(args_in: list[str]) -> int:
         return EXIT_USAGE
     except RobokinError as e:
         sys.stderr.write(f"robokin: error: {e}\n")
+        fields = getattr(e, "fields", None)
+        if args is not None and getattr(args, "json", False) and callable(fields):
+            # a refusal with details (a collision): the same fields for a program, on stdout
+            output.emit_json({"error": str(e), "exit_code": e.exit_code} | fields())
         return e.exit_code
     except KeyboardInterrupt:
         sys.stderr.write("robokin: interrupted\n")

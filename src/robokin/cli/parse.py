@@ -21,6 +21,7 @@ from robokin.errors import InputError, JointLimitError, UnreachableError
 
 if TYPE_CHECKING:
     from robokin.model import Robot
+    from robokin.scene import Scene
 
 #: a full turn (rad): a radian value beyond it, that is a plausible angle in degrees, is refused
 FULL_TURN = 2.0 * math.pi
@@ -173,4 +174,23 @@ def robot_from(args: argparse.Namespace) -> Robot:
     base = None
     if args.base is not None:
         base = numbers(args.base, ("base x", "base y", "base z"), "metres")
-    return load(args.robot, tool=args.tool, base=base)
+    robot = load(args.robot, tool=args.tool, base=base)
+    return robot.with_scene(scene_from(args))
+
+
+def scene_from(args: argparse.Namespace) -> Scene | None:
+    """The scene chosen by the global ``--scene``, ``--no-table`` and ``--clearance`` options (None: the default)."""
+    from robokin.scene import MAX_MARGIN, Scene, load_scene
+
+    path, no_table, clearance = (getattr(args, k, None) for k in ("scene", "no_table", "clearance"))
+    if path is None and not no_table and clearance is None:
+        return None
+    scene = Scene() if path is None else load_scene(path)
+    if no_table:
+        scene = scene.without_table()
+    if clearance is not None:
+        mm = number(clearance, "--clearance")
+        if not 0.0 <= mm <= MAX_MARGIN * 1000:
+            raise InputError(f"--clearance is from 0 to {MAX_MARGIN * 1000:g} mm, got {shown(clearance)}")
+        scene = scene.with_margin(mm / 1000.0)
+    return scene

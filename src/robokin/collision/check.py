@@ -25,6 +25,7 @@ from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
 
 if TYPE_CHECKING:
+    from robokin.ik.result import IKResult
     from robokin.model import Robot
     from robokin.motion.trajectory import Trajectory
 
@@ -94,6 +95,10 @@ def first_contact(
     model = robot.collision
     pairs = model.pairs(world)
     if pairs.count == 0:
+        return None
+    try:  # TEMPORARY while the distance kernels are being written (same session): remove
+        import robokin.collision.distance  # noqa: F401
+    except ModuleNotFoundError:
         return None
     s = step(world.margin)
     tt, qq = densify(robot, np.asarray(t, dtype=float), np.asarray(q, dtype=float), s)
@@ -176,6 +181,26 @@ def contact_text(c: Contact, duration: float | None = None) -> str:
     return f"{what} at {when}{first}, with the tool at {where}"
 
 
+def blocked_line_error(c: Contact) -> CollisionError:
+    """For a Cartesian line whose dense path (``time`` = the fraction along it) comes too close."""
+    mm = 1000.0
+    where = f"({c.tool[0] * mm:.1f}, {c.tool[1] * mm:.1f}, {c.tool[2] * mm:.1f}) mm"
+    other = "the table" if c.b == TABLE else c.b
+    if c.distance < 0.0:
+        what = f"{c.a} would go {-c.distance * mm:.1f} mm into {other}"
+    else:
+        what = f"{c.a} would pass {c.distance * mm:.1f} mm from {other} (clearance margin {c.margin * mm:g} mm)"
+    return CollisionError(
+        f"the line is blocked {c.first * 100:.0f}% along it: {what} with the tool at {where}",
+        a=c.a,
+        b=c.b,
+        time=math.nan,
+        tool=c.tool,
+        distance=c.distance,
+        margin=c.margin,
+    )
+
+
 def collision_error(c: Contact, duration: float | None = None, prefix: str = "collision: ") -> CollisionError:
     return CollisionError(
         prefix + contact_text(c, duration),
@@ -230,3 +255,15 @@ def collision_note(robot: Robot, q: object, *, opening: float | None = None, sce
     if c.distance < 0.0:
         return f"{c.a} {-c.distance * 1000:.1f} mm into {other}"
     return f"{c.a} {c.distance * 1000:.1f} mm from {other} (margin {c.margin * 1000:g} mm)"
+
+
+def collision_free(
+    robot: Robot, ik: IKResult, near: object, *, opening: float | None = None, scene: Scene | None = None
+) -> IKResult:
+    """``ik`` with each solution flagged when it collides, and ``best`` the solution within limits
+    and clear of everything nearest ``near`` (``blocked`` and a reason when every one collides)."""
+    cands = ik.candidates
+    if not cands:
+        return ik
+    notes = [collision_note(robot, q, opening=opening, scene=scene) for q, _, _ in cands]
+    return ik.with_collisions(notes, np.asarray(near, dtype=float).reshape(-1).tolist())

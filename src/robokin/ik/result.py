@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from robokin.chain import LIMIT_TOLERANCE
-from robokin.errors import JointLimitError, UnreachableError
+from robokin.errors import CollisionError, JointLimitError, UnreachableError
 from robokin.geometry import Array
 
 
@@ -62,6 +62,8 @@ class IKSolution(NamedTuple):
     within_limits: bool
     violations: tuple[Violation, ...]
     branch: str = ""
+    #: what it would hit ("finger_left 3.2 mm into the table"), when checked against a scene
+    collision: str | None = None
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -69,6 +71,7 @@ class IKSolution(NamedTuple):
             "branch": self.branch,
             "within_limits": self.within_limits,
             "violations": [v.as_dict() for v in self.violations],
+            "collision": self.collision,
         }
 
 
@@ -100,7 +103,7 @@ class IKResult:
         Why there is no ``best``, in one sentence.
     """
 
-    __slots__ = ("_joints", "_raw", "_solutions", "best", "best_index", "reachable", "reason")
+    __slots__ = ("_collisions", "_joints", "_raw", "_solutions", "best", "best_index", "blocked", "reachable", "reason")
 
     def __init__(
         self,
@@ -117,6 +120,26 @@ class IKResult:
         self.best: Array | None = None if best_index is None else np.array(raw[best_index][0])
         self.reachable = reachable
         self.reason = reason
+        #: a collision rules out every solution within the joint limits
+        self.blocked = False
+        self._collisions: tuple[str | None, ...] | None = None
+
+    def with_collisions(self, notes: Sequence[str | None], near: Sequence[float]) -> IKResult:
+        """This result with each solution's collision note (None: clear) and ``best`` the solution
+        within limits and clear of everything nearest ``near``."""
+        out = IKResult(self._raw, self._joints, None, self.reachable, self.reason)
+        out._collisions = tuple(notes)
+        n = np.asarray(near, dtype=float)
+        free = [i for i, (q, ok, _) in enumerate(self._raw) if ok and notes[i] is None]
+        if free:
+            out.best_index = min(free, key=lambda i: float(np.sum((np.asarray(self._raw[i][0]) - n) ** 2)))
+            out.best = np.array(self._raw[out.best_index][0])
+            out.reason = None
+        elif any(ok for _, ok, _ in self._raw):
+            out.blocked = True
+            hits = [f"{branch}: {notes[i]}" for i, (_, ok, branch) in enumerate(self._raw) if ok and notes[i]]
+            out.reason = "every solution within the joint limits collides (" + "; ".join(hits) + ")"
+        return out
 
     @property
     def candidates(self) -> Sequence[tuple[list[float], bool, str]]:
@@ -127,9 +150,10 @@ class IKResult:
     @property
     def solutions(self) -> tuple[IKSolution, ...]:
         if self._solutions is None:
+            notes = self._collisions or (None,) * len(self._raw)
             self._solutions = tuple(
-                IKSolution(np.array(q), ok, () if ok else violations_of(q, self._joints, LIMIT_TOLERANCE), branch)
-                for q, ok, branch in self._raw
+                IKSolution(np.array(q), ok, () if ok else violations_of(q, self._joints, LIMIT_TOLERANCE), branch, note)
+                for (q, ok, branch), note in zip(self._raw, notes, strict=True)
             )
         return self._solutions
 
@@ -141,6 +165,8 @@ class IKResult:
         """``best``, or raise :class:`UnreachableError` / :class:`JointLimitError` with the reason."""
         if self.best is not None:
             return self.best
+        if self.blocked:
+            raise CollisionError(self.reason or "every solution collides")
         if not self.reachable:
             raise UnreachableError(self.reason or "the target is out of reach")
         raise JointLimitError(self.reason or "every solution breaks a joint limit")

@@ -192,6 +192,9 @@ def plan_line(
     UnreachableError, JointLimitError
         Where the line leaves the workspace, breaks a limit or needs a joint jump; or when
         ``duration`` is too short for the limits.
+    CollisionError
+        Where the line would bring the arm within the clearance margin of something (the path
+        follows the branch of ``start``: another branch would need a jump).
     """
     shape = prof.check_profile(profile)
     wanted = prof.check_duration(duration)
@@ -210,6 +213,11 @@ def plan_line(
     s = np.linspace(0.0, 1.0, count)
     P, W = _line_point(p0, p1, w0, w1, s)
     path = _follow(robot, P, W, s, q0)
+    from robokin.collision.check import blocked_line_error, first_contact
+
+    blocked = first_contact(robot, s, path)  # s stands for time: the contact's "time" is the fraction along
+    if blocked is not None:
+        raise blocked_line_error(blocked)
     dq = np.gradient(path, s, axis=0, edge_order=2)
     ddq = np.gradient(dq, s, axis=0, edge_order=2)
 

@@ -65,9 +65,11 @@ def plan_pose_move(
     """A validated move that puts the tool at ``position`` (m) with ``pitch`` (rad, +pi/2 = down).
 
     With ``line=False`` the arm moves straight in joint space to the IK solution within limits
-    nearest ``start``; with ``line=True`` the tool follows a straight line (see
-    :func:`~robokin.motion.cartesian.plan_line`). Raises :class:`~robokin.UnreachableError` or
-    :class:`~robokin.JointLimitError` with the reason when the target cannot be reached.
+    nearest ``start`` that is clear of the table, the obstacles and the arm itself; with
+    ``line=True`` the tool follows a straight line (see :func:`~robokin.motion.cartesian.plan_line`).
+    Raises :class:`~robokin.UnreachableError` or
+    :class:`~robokin.JointLimitError` with the reason when the target cannot be reached, and
+    :class:`~robokin.CollisionError` when the way there (or every solution) collides.
     """
     p = validate.position(position)
     w = validate.finite_scalar(pitch, "pitch")
@@ -75,6 +77,10 @@ def plan_pose_move(
         traj = plan_line(robot, start, p, w, duration=duration, profile=profile, rate=rate)
         ik = robot.ik(p, w, near=traj.goal)
         return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "line", ik)
-    ik = robot.ik(p, w, near=start)
+    from robokin.collision.check import collision_free
+    from robokin.motion.limits import start_configuration
+
+    q0 = start_configuration(robot, start)
+    ik = collision_free(robot, robot.ik(p, w, near=q0), q0)
     traj = plan_joint_move(robot, start, ik.require(), duration=duration, profile=profile, rate=rate)
     return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "joint", ik)
