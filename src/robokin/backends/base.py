@@ -13,10 +13,11 @@ ports, ROS) are imported only then.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Any, ClassVar, NamedTuple
 
@@ -24,12 +25,14 @@ import numpy as np
 
 from robokin import gripper, validate
 from robokin.backends import REGISTRY
+from robokin.collision.check import check_opening
 from robokin.errors import BackendError, InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock
 from robokin.model import Robot
 from robokin.motion.limits import validate_trajectory
 from robokin.motion.trajectory import Trajectory
+from robokin.scene import Scene
 
 #: called with the fraction (0..1) of the trajectory's time executed so far
 Progress = Callable[[float], None]
@@ -140,12 +143,23 @@ class Backend(ABC):
         move early with the arm holding where it is.
         """
         self._require_open()
-        validate_trajectory(self.robot, trajectory, start=self._read_joints())
+        validate_trajectory(self.robot, trajectory, start=self._read_joints(), opening=self._opening())
         self._stop.clear()
         stop = cancel if cancel is not None else threading.Event()
         t0 = time.perf_counter()
         done, motion_time = self._execute(trajectory, progress, lambda: stop.is_set() or self._stop.is_set())
         return Execution(self.read_joints(), done, motion_time, time.perf_counter() - t0)
+
+    @contextlib.contextmanager
+    def world(self, scene: Scene) -> Iterator[None]:
+        """Inside, motions are checked against ``scene`` instead of the robot's own (a task whose
+        objects move: the cube of pick-and-place is an obstacle, then carried, then set down)."""
+        saved = self.robot
+        self.robot = saved.with_scene(scene)
+        try:
+            yield
+        finally:
+            self.robot = saved
 
     def stop(self) -> None:
         """End the present move as soon as possible, holding where the arm is (safe when idle)."""
@@ -163,7 +177,17 @@ class Backend(ABC):
             raise InputError(
                 f"gripper position {x:.4f} m is outside its range {g.lower:.4f} m (closed) to {g.upper:.4f} m (open)"
             )
+        now = float(self._read_gripper())
+        if x > now:  # opening: the fingers move out, into whatever is beside them
+            check_opening(self.robot, self._read_joints(), gripper.width(g, now), gripper.width(g, x))
         return float(self._gripper(x))
+
+    def _opening(self) -> float | None:
+        """The gripper's opening now (m), which the collision check places the fingers at; None
+        (fully open, the widest) for a robot without a gripper."""
+        if self.robot.gripper is None:
+            return None
+        return gripper.width(self.robot.gripper, float(self._read_gripper()))
 
     def read_gripper(self) -> float | None:
         """The measured gripper position (m), or None for a robot without one."""

@@ -216,6 +216,7 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
                 "lifted": report.lifted,
                 "held": report.held,
                 "success": report.success,
+                "allowed_contacts": report.allowed,
             }
         )
     else:
@@ -223,6 +224,7 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
         print(f"picked the cube at {start}, lifted it {report.lifted * 1000:.1f} mm")
         end = output.fmt_xyz(report.end, args.mm)
         print(f"placed it at {end} (MuJoCo): {report.error * 1000:.1f} mm from the goal")
+        print(f"collision check: every move clear; allowed contacts: {report.allowed}")
     if not report.success:
         raise BackendError(
             f"the cube ended {report.error * 1000:.1f} mm from the goal at height {report.end[2] * 1000:.1f} mm; "

@@ -233,6 +233,46 @@ def check_configuration(robot: Robot, q: object, *, opening: float | None = None
         raise collision_error(c._replace(time=math.nan, first=math.nan))
 
 
+def check_opening(robot: Robot, q: object, now: float, new: float, *, scene: Scene | None = None) -> None:
+    """Raise :class:`~robokin.errors.CollisionError` when opening the gripper from ``now`` to ``new``
+    (m) at joints ``q`` would push a finger within the margin of something it was not already
+    that close to (closing on an object is the gripper's job, and never refused)."""
+    if new <= now:
+        return
+    world = robot.world if scene is None else scene
+    model = robot.collision
+    pairs = model.pairs(world)
+    if pairs.count == 0:
+        return
+    frames = robot.fk_frames(np.asarray(q, dtype=float).reshape(1, -1))
+    threshold = world.margin + step(world.margin)
+    # the fingers sweep from now to new: check the openings in between at the step
+    openings = np.linspace(now, new, max(2, int(np.ceil((new - now) / 2.0 / step(world.margin))) + 1))
+    d0 = clearances(model, world, frames, threshold, opening=now, pairs=pairs).distance[0]
+    limit = np.where(d0 < world.margin, np.minimum(world.margin, d0 - step(world.margin)), world.margin)
+    for w in openings[1:]:
+        d = clearances(model, world, frames, threshold, opening=float(w), pairs=pairs).distance[0]
+        bad = d < limit
+        if bad.any():
+            p = int(np.argmin(np.where(bad, d, np.inf)))
+            a, b = pairs.names[p]
+            hit = witness(model, world, frames[0], p, opening=float(w))
+            other = "the table" if b == TABLE else b
+            depth = float(hit.distance)
+            how = f"go {-depth * 1000:.1f} mm into" if depth < 0 else f"pass {depth * 1000:.1f} mm from"
+            tool = frames[0, -1, :3, 3]
+            raise CollisionError(
+                f"collision: opening the gripper to {w * 1000:.1f} mm, {a} would {how} {other} "
+                f"(clearance margin {world.margin * 1000:g} mm); it stays at {now * 1000:.1f} mm",
+                a=a,
+                b=b,
+                time=math.nan,
+                tool=(float(tool[0]), float(tool[1]), float(tool[2])),
+                distance=depth,
+                margin=world.margin,
+            )
+
+
 def in_collision(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> Array:
     """``(...)`` bool: whether each configuration ``q`` ``(..., n)`` is within the margin of something."""
     qq = np.asarray(q, dtype=float)

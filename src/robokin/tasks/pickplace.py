@@ -6,6 +6,12 @@ above the cube (:data:`HOVER` m up, the tool pointing down); a straight line dow
 squeeze it); a line up; a joint move above the goal; a line down; open; a line up. Success is
 judged by MuJoCo's own position of the cube.
 
+Every move is checked for collisions with the cube in the scene (:mod:`robokin.scene`): an
+obstacle on the table until the fingers close on it, then carried by the tool, then an obstacle
+again where it was set down. Two contacts are allowed, and the report says so
+(:data:`ALLOWED`): the fingers with the cube while they grip it (a gripper closing is never
+refused), and the cube with the table as it is lifted off and set down.
+
 The task drives a simulator backend whose scene is :func:`robokin.tasks.scene.pick_place_mjcf`;
 :meth:`robokin.Arm.pick_and_place` runs it on a connected arm:
 
@@ -28,8 +34,10 @@ from robokin import extras, validate
 from robokin import gripper as gripper_
 from robokin.backends.base import Backend, Progress
 from robokin.errors import BackendError, InputError, JointLimitError, UnreachableError
-from robokin.geometry import Array
+from robokin.geometry import Array, invert_transform, transform_from
 from robokin.motion.plan import plan_joints, plan_pose_move
+from robokin.scene import TABLE
+from robokin.shapes import TOOL, Shape, box
 from robokin.tasks.scene import CUBE, CUBE_HALF
 
 if TYPE_CHECKING:
@@ -37,8 +45,11 @@ if TYPE_CHECKING:
 
 #: the tool point's height above the table while carrying (m)
 HOVER = 0.08
-#: the tool point's (the fingertips') height above the table when gripping (m)
-GRASP = 0.007
+#: the tool point's height above the table when gripping (m): the cube's middle, so that the
+#: fingertips stay clear of the table by the clearance margin
+GRASP = CUBE_HALF
+#: what the collision check lets touch during the task
+ALLOWED = "the fingers with the cube while gripping it; the cube with the table as it is lifted and set down"
 #: the tool pitch throughout: pointing down
 PITCH = math.pi / 2.0
 #: a placed cube within this distance (m) of the goal counts as a success
@@ -62,6 +73,8 @@ class PickPlaceReport(NamedTuple):
         The gripper's position (m) while it held the cube (the fingers stop on the cube).
     success : bool
         ``error`` within :data:`TOLERANCE` and the cube resting on the table.
+    allowed : str
+        The contacts the collision check allowed (:data:`ALLOWED`).
     """
 
     start: Array
@@ -71,6 +84,7 @@ class PickPlaceReport(NamedTuple):
     lifted: float
     held: float
     success: bool
+    allowed: str = ALLOWED
 
 
 def _sim(backend: Backend) -> SimBackend:
@@ -109,6 +123,28 @@ def place_cube(backend: Backend, xy: object) -> Array:
     d.qvel[vadr : vadr + 6] = 0.0
     extras.require("mujoco", "the pick-and-place demo", "sim").mj_forward(m, d)
     return cube_position(sim)
+
+
+def _cube_at(backend: Backend, carried_by: Array | None = None) -> Shape:
+    """The cube where MuJoCo has it, as a collision shape: on the table (in the world), or, given
+    ``T_world_tool``, carried by the tool."""
+    sim = _sim(backend)
+    adr = sim.model.joint(CUBE).qposadr[0]
+    w, x, y, z = (float(v) for v in sim.data.qpos[adr + 3 : adr + 7])
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    T = transform_from(R, sim.data.qpos[adr : adr + 3])
+    side = 2.0 * CUBE_HALF
+    if carried_by is None:
+        return box((side, side, side), T, name=CUBE, source="the pick-and-place cube")
+    return box(
+        (side, side, side), invert_transform(carried_by) @ T, link=TOOL, name=CUBE, source="the pick-and-place cube"
+    )
 
 
 def _xy(value: object, what: str) -> Array:
@@ -158,23 +194,30 @@ def pick_and_place(
             except (UnreachableError, JointLimitError) as e:
                 raise type(e)(f"the cube cannot be reached at {where} ({_m(x)}, {_m(y)}) m: {e}") from None
     start = place_cube(backend, a)
-    grip("open")
-    move([a[0], a[1], HOVER])
-    move([a[0], a[1], GRASP], line=True)
-    held = grip("close")
+    world = robot.world.without(CUBE)
+    with backend.world(world.with_obstacles(_cube_at(backend))):
+        grip("open")
+        move([a[0], a[1], HOVER])
+        move([a[0], a[1], GRASP], line=True)
+        held = grip("close")
     g = robot.gripper
     assert g is not None
     if held < g.lower + 0.002:
         raise BackendError("the gripper closed on nothing: the cube was not between the fingers")
-    move([a[0], a[1], HOVER], line=True)
+    carried = _cube_at(backend, carried_by=backend.tool_pose())
+    with backend.world(world.with_obstacles(carried).allowing([(CUBE, TABLE)])):
+        move([a[0], a[1], HOVER], line=True)
     lifted = float(cube_position(backend)[2] - start[2])
-    move([b[0], b[1], HOVER])
-    move([b[0], b[1], GRASP + 0.001], line=True)
-    grip("open")
-    move([b[0], b[1], HOVER], line=True)
-    if home:
-        plan = plan_joints(robot, backend.read_joints(), robot.pose("home"))
-        backend.execute(plan.trajectory, progress=progress, cancel=cancel)
+    with backend.world(world.with_obstacles(carried)):
+        move([b[0], b[1], HOVER])
+    with backend.world(world.with_obstacles(carried).allowing([(CUBE, TABLE)])):
+        move([b[0], b[1], GRASP + 0.001], line=True)
+    with backend.world(world.with_obstacles(_cube_at(backend))):
+        grip("open")
+        move([b[0], b[1], HOVER], line=True)
+        if home:
+            plan = plan_joints(robot, backend.read_joints(), robot.pose("home"))
+            backend.execute(plan.trajectory, progress=progress, cancel=cancel)
     end = cube_position(backend)
     goal = np.array([b[0], b[1], CUBE_HALF])
     error = float(np.linalg.norm(end[:2] - goal[:2]))
