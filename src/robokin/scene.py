@@ -7,6 +7,7 @@ carried by the tool (shapes on the ``tool`` link, e.g. a gripped cube), pairs th
 (``docs/scenes.md``)::
 
     margin = 0.005                 # m, the clearance kept from everything (default 5 mm)
+    allow = [["mug", "table"]]     # pairs that may touch (top-level keys come before any table)
 
     [table]
     enabled = true                 # false: no table (an arm on a wall, a workspace study)
