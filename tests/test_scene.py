@@ -45,6 +45,10 @@ carried = true
 """
 
 
+#: the start of an obstacle called "a"
+A = '[[obstacle]]\nname = "a"\n'
+
+
 def write(tmp_path: Path, text: str, name: str = "desk.toml") -> Path:
     p = tmp_path / name
     p.write_text(text)
@@ -81,34 +85,34 @@ def test_an_empty_scene_file_is_the_default_scene(tmp_path: Path) -> None:
         ("[table]\nz = 1000", "[table].z", "within ±100 m"),
         ("colour = 1", "top level", "unknown key 'colour'"),
         ('[[obstacle]]\ntype = "box"\nsize = [1, 1, 1]', "[[obstacle]] 1.name", "a name"),
-        ('[[obstacle]]\nname = "a"\ntype = "cone"', "[[obstacle]] 1 (a).type", "box"),
-        ('[[obstacle]]\nname = "a"\ntype = "box"', "[[obstacle]] 1 (a)", "size is missing"),
-        ('[[obstacle]]\nname = "a"\ntype = "box"\nsize = [1, 1]', "[[obstacle]] 1 (a).size", "3 numbers"),
-        ('[[obstacle]]\nname = "a"\ntype = "box"\nsize = [1, -1, 1]', "[[obstacle]] 1 (a).size[1]", "0.0001 to 100 m"),
+        (A + 'type = "cone"', "[[obstacle]] 1 (a).type", "box"),
+        (A + 'type = "box"', "[[obstacle]] 1 (a)", "size is missing"),
+        (A + 'type = "box"\nsize = [1, 1]', "[[obstacle]] 1 (a).size", "3 numbers"),
+        (A + 'type = "box"\nsize = [1, -1, 1]', "[[obstacle]] 1 (a).size[1]", "0.0001 to 100 m"),
         (
-            '[[obstacle]]\nname = "a"\ntype = "box"\nsize = [1, 1, 1]\nradius = 1',
+            A + 'type = "box"\nsize = [1, 1, 1]\nradius = 1',
             "[[obstacle]] 1 (a).radius",
             "no radius",
         ),
-        ('[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = nan', "[[obstacle]] 1 (a).radius", "0.0001 to 100 m"),
+        (A + 'type = "sphere"\nradius = nan', "[[obstacle]] 1 (a).radius", "0.0001 to 100 m"),
         (
-            '[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1\nxyz = [0, 0, inf]',
+            A + 'type = "sphere"\nradius = 0.1\nxyz = [0, 0, inf]',
             "[[obstacle]] 1 (a).xyz[2]",
             "±100 m",
         ),
         (
-            '[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1\nrpy = [0, "pie", 0]',
+            A + 'type = "sphere"\nradius = 0.1\nrpy = [0, "pie", 0]',
             "[[obstacle]] 1 (a).rpy[1]",
             "pi/2",
         ),
-        ('[[obstacle]]\nname = "a"\ntype = "cylinder"\nradius = 0.1', "[[obstacle]] 1 (a)", "length is missing"),
+        (A + 'type = "cylinder"\nradius = 0.1', "[[obstacle]] 1 (a)", "length is missing"),
         (
-            '[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1\ncarried = "yes"',
+            A + 'type = "sphere"\nradius = 0.1\ncarried = "yes"',
             "[[obstacle]] 1.carried",
             "true or false",
         ),
         (
-            '[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1\n[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1',
+            A + 'type = "sphere"\nradius = 0.1\n[[obstacle]]\nname = "a"\ntype = "sphere"\nradius = 0.1',
             "[[obstacle]] 2.name",
             "already taken",
         ),
