@@ -380,6 +380,11 @@ class Robot:
                 return done
         return self._ik.solve(target, pitch, near, q0, solver, rotation, mask, numeric)
 
+    def ik_near(self, near: object | None = None) -> list[float]:
+        """The configuration :meth:`ik` measures "nearest" from: ``near``, or by default the
+        robot's ``home`` pose (zeros without one)."""
+        return self._ik.near(near)
+
     def ik_numeric(
         self,
         target: object,

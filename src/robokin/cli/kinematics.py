@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from robokin.cli import output, parse
-from robokin.errors import InputError, JointLimitError, RobokinError, UnreachableError, UnsupportedError
+from robokin.errors import InputError, RobokinError, UnsupportedError
 from robokin.loader import builtin_models, load
 
 
@@ -124,15 +124,16 @@ def cmd_ik(args: argparse.Namespace) -> int:
             if robot.has_closed_form or not isinstance(e, UnsupportedError):
                 raise
             raise no_closed_form(robot, e) from None
+        from robokin.collision.check import collision_free
+
+        result = collision_free(robot, result, robot.ik_near(near))
         if args.json:
             output.emit_json(
                 {"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict()
             )
         else:
             print_ik(robot, result, (x, y, z), pitch, args)
-        if result.best is None:
-            error = UnreachableError if not result.reachable else JointLimitError
-            raise error(result.reason or "no solution")
+        result.require()
     return 0
 
 
@@ -186,14 +187,18 @@ def print_ik(robot: Any, result: Any, xyz: tuple[float, float, float], pitch: fl
     for name in robot.joint_names:
         table.add_column(f"{name}{unit}", justify="right")
     table.add_column("limits")
+    table.add_column("collisions")
     for i, s in shown:
         mark = "best" if i == result.best_index else ""
         ok = "ok" if s.within_limits else "[red]breaks " + ", ".join(v.joint for v in s.violations) + "[/red]"
-        table.add_row(mark, s.branch, *(output.fmt_angle(float(v), args.deg) for v in s.q), ok)
+        clear = "clear" if s.collision is None else "[red]collides[/red]"
+        table.add_row(mark, s.branch, *(output.fmt_angle(float(v), args.deg) for v in s.q), ok, clear)
     con.print(table)
     for _, s in shown:
         for v in s.violations:
             con.print(f"  {s.branch}: {v.describe()}")
+        if s.collision is not None:
+            con.print(f"  {s.branch}: collides: {s.collision}")
     if not args.all and len(result.solutions) > 1:
         con.print(f"{len(result.solutions) - 1} more solution(s): --all shows every branch")
 
