@@ -1,0 +1,895 @@
+"""Signed distances between convex collision primitives: exact, vectorised, pure NumPy.
+
+Every function works on a whole batch at once (any leading shape) and returns a :class:`Distance`:
+the signed distance (> 0 the gap, < 0 minus the penetration depth, the shortest translation that
+separates the shapes) and a witness point on each shape.
+
+How each pair is computed. Every shape is a *core* (a point, a segment, a box or a cylinder) swept
+by a radius (a sphere is a point swept by its radius, a capsule a segment swept by its radius), so
+the distance of two shapes is the distance of their cores minus both radii, and their penetration
+depth the depth of their cores plus both radii.
+
+=====================  ================================================  =====================================
+cores                  separated                                         cores overlapping
+=====================  ================================================  =====================================
+point/segment pairs    closest points of two segments (closed form)      depth 0 (segments are flat)
+box - point/segment    the segment's distance to the box: a convex,      separating axes: the box's faces and
+                       piecewise quadratic function of the segment's     the segment x the box's edges (exact)
+                       parameter, minimised exactly
+box - box              the 12 edges of one box against the other box     15 separating axes (exact)
+                       and the 8 vertices of the other against the first
+cylinder - point       closed form                                       closed form
+cylinder - others      GJK on the support functions (to 1e-10 m)         separating axes, plus the cylinders'
+                                                                         curved families of normals searched
+                                                                         to convergence (about 1e-9 m)
+=====================  ================================================  =====================================
+
+When the cores overlap, the witness points come from the separated algorithm run once more with
+shape B moved out along the separating direction by the depth: the two then touch, and their touching
+point, moved back, gives both points.
+
+Internally vectors are stored component first, ``(3, N)``, and rotations ``(3, 3, N)``, so every
+operation is plain arithmetic on contiguous arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robokin.geometry import Array
+
+Mask = NDArray[np.bool_]
+
+__all__ = ["Distance", "halfspace_distance", "pair_distance"]
+
+KINDS = ("sphere", "capsule", "cylinder", "box")
+
+#: below this core distance (m) the cores count as touching and the penetration path runs
+_TOUCH = 1e-10
+#: the GJK stopping gap (m): the distance is within this of the truth
+_GJK_TOL = 1e-10
+_GJK_ITERS = 64
+#: pairs processed at once in the heavy paths (bounded memory, cache-friendly)
+_CHUNK = 8192
+#: angles sampled on each curved family of normals (over half a turn), then refined
+_SAMPLES = 8
+_GOLDEN_ITERS = 30
+
+
+class Distance(NamedTuple):
+    """The signed distance of two shapes and their witness points.
+
+    Attributes
+    ----------
+    distance : (...,) array
+        Signed, m: > 0 the gap between the shapes, < 0 minus the penetration depth.
+    point_a : (..., 3) array
+        World: the point of A nearest B (when overlapping: A's deepest point inside B).
+    point_b : (..., 3) array
+        World: the point of B nearest A (when overlapping: B's deepest point inside A).
+    """
+
+    distance: Array
+    point_a: Array
+    point_b: Array
+
+
+# ---------------------------------------------------------------------------------- vector helpers
+def _dot(a: Array, b: Array) -> Array:
+    out: Array = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return out
+
+
+def _cross(a: Array, b: Array) -> Array:
+    return np.stack((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
+def _norm(a: Array) -> Array:
+    out: Array = np.sqrt(_dot(a, a))
+    return out
+
+
+def _rot(R: Array, v: Array) -> Array:
+    """``R @ v`` for ``R`` (3, 3, ...) and ``v`` (3, ...)."""
+    out: Array = R[:, 0] * v[0] + R[:, 1] * v[1] + R[:, 2] * v[2]
+    return out
+
+
+def _rot_t(R: Array, v: Array) -> Array:
+    """``R.T @ v`` for ``R`` (3, 3, ...) and ``v`` (3, ...)."""
+    out: Array = R[0] * v[0] + R[1] * v[1] + R[2] * v[2]
+    return out
+
+
+def _sgn(x: Array) -> Array:
+    """Sign with sign(0) = +1."""
+    out: Array = np.where(x < 0.0, -1.0, 1.0)
+    return out
+
+
+def _unit(a: Array, fallback: Array) -> Array:
+    """``a / |a|``, or ``fallback`` where ``|a|`` is (nearly) zero."""
+    n = _norm(a)
+    ok = n > 1e-300
+    out: Array = np.where(ok, a / np.where(ok, n, 1.0), fallback)
+    return out
+
+
+def _perp(a: Array) -> Array:
+    """A unit vector perpendicular to ``a`` (3, ...): ``a`` crossed with its least aligned axis."""
+    ax = np.abs(a)
+    e = np.zeros_like(a)
+    ix = (ax[0] <= ax[1]) & (ax[0] <= ax[2])
+    iy = ~ix & (ax[1] <= ax[2])
+    e[0] = ix
+    e[1] = iy
+    e[2] = ~ix & ~iy
+    c = _cross(a, e)
+    return _unit(c, np.broadcast_to(np.array([1.0, 0.0, 0.0]).reshape((3,) + (1,) * (a.ndim - 1)), a.shape))
+
+
+def _x(a: Array, nd: int) -> Array:
+    """``a`` with ``nd`` trailing axes added (to broadcast against feature axes)."""
+    return a.reshape(a.shape + (1,) * nd) if nd else a
+
+
+# ---------------------------------------------------------------------------------- cores
+class _Core(NamedTuple):
+    """A shape without its swept radius, component first.
+
+    kind: "point", "segment", "box" or "cylinder"; c (3, N) centre; R (3, 3, N) rotation (axis k is
+    ``R[:, k]``, segments and cylinders along axis 2); h (3, N) box half extents, or (radius, 0,
+    half length) for a cylinder, (0, 0, half length) for a segment; r (N,) the radius swept round
+    the core (sphere, capsule) or 0.
+    """
+
+    kind: str
+    c: Array
+    R: Array
+    h: Array
+    r: Array
+
+    def take(self, idx: NDArray[np.intp] | NDArray[np.bool_]) -> _Core:
+        return _Core(self.kind, self.c[:, idx], self.R[:, :, idx], self.h[:, idx], self.r[idx])
+
+    def moved(self, t: Array) -> _Core:
+        return _Core(self.kind, self.c + t, self.R, self.h, self.r)
+
+
+_CORE_KIND = {"sphere": "point", "capsule": "segment", "box": "box", "cylinder": "cylinder"}
+
+
+def _core(kind: str, half: Array, R: Array, p: Array) -> _Core:
+    """The core of a shape from its ``half`` (3, N), rotation (3, 3, N) and position (3, N)."""
+    z = np.zeros_like(half[0])
+    if kind == "sphere":
+        return _Core("point", p, R, np.stack((z, z, z)), half[0])
+    if kind == "capsule":
+        return _Core("segment", p, R, np.stack((z, z, half[1])), half[0])
+    if kind == "cylinder":
+        return _Core("cylinder", p, R, np.stack((half[0], z, half[1])), z)
+    return _Core("box", p, R, half, z)
+
+
+def _extent(k: _Core, u: Array) -> Array:
+    """Half the width of the core along ``u`` (3, N, ...): ``h(u) - c . u`` (not counting ``r``)."""
+    nd = u.ndim - 2
+    if k.kind == "point":
+        return np.zeros(u.shape[1:])
+    if k.kind == "box":
+        out = np.zeros(u.shape[1:])
+        for j in range(3):
+            out = out + _x(k.h[j], nd) * np.abs(_dot(_x(k.R[:, j], nd), u))
+        return out
+    au = _dot(_x(k.R[:, 2], nd), u)
+    if k.kind == "segment":
+        res: Array = _x(k.h[2], nd) * np.abs(au)
+        return res
+    side = np.sqrt(np.maximum(_dot(u, u) - au * au, 0.0))
+    res = _x(k.h[2], nd) * np.abs(au) + _x(k.h[0], nd) * side
+    return res
+
+
+def _support(k: _Core, u: Array) -> Array:
+    """The core's point farthest along ``u`` (3, N), ties broken towards the centre."""
+    if k.kind == "point":
+        return k.c
+    if k.kind == "box":
+        out: Array = k.c
+        for j in range(3):
+            aj = k.R[:, j]
+            out = out + (k.h[j] * np.sign(_dot(aj, u))) * aj
+        return out
+    a = k.R[:, 2]
+    au = _dot(a, u)
+    out = k.c + (k.h[2] * np.sign(au)) * a
+    if k.kind == "segment":
+        return out
+    w = u - au * a
+    w = w - _dot(a, w) * a  # once more: w is tiny when u is nearly along the axis
+    wn = _norm(w)
+    ok = wn > 1e-9 * (_norm(u) + 1e-300)
+    res: Array = out + w * (k.h[0] * np.where(ok, 1.0, 0.0) / np.where(ok, wn, 1.0))
+    return res
+
+
+# ---------------------------------------------------------------------------------- kernels
+def _seg_seg(p1: Array, d1: Array, p2: Array, d2: Array) -> tuple[Array, Array]:
+    """Parameters ``s, t`` in [0, 1] of the closest points of ``p1 + s d1`` and ``p2 + t d2``.
+
+    Ericson's closed form (Real-Time Collision Detection, 5.1.9), branch-free, safe for points
+    (zero ``d``) and parallel segments.
+    """
+    r = p1 - p2
+    a = _dot(d1, d1)
+    e = _dot(d2, d2)
+    f = _dot(d2, r)
+    c = _dot(d1, r)
+    b = _dot(d1, d2)
+    a_ok = a > 1e-30
+    e_ok = e > 1e-30
+    a_s = np.where(a_ok, a, 1.0)
+    e_s = np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    gen = denom > 1e-14 * a * e
+    s = np.where(gen, np.clip((b * f - c * e) / np.where(gen, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_s
+    s = np.where(t < 0.0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_s, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    # degenerate segments (points)
+    s = np.where(a_ok, np.where(e_ok, s, np.clip(-c / a_s, 0.0, 1.0)), 0.0)
+    t = np.where(e_ok, np.where(a_ok, t, np.clip(f / e_s, 0.0, 1.0)), 0.0)
+    return s, t
+
+
+def _seg_box(p0: Array, d: Array, h: Array) -> tuple[Array, Array, Array]:
+    """Closest points of the segment ``p0 + t d`` (t in [0, 1]) and the box ``|x_k| <= h_k``.
+
+    ``p0, d, h``: (3, ...), in the box's frame. ``g(t)``, the squared distance of the segment's
+    point to the box, is convex and piecewise quadratic with a continuous, piecewise linear
+    derivative; its minimum is found exactly between the two breakpoints where the derivative
+    changes sign. Returns ``(q, b, d2)``: the segment's point, the box's point, the squared distance.
+    """
+    inv = np.where(np.abs(d) > 1e-300, 1.0 / np.where(np.abs(d) > 1e-300, d, 1.0), 0.0)
+    tb = np.concatenate(
+        (
+            np.zeros((1,) + p0.shape[1:]),
+            np.ones((1,) + p0.shape[1:]),
+            np.clip((-h - p0) * inv, 0.0, 1.0),
+            np.clip((h - p0) * inv, 0.0, 1.0),
+        )
+    )  # (8, ...)
+
+    def slope(t: Array) -> Array:
+        out = np.zeros(t.shape)
+        for k in range(3):
+            x = p0[k] + t * d[k]
+            out = out + (x - np.clip(x, -h[k], h[k])) * d[k]
+        return out
+
+    g = slope(tb)  # (8, ...) non-decreasing in t
+    neg = g <= 0.0
+    t_lo = np.max(np.where(neg, tb, -1.0), axis=0)
+    t_hi = np.min(np.where(~neg, tb, 2.0), axis=0)
+    g_lo = np.max(np.where(neg, g, -np.inf), axis=0)  # g is monotone: its largest value <= 0 is at t_lo
+    g_hi = np.min(np.where(~neg, g, np.inf), axis=0)
+    # t_lo = -1: g > 0 already at t = 0, so t* = 0; t_hi = 2: g <= 0 up to t = 1, so t* = 1
+    den = g_hi - g_lo
+    inner = (t_lo >= 0.0) & (t_hi <= 1.0) & (den > 0.0)
+    t = np.where(
+        inner,
+        t_lo - np.where(inner, g_lo, 0.0) * (t_hi - t_lo) / np.where(inner, den, 1.0),
+        np.where(t_lo < 0.0, 0.0, np.where(t_hi > 1.0, 1.0, t_lo)),
+    )
+    t = np.clip(t, 0.0, 1.0)
+    q = p0 + t * d
+    bpt = np.clip(q, -h, h)
+    dq = q - bpt
+    return q, bpt, _dot(dq, dq)
+
+
+# ---------------------------------------------------------------------------------- separated cores
+# Each returns (d, pa, pb): the cores' distance (N,) and their closest points (3, N), world.
+
+
+def _sep_swept(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """Point/segment cores."""
+    aA, aB = A.R[:, 2], B.R[:, 2]
+    p1 = A.c - A.h[2] * aA
+    p2 = B.c - B.h[2] * aB
+    d1 = (2.0 * A.h[2]) * aA
+    d2 = (2.0 * B.h[2]) * aB
+    s, t = _seg_seg(p1, d1, p2, d2)
+    pa = p1 + s * d1
+    pb = p2 + t * d2
+    return _norm(pb - pa), pa, pb
+
+
+def _sep_box_seg(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """A box, B a point or a segment."""
+    aB = B.R[:, 2]
+    p0 = _rot_t(A.R, B.c - B.h[2] * aB - A.c)
+    d = _rot_t(A.R, (2.0 * B.h[2]) * aB)
+    q, b, d2 = _seg_box(p0, d, A.h)
+    return np.sqrt(d2), A.c + _rot(A.R, b), A.c + _rot(A.R, q)
+
+
+def _edge_tables() -> tuple[Array, Array]:
+    """Start signs (12, 3) and direction (12, 3) of the box's edges, in units of the half extents."""
+    starts, dirs = [], []
+    for k in range(3):
+        i, j = [m for m in range(3) if m != k]
+        for si in (-1.0, 1.0):
+            for sj in (-1.0, 1.0):
+                s = [0.0, 0.0, 0.0]
+                s[k], s[i], s[j] = -1.0, si, sj
+                dd = [0.0, 0.0, 0.0]
+                dd[k] = 2.0
+                starts.append(s)
+                dirs.append(dd)
+    return np.array(starts), np.array(dirs)
+
+
+_EDGE_START, _EDGE_DIR = _edge_tables()
+_VERTS = np.array([[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for sz in (-1.0, 1.0)])
+
+
+def _sep_box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """Two boxes: B's 12 edges against box A, A's 8 vertices against box B."""
+    # B's edges in A's frame
+    cB = _rot_t(A.R, B.c - A.c)  # (3, N)
+    axB = [_rot_t(A.R, B.R[:, m]) * B.h[m] for m in range(3)]  # scaled axes of B in A's frame
+    p0 = cB[:, :, None] + sum(axB[m][:, :, None] * _EDGE_START[:, m] for m in range(3))
+    d = sum(axB[m][:, :, None] * _EDGE_DIR[:, m] for m in range(3))
+    q, b, d2e = _seg_box(p0, d, A.h[:, :, None])  # (3, N, 12)
+    # A's vertices in B's frame
+    cA = _rot_t(B.R, A.c - B.c)
+    axA = [_rot_t(B.R, A.R[:, m]) * A.h[m] for m in range(3)]
+    v = cA[:, :, None] + sum(axA[m][:, :, None] * _VERTS[:, m] for m in range(3))  # (3, N, 8)
+    vb = np.clip(v, -B.h[:, :, None], B.h[:, :, None])
+    dv = v - vb
+    d2v = _dot(dv, dv)
+    ie = np.argmin(d2e, axis=1)
+    iv = np.argmin(d2v, axis=1)
+    n = np.arange(d2e.shape[0])
+    use_e = d2e[n, ie] <= d2v[n, iv]
+    pa = np.where(use_e, A.c + _rot(A.R, b[:, n, ie]), B.c + _rot(B.R, v[:, n, iv]))
+    pb = np.where(use_e, A.c + _rot(A.R, q[:, n, ie]), B.c + _rot(B.R, vb[:, n, iv]))
+    return np.sqrt(np.where(use_e, d2e[n, ie], d2v[n, iv])), pa, pb
+
+
+# ---------------------------------------------------------------------------------- GJK
+_EI = np.array([0, 0, 0, 1, 1, 2])
+_EJ = np.array([1, 2, 3, 2, 3, 3])
+_TRI = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]])
+
+
+def _hull_closest(W: Array) -> tuple[Array, Array, Mask]:
+    """The point of the convex hull of 4 points ``W`` (3, 4, M) nearest the origin.
+
+    Brute force over the hull's features (4 vertices, 6 edges, 4 triangles, the tetrahedron), each
+    giving a point of the hull where valid; the nearest valid one is the answer. Returns the
+    point (3, M), its barycentric weights (4, M) and whether the origin is inside (M,).
+    """
+    M = W.shape[2]
+    # vertices
+    d2v = _dot(W, W)  # (4, M)
+    # edges
+    a, b = W[:, _EI], W[:, _EJ]  # (3, 6, M)
+    e = b - a
+    ee = _dot(e, e)
+    te = np.clip(-_dot(a, e) / np.where(ee > 1e-300, ee, 1.0), 0.0, 1.0)
+    pe = a + te * e
+    d2e = _dot(pe, pe)  # (6, M)
+    # triangles
+    a, b, c = W[:, _TRI[:, 0]], W[:, _TRI[:, 1]], W[:, _TRI[:, 2]]  # (3, 4, M)
+    e1, e2 = b - a, c - a
+    a11, a12, a22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
+    r1, r2 = -_dot(a, e1), -_dot(a, e2)
+    det = a11 * a22 - a12 * a12
+    tri_ok = det > 1e-13 * a11 * a22 + 1e-300
+    dets = np.where(tri_ok, det, 1.0)
+    s = (r1 * a22 - r2 * a12) / dets
+    t = (r2 * a11 - r1 * a12) / dets
+    tri_ok &= (s >= 0.0) & (t >= 0.0) & (s + t <= 1.0)
+    pt = a + s * e1 + t * e2
+    d2t = np.where(tri_ok, _dot(pt, pt), np.inf)  # (4, M)
+    # the tetrahedron
+    f1, f2, f3 = W[:, 1] - W[:, 0], W[:, 2] - W[:, 0], W[:, 3] - W[:, 0]
+    vol = _dot(f1, _cross(f2, f3))
+    big = np.abs(vol) > 1e-13 * (_norm(f1) * _norm(f2) * _norm(f3)) + 1e-300
+    vs = np.where(big, vol, 1.0)
+    o = -W[:, 0]
+    l1 = _dot(o, _cross(f2, f3)) / vs
+    l2 = _dot(f1, _cross(o, f3)) / vs
+    l3 = _dot(f1, _cross(f2, o)) / vs
+    l0 = 1.0 - l1 - l2 - l3
+    inside = big & (l0 >= 0.0) & (l1 >= 0.0) & (l2 >= 0.0) & (l3 >= 0.0)
+
+    d2 = np.concatenate((d2v, d2e, d2t))  # (14, M)
+    k = np.argmin(d2, axis=0)
+    lam = np.zeros((4, M))
+    cols = np.arange(M)
+    isv = k < 4
+    lam[np.where(isv, k, 0)[isv], cols[isv]] = 1.0
+    ise = (k >= 4) & (k < 10)
+    ke = np.where(ise, k - 4, 0)
+    lam[_EI[ke[ise]], cols[ise]] = 1.0 - te[ke[ise], cols[ise]]
+    lam[_EJ[ke[ise]], cols[ise]] = te[ke[ise], cols[ise]]
+    ist = k >= 10
+    kt = np.where(ist, k - 10, 0)
+    st, tt = s[kt[ist], cols[ist]], t[kt[ist], cols[ist]]
+    lam[_TRI[kt[ist], 0], cols[ist]] = 1.0 - st - tt
+    lam[_TRI[kt[ist], 1], cols[ist]] = st
+    lam[_TRI[kt[ist], 2], cols[ist]] = tt
+    lam = np.where(inside, np.stack((l0, l1, l2, l3)), lam)
+    x: Array = np.where(inside, 0.0, (W * lam).sum(axis=1))
+    return x, lam, inside
+
+
+def _gjk(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """Distance of two cores by GJK on their support functions (to :data:`_GJK_TOL`).
+
+    The simplex keeps four slots; a new support point replaces one of weight 0 (points left over
+    in the other slots are still points of ``A - B``, so the hull stays inside it). Returns
+    ``(d, pa, pb)``; ``d`` is 0 where the cores overlap.
+    """
+    N = A.c.shape[1]
+    out_pa = np.empty((3, N))
+    out_pb = np.empty((3, N))
+    out_hit = np.zeros(N, dtype=bool)
+    idx = np.arange(N)
+    x = A.c - B.c  # a point of A - B: both centres are inside their shapes
+    WA = np.repeat(A.c[:, None], 4, axis=1)
+    WB = np.repeat(B.c[:, None], 4, axis=1)
+    lam = np.zeros((4, N))
+    lam[0] = 1.0
+    xx = _dot(x, x)
+    xx_old = xx
+    hit = np.zeros(N, dtype=bool)
+    for it in range(_GJK_ITERS + 1):
+        sa = _support(A, -x)
+        sb = _support(B, x)
+        gap = xx - _dot(x, sa - sb)
+        go = (gap > _GJK_TOL * np.sqrt(xx)) & (xx > 1e-26)
+        if it > 0:
+            go &= ~hit & (xx < xx_old * (1.0 - 1e-13))  # overlap found, or no more progress
+        if it == _GJK_ITERS:
+            go[:] = False
+        if not go.all():
+            done = ~go
+            gi = idx[done]
+            out_pa[:, gi] = (WA[:, :, done] * lam[:, done]).sum(axis=1)
+            out_pb[:, gi] = (WB[:, :, done] * lam[:, done]).sum(axis=1)
+            if it > 0:
+                out_hit[gi] = hit[done]
+            idx, A, B, x, xx = idx[go], A.take(go), B.take(go), x[:, go], xx[go]
+            WA, WB, lam, sa, sb = WA[:, :, go], WB[:, :, go], lam[:, go], sa[:, go], sb[:, go]
+            if idx.size == 0:
+                break
+        cols = np.arange(idx.size)
+        slot = np.argmax(lam <= 0.0, axis=0)
+        WA[:, slot, cols] = sa
+        WB[:, slot, cols] = sb
+        x, lam, hit = _hull_closest(WA - WB)
+        xx_old, xx = xx, _dot(x, x)
+    d = np.where(out_hit, 0.0, _norm(out_pa - out_pb))
+    return d, out_pa, np.where(out_hit, out_pa, out_pb)
+
+
+# ---------------------------------------------------------------------------------- penetration
+def _overlap(A: _Core, B: _Core, u: Array) -> Array:
+    """How far B must move along unit ``u`` (3, N, ...) or against it to clear A (cores only)."""
+    nd = u.ndim - 2
+    delta = _x(B.c - A.c, nd)
+    out: Array = _extent(A, u) + _extent(B, u) - np.abs(_dot(delta, u))
+    return out
+
+
+def _normalised(u: Array) -> tuple[Array, Mask]:
+    n = _norm(u)
+    ok = n > 1e-12
+    return u / np.where(ok, n, 1.0), ok
+
+
+def _best_axis(A: _Core, B: _Core, axes: Array) -> tuple[Array, Array]:
+    """The least overlap over candidate ``axes`` (3, N, K): ``(depth (N,), unit axis (3, N))``."""
+    u, ok = _normalised(axes)
+    ov = np.where(ok, _overlap(A, B, u), np.inf)
+    k = np.argmin(ov, axis=1)
+    n = np.arange(axes.shape[1])
+    return ov[n, k], u[:, n, k]
+
+
+def _directed(A: _Core, B: _Core, u: Array) -> Array:
+    """``u`` (3, N) turned to point from A's centre towards B's."""
+    res: Array = u * _sgn(_dot(B.c - A.c, u))
+    return res
+
+
+def _polytope_axes(A: _Core, B: _Core) -> Array:
+    """The separating axes of point/segment/box cores (3, N, K): face normals and edge crosses."""
+    faces: list[Array] = []
+    edges_a: list[Array] = []
+    edges_b: list[Array] = []
+    for k, faces_k, edges in ((A, faces, edges_a), (B, faces, edges_b)):
+        if k.kind == "box":
+            faces_k.extend(k.R[:, j] for j in range(3))
+            edges.extend(k.R[:, j] for j in range(3))
+        elif k.kind == "segment":
+            edges.append(k.R[:, 2])
+    crosses = [_cross(ea, eb) for ea in edges_a for eb in edges_b]
+    return np.stack(faces + crosses, axis=2)
+
+
+def _cyl_families(A: _Core, B: _Core) -> list[Callable[[Array], Array]]:
+    """The curved families of separating axes of a cylinder pair, each a function of an angle.
+
+    A cylinder's side has the radial normals ``u(theta)``; its rim circles run along the tangents
+    ``t(theta)``, which cross the other core's edges (and the other rim's tangents: a two-angle
+    family, searched one angle at a time).
+    """
+    fams: list[Callable[[Array], Array]] = []
+
+    def radial(k: _Core) -> Callable[[Array], Array]:
+        e1, e2 = k.R[:, 0], k.R[:, 1]
+        return lambda th: _x(e1, th.ndim - 1) * np.cos(th) + _x(e2, th.ndim - 1) * np.sin(th)
+
+    def tangent(k: _Core) -> Callable[[Array], Array]:
+        e1, e2 = k.R[:, 0], k.R[:, 1]
+        return lambda th: _x(e2, th.ndim - 1) * np.cos(th) - _x(e1, th.ndim - 1) * np.sin(th)
+
+    def edges(k: _Core) -> list[Array]:
+        if k.kind == "box":
+            return [k.R[:, j] for j in range(3)]
+        if k.kind in ("segment", "cylinder"):
+            return [k.R[:, 2]]
+        return []
+
+    for k, other in ((A, B), (B, A)):
+        if k.kind != "cylinder":
+            continue
+        fams.append(radial(k))
+        tk = tangent(k)
+        for e in edges(other):
+            fams.append(partial(_cross_family, tk, e))
+    return fams
+
+
+def _cross_family(tk: Callable[[Array], Array], e: Array, th: Array) -> Array:
+    """The axes ``tk(th) x e``: a rim's tangents crossed with a straight edge ``e`` (3, N)."""
+    return _cross(tk(th), _x(e, th.ndim - 1))
+
+
+def _golden_min(f: Callable[[Array], Array], lo: Array, hi: Array, iters: int) -> tuple[Array, Array]:
+    """Golden-section minimum of ``f`` (elementwise, unimodal) on ``[lo, hi]``: ``(x, f(x))``."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1 = hi - g * (hi - lo)
+    x2 = lo + g * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(iters):
+        left = f1 < f2
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        x2n = np.where(left, x1, lo + g * (hi - lo))
+        x1n = np.where(left, hi - g * (hi - lo), x2)
+        fnew = f(np.where(left, x1n, x2n))
+        f1, f2 = np.where(left, fnew, f2), np.where(left, f1, fnew)
+        x1, x2 = x1n, x2n
+    best = f1 < f2
+    return np.where(best, x1, x2), np.where(best, f1, f2)
+
+
+def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
+    """Penetration depth and axis of overlapping cores, at least one a cylinder: ``(depth, u)``.
+
+    The least overlap over the fixed axes (the cylinders' axes, box faces, crosses of straight
+    edges) and over each curved family, sampled then refined by golden section; the rim-rim family
+    of two cylinders (two angles) by alternating golden sections from its best sample.
+    """
+    n = A.c.shape[1]
+    fixed: list[Array] = []
+    straight_a: list[Array] = []
+    straight_b: list[Array] = []
+    for k, edges in ((A, straight_a), (B, straight_b)):
+        if k.kind == "box":
+            fixed.extend(k.R[:, j] for j in range(3))
+            edges.extend(k.R[:, j] for j in range(3))
+        elif k.kind == "cylinder":
+            fixed.append(k.R[:, 2])
+            edges.append(k.R[:, 2])
+        elif k.kind == "segment":
+            edges.append(k.R[:, 2])
+    fixed.extend(_cross(ea, eb) for ea in straight_a for eb in straight_b)
+    fixed.append(B.c - A.c)
+    best, u_best = _best_axis(A, B, np.stack(fixed, axis=2))
+
+    def consider(depth: Array, u: Array) -> None:
+        nonlocal best, u_best
+        better = depth < best
+        best = np.where(better, depth, best)
+        u_best = np.where(better, u, u_best)
+
+    step = np.pi / _SAMPLES
+    grid = np.arange(_SAMPLES) * step  # (S,)
+
+    def value(fam: Callable[[Array], Array], th: Array) -> Array:
+        u, ok = _normalised(fam(th))
+        return np.where(ok, _overlap(A, B, u), np.inf)
+
+    for fam in _cyl_families(A, B):
+        th = np.broadcast_to(grid, (n, _SAMPLES))
+        vals = value(fam, th)
+        j = np.argmin(vals, axis=1)
+        t0 = grid[j]
+        th1, v1 = _golden_min(partial(value, fam), t0 - step, t0 + step, _GOLDEN_ITERS)
+        u1, _ = _normalised(fam(th1))
+        consider(v1, u1)
+
+    if A.kind == "cylinder" and B.kind == "cylinder":
+        tA1, tA2 = A.R[:, 0], A.R[:, 1]
+        tB1, tB2 = B.R[:, 0], B.R[:, 1]
+
+        def rimrim(ta: Array, tb: Array) -> Array:
+            nd = ta.ndim - 1
+            a = _x(tA2, nd) * np.cos(ta) - _x(tA1, nd) * np.sin(ta)
+            b = _x(tB2, nd) * np.cos(tb) - _x(tB1, nd) * np.sin(tb)
+            u, ok = _normalised(_cross(a, b))
+            return np.where(ok, _overlap(A, B, u), np.inf)
+
+        ga, gb = np.meshgrid(grid, grid, indexing="ij")
+        vals = rimrim(np.broadcast_to(ga.ravel(), (n, ga.size)), np.broadcast_to(gb.ravel(), (n, gb.size)))
+        j = np.argmin(vals, axis=1)
+        a0, b0 = ga.ravel()[j], gb.ravel()[j]
+        wa = np.full(n, step)
+        for _ in range(3):
+            a0, _v = _golden_min(partial(rimrim, tb=b0), a0 - wa, a0 + wa, _GOLDEN_ITERS // 2)
+            b0, v = _golden_min(partial(rimrim, a0), b0 - wa, b0 + wa, _GOLDEN_ITERS // 2)
+            wa = wa / 3.0
+        a0, v = _golden_min(partial(rimrim, tb=b0), a0 - wa, a0 + wa, _GOLDEN_ITERS)
+        ta = tA2 * np.cos(a0) - tA1 * np.sin(a0)
+        tb = tB2 * np.cos(b0) - tB1 * np.sin(b0)
+        u2, _ = _normalised(_cross(ta, tb))
+        consider(v, u2)
+    return best, u_best
+
+
+# ---------------------------------------------------------------------------------- pair drivers
+SepFn = Callable[[_Core, _Core], tuple[Array, Array, Array]]
+
+
+def _solve(
+    A: _Core, B: _Core, sep: SepFn, depth_fn: Callable[[_Core, _Core], tuple[Array, Array]] | None, lift: float = 0.0
+) -> tuple[Array, Array, Array, Array]:
+    """Signed core distance with points and the unit direction A -> B: ``(d, pa, pb, n)``.
+
+    ``sep`` computes separated cores; where the cores touch or overlap, ``depth_fn`` gives the depth
+    and axis (None: the cores are flat, depth 0), and ``sep`` runs again with B moved out along the
+    axis by the depth (plus ``lift``) to find the touching points.
+    """
+    N = A.c.shape[1]
+    d = np.empty(N)
+    pa = np.empty((3, N))
+    pb = np.empty((3, N))
+    for lo in range(0, N, _CHUNK):
+        sl = slice(lo, min(N, lo + _CHUNK))
+        idx = np.arange(sl.start, sl.stop)
+        Ac, Bc = A.take(idx), B.take(idx)
+        d[sl], pa[:, sl], pb[:, sl] = sep(Ac, Bc)
+    n = (pb - pa) / np.where(d > _TOUCH, d, 1.0)
+    touch = np.flatnonzero(d <= _TOUCH)
+    if touch.size:
+        At, Bt = A.take(touch), B.take(touch)
+        if depth_fn is None:
+            # flat cores (point/segment pairs): depth 0; any normal of both segments' lines
+            fb = _cross(At.R[:, 2], Bt.R[:, 2])
+            ok = _norm(fb) > 1e-9
+            u = np.where(ok, _unit(fb, fb), _perp(At.R[:, 2] if At.kind == "segment" else Bt.R[:, 2]))
+            n[:, touch] = u
+        else:
+            dd = np.empty(touch.size)
+            uu = np.empty((3, touch.size))
+            for lo in range(0, touch.size, _CHUNK):
+                sl = slice(lo, min(touch.size, lo + _CHUNK))
+                ii = np.arange(sl.start, sl.stop)
+                Ac, Bc = At.take(ii), Bt.take(ii)
+                depth, u = depth_fn(Ac, Bc)
+                u = _directed(Ac, Bc, u)
+                shift = depth + lift
+                _, qa, qb = sep(Ac, Bc.moved(u * shift))
+                dd[sl] = -depth
+                uu[:, sl] = u
+                pa[:, touch[sl]] = qa
+                pb[:, touch[sl]] = qb - u * shift
+            d[touch] = dd
+            n[:, touch] = uu
+    return d, pa, pb, n
+
+
+def _swap(a: _Core, b: _Core, sw: Mask) -> tuple[_Core, _Core]:
+    """Exchange A and B where ``sw`` (N,) is true (the same kind on both sides)."""
+
+    def pick(x: Array, y: Array) -> Array:
+        out: Array = np.where(sw, y, x)
+        return out
+
+    A = _Core(a.kind, pick(a.c, b.c), pick(a.R, b.R), pick(a.h, b.h), pick(a.r, b.r))
+    B = _Core(b.kind, pick(b.c, a.c), pick(b.R, a.R), pick(b.h, a.h), pick(b.r, a.r))
+    return A, B
+
+
+_KEY_W = np.array([1.0, 1.618, 2.718, 0.577, 1.414, 1.732, 0.301, 0.693, 1.099, 0.123, 0.456, 0.789, 2.236])
+
+
+def _key(k: _Core) -> Array:
+    """A scalar per shape that orders two shapes of one kind the same way whichever is A."""
+    x = np.concatenate((k.c, k.R.reshape(9, -1)[:7], k.h))
+    out: Array = (_KEY_W[:, None] * x).sum(axis=0)
+    return out
+
+
+def _cyl_point(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
+    """A cylinder, B a point core: closed form, separated or inside."""
+    q = _rot_t(A.R, B.c - A.c)
+    r, hl = A.h[0], A.h[2]
+    rho = np.hypot(q[0], q[1])
+    radial = np.where(rho > 1e-300, 1.0, 0.0) / np.where(rho > 1e-300, rho, 1.0)
+    ux, uy = np.where(rho > 1e-300, q[0] * radial, 1.0), q[1] * radial
+    rc = np.minimum(rho, r)
+    cp = np.stack((ux * rc, uy * rc, np.clip(q[2], -hl, hl)))
+    cp[0] = np.where(rho > 1e-300, cp[0], 0.0)
+    dq = q - cp
+    dist = _norm(dq)
+    # inside: the nearer of the side and the caps
+    dr = r - rho
+    dz = hl - np.abs(q[2])
+    cap = dz <= dr
+    sz = _sgn(q[2])
+    n_in = np.stack((np.where(cap, 0.0, ux), np.where(cap, 0.0, uy), np.where(cap, sz, 0.0)))
+    c_in = np.stack((np.where(cap, q[0], ux * r), np.where(cap, q[1], uy * r), np.where(cap, sz * hl, q[2])))
+    inside = dist <= _TOUCH
+    n_loc = np.where(inside, n_in, dq / np.where(inside, 1.0, dist))
+    c_loc = np.where(inside, c_in, cp)
+    d = np.where(inside, -np.minimum(dr, dz), dist)
+    pa = A.c + _rot(A.R, c_loc)
+    n = _rot(A.R, n_loc)
+    pb = pa + d * n
+    return d, pa, pb, n
+
+
+def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
+    """Dispatch on the core kinds; A's kind ranks first in box, cylinder, segment, point."""
+    ka, kb = A.kind, B.kind
+    if ka in ("point", "segment"):
+        return _solve(A, B, _sep_swept, None)
+    if ka == "box" and kb in ("point", "segment"):
+        return _solve(A, B, _sep_box_seg, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
+    if ka == "box" and kb == "box":
+        return _solve(A, B, _sep_box_box, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
+    if kb == "point":
+        return _cyl_point(A, B)
+    return _solve(A, B, _gjk, _cyl_depth, lift=1e-8)
+
+
+_RANK = {"box": 0, "cylinder": 1, "capsule": 2, "sphere": 3}
+
+
+# ---------------------------------------------------------------------------------- public API
+def _poses(T: ArrayLike) -> Array:
+    a = np.asarray(T, dtype=float)
+    if a.shape[-2:] != (4, 4):
+        raise ValueError(f"a pose is a (..., 4, 4) array, got shape {a.shape}")
+    return a
+
+
+def _halves(kind: str, half: ArrayLike) -> Array:
+    if kind not in KINDS:
+        raise ValueError(f"unknown shape kind {kind!r}: one of {', '.join(KINDS)}")
+    a = np.asarray(half, dtype=float)
+    if a.shape[-1:] != (3,):
+        raise ValueError(f"a shape's half is a (..., 3) array, got shape {a.shape}")
+    return a
+
+
+def pair_distance(
+    kind_a: str, half_a: ArrayLike, T_a: ArrayLike, kind_b: str, half_b: ArrayLike, T_b: ArrayLike
+) -> Distance:
+    """Signed distance and witness points of shapes A and B, batched.
+
+    Parameters
+    ----------
+    kind_a, kind_b : str
+        "sphere", "capsule", "cylinder" or "box" (see :mod:`robokin.shapes`).
+    half_a, half_b : (3,) or (..., 3) array_like
+        The shapes' sizes in half measures, m: sphere (r, 0, 0), capsule and cylinder (r, half
+        length along local z, 0), box (hx, hy, hz).
+    T_a, T_b : (4, 4) or (..., 4, 4) array_like
+        World poses of the shapes' centres. All four arrays broadcast together.
+
+    Returns
+    -------
+    Distance
+        ``distance`` (...,): > 0 the gap, < 0 minus the penetration depth (m); ``point_a``,
+        ``point_b`` (..., 3): the witness points in the world, ``|point_a - point_b| = |distance|``.
+    """
+    ha, hb = _halves(kind_a, half_a), _halves(kind_b, half_b)
+    Ta, Tb = _poses(T_a), _poses(T_b)
+    if _RANK[kind_a] > _RANK[kind_b]:
+        r = pair_distance(kind_b, hb, Tb, kind_a, ha, Ta)
+        return Distance(r.distance, r.point_b, r.point_a)
+    shape = np.broadcast_shapes(ha.shape[:-1], hb.shape[:-1], Ta.shape[:-2], Tb.shape[:-2])
+    N = int(np.prod(shape, dtype=np.int64))
+
+    def flat(a: Array, tail: tuple[int, ...]) -> Array:
+        b = np.broadcast_to(a, shape + tail).reshape((N,) + tail)
+        return np.ascontiguousarray(np.moveaxis(b, 0, -1))
+
+    A = _core(kind_a, flat(ha, (3,)), flat(Ta[..., :3, :3], (3, 3)), flat(Ta[..., :3, 3], (3,)))
+    B = _core(kind_b, flat(hb, (3,)), flat(Tb[..., :3, :3], (3, 3)), flat(Tb[..., :3, 3], (3,)))
+    sw = None
+    if kind_a == kind_b:
+        sw = _key(A) > _key(B)
+        A, B = _swap(A, B, sw)
+    d, pa, pb, n = _core_pair(A, B)
+    dist = d - A.r - B.r
+    pa = pa + A.r * n
+    pb = pb - B.r * n
+    if sw is not None:
+        pa, pb = np.where(sw, pb, pa), np.where(sw, pa, pb)
+    return Distance(
+        dist.reshape(shape), np.moveaxis(pa, 0, -1).reshape(shape + (3,)), np.moveaxis(pb, 0, -1).reshape(shape + (3,))
+    )
+
+
+def halfspace_distance(
+    kind: str, half: ArrayLike, T: ArrayLike, normal: ArrayLike = (0.0, 0.0, 1.0), offset: float = 0.0
+) -> Distance:
+    """Signed distance of a shape to the half space ``{x : normal . x <= offset}``, batched.
+
+    Parameters
+    ----------
+    kind : str
+        "sphere", "capsule", "cylinder" or "box".
+    half : (3,) or (..., 3) array_like
+        The shape's size in half measures (m), as in :func:`pair_distance`.
+    T : (4, 4) or (..., 4, 4) array_like
+        World pose of the shape's centre.
+    normal : (3,) or (..., 3) array_like
+        The half space's outward normal (normalised here); the table top is ``(0, 0, 1)``.
+    offset : float
+        The plane is ``normal . x = offset`` (m, along the unit normal).
+
+    Returns
+    -------
+    Distance
+        ``distance`` (...,): > 0 the height of the shape's lowest point above the plane, < 0 minus
+        how deep it goes in; ``point_a`` (..., 3) that lowest point, ``point_b`` (..., 3) its
+        projection on the plane.
+    """
+    h = _halves(kind, half)
+    Tm = _poses(T)
+    nrm = np.asarray(normal, dtype=float)
+    shape = np.broadcast_shapes(h.shape[:-1], Tm.shape[:-2], nrm.shape[:-1])
+    N = int(np.prod(shape, dtype=np.int64))
+
+    def flat(a: Array, tail: tuple[int, ...]) -> Array:
+        b = np.broadcast_to(a, shape + tail).reshape((N,) + tail)
+        return np.ascontiguousarray(np.moveaxis(b, 0, -1))
+
+    k = _core(kind, flat(h, (3,)), flat(Tm[..., :3, :3], (3, 3)), flat(Tm[..., :3, 3], (3,)))
+    u = flat(nrm, (3,))
+    un = _norm(u)
+    if np.any(un < 1e-12):
+        raise ValueError("the half space's normal is zero")
+    u = u / un
+    low = _support(k, -u) - k.r * u
+    dist = _dot(u, low) - offset
+    on = low - dist * u
+    return Distance(
+        dist.reshape(shape), np.moveaxis(low, 0, -1).reshape(shape + (3,)), np.moveaxis(on, 0, -1).reshape(shape + (3,))
+    )
