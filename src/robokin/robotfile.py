@@ -33,9 +33,19 @@ from robokin.chain import (
 from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.model import Gripper, Robot
+from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, KINDS, MAX_SIZE, MIN_SIZE, TOOL, Shape, ShapeKind
 
 MAX_FILE_BYTES = 1_000_000
 DEFAULT_ACCELERATION = 10.0  # rad/s^2 (or m/s^2) when a joint gives none
+#: the link name in a robot file that stands for both fingers of its [gripper]
+FINGER = "finger"
+#: the size fields of each kind of [[shape]] (box: full edge lengths; the rest: radius, straight length)
+SIZE_KEYS: dict[str, tuple[str, ...]] = {
+    "box": ("size",),
+    "capsule": ("radius", "length"),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+}
 
 _OPS: dict[type, Callable[..., float]] = {
     ast.Add: operator.add,
@@ -164,7 +174,11 @@ def load_robot_file(path: str | Path) -> Robot:
 def parse_robot(data: dict[str, Any], label: str) -> Robot:
     """Build a Robot from the parsed TOML ``data``; ``label`` names the file in messages."""
     r = _Reader(label)
-    r.known(data, "top level", {"robot", "base", "joint", "tool", "poses", "gripper", "dh", "hardware"})
+    r.known(
+        data,
+        "top level",
+        {"robot", "base", "joint", "tool", "poses", "gripper", "dh", "hardware", "shape", "collision"},
+    )
     head = r.table(data.get("robot"), "[robot]")
     r.known(head, "[robot]", {"name", "description", "kinematics"})
     name = r.text(head.get("name"), "[robot].name")
@@ -225,7 +239,116 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
         gripper = Gripper(r.text(g.get("joint"), "[gripper].joint"), lo, hi, speed)
 
     hardware = r.table(data.get("hardware", {}), "[hardware]")
-    return Robot(name, chain, str(head.get("description", "")), poses, dh, gripper, hardware, label)
+    shapes, by_file_name = _shapes(r, data.get("shape", []), names, gripper is not None)
+    allowed = _allowed_pairs(r, r.table(data.get("collision", {}), "[collision]"), by_file_name)
+    return Robot(
+        name,
+        chain,
+        str(head.get("description", "")),
+        poses,
+        dh,
+        gripper,
+        hardware,
+        label,
+        shapes=shapes,
+        allowed_pairs=allowed,
+    )
+
+
+def _shapes(
+    r: _Reader, raw: object, joint_names: list[str], has_gripper: bool
+) -> tuple[tuple[Shape, ...], dict[str, tuple[str, ...]]]:
+    """The ``[[shape]]`` entries, each ``link = "finger"`` one expanded into its left and right
+    shapes; and every name an allow pair may use -> the shape names it stands for."""
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        raise r.fail("[[shape]]", f"expected an array of tables ([[shape]] sections), got {raw!r}")
+    links = [BASE, *joint_names, TOOL] + ([FINGER] if has_gripper else [])
+    shapes: list[Shape] = []
+    names: dict[str, tuple[str, ...]] = {}
+    for i, t in enumerate(raw, 1):
+        where = f"[[shape]] {i}"
+        r.known(t, where, {"name", "link", "type", "size", "radius", "length", "xyz", "rpy", "source"})
+        name = t.get("name")
+        if not isinstance(name, str) or not name.strip() or len(name) > 64 or name != name.strip():
+            raise r.fail(f"{where}.name", f"expected a name (text, 1 to 64 characters, no outer spaces), got {name!r}")
+        where = f"{where} ({name})"
+        link = t.get("link")
+        if link == FINGER and not has_gripper:
+            raise r.fail(f"{where}.link", 'is "finger", but the robot has no [gripper] (so no fingers)')
+        if not isinstance(link, str) or link not in links:
+            raise r.fail(f"{where}.link", f"expected one of {', '.join(links)}, got {link!r}")
+        kind = t.get("type")
+        if kind not in KINDS:
+            raise r.fail(f"{where}.type", f"expected one of {', '.join(KINDS)}, got {kind!r}")
+        k: ShapeKind = kind
+        need = SIZE_KEYS[k]
+        for key in ("size", "radius", "length"):
+            if key in need and key not in t:
+                raise r.fail(where, f"a {k} needs {' and '.join(need)}; {key!r} is missing")
+            if key not in need and key in t:
+                raise r.fail(f"{where}.{key}", f"a {k} has no {key} (it takes {' and '.join(need)})")
+        if k == "box":
+            size = r.vector(t["size"], f"{where}.size")
+            for j, v in enumerate(size.tolist()):
+                r.bounded(v, f"{where}.size[{j}]", MIN_SIZE, MAX_SIZE, "m", "a box's full edge length")
+            half: Array = size / 2.0
+        else:
+            radius = r.bounded(r.number(t["radius"], f"{where}.radius"), f"{where}.radius", MIN_SIZE, MAX_SIZE, "m")
+            length = 0.0
+            if "length" in t:
+                length = r.bounded(r.number(t["length"], f"{where}.length"), f"{where}.length", MIN_SIZE, MAX_SIZE, "m")
+            half = np.array([radius, length / 2.0, 0.0])
+        pose = r.frame(t, where)
+        source = t.get("source", "")
+        if not isinstance(source, str) or len(source) > 500:
+            raise r.fail(f"{where}.source", f"expected a text of at most 500 characters, got {source!r}")
+        if link == FINGER:
+            made = [
+                Shape(k, half, pose, FINGER_LEFT, f"{name}_left", source),
+                Shape(k, half, pose, FINGER_RIGHT, f"{name}_right", source),
+            ]
+        else:
+            made = [Shape(k, half, pose, link, name, source)]
+        for s in made:
+            if s.name in names or any(s.name in v for v in names.values()):
+                raise r.fail(f"{where}.name", f"{s.name!r} is already taken: every shape needs its own name")
+        if name in names:
+            raise r.fail(f"{where}.name", f"{name!r} is already taken: every shape needs its own name")
+        names[name] = tuple(s.name for s in made)
+        for s in made:
+            names.setdefault(s.name, (s.name,))
+        shapes.extend(made)
+    return tuple(shapes), names
+
+
+def _allowed_pairs(
+    r: _Reader, t: dict[str, Any], names: dict[str, tuple[str, ...]]
+) -> tuple[tuple[str, str, str], ...]:
+    """``[collision] allow``: pairs of shapes that touch by design, each with the reason. A finger
+    shape's name in the file stands for both of its sides."""
+    r.known(t, "[collision]", {"allow"})
+    raw = t.get("allow", [])
+    if not isinstance(raw, list):
+        raise r.fail("[collision].allow", f'expected a list like [["servo1", "bracket2", "why"]], got {raw!r}')
+    out: list[tuple[str, str, str]] = []
+    for i, entry in enumerate(raw):
+        where = f"[collision].allow[{i}]"
+        if not (isinstance(entry, list) and len(entry) == 3 and all(isinstance(x, str) for x in entry)):
+            raise r.fail(where, f"expected [name, name, why] (three texts), got {entry!r}")
+        a, b, why = entry
+        for x in (a, b):
+            if x not in names:
+                known = ", ".join(names) or "none"
+                if len(known) > 300:
+                    known = known[:300].rsplit(", ", 1)[0] + ", ..."
+                raise r.fail(where, f"no shape is called {x!r}; shapes: {known}")
+        if not why.strip():
+            raise r.fail(where, "give the reason the two touch by design as the third entry")
+        pairs = {tuple(sorted((x, y))) for x in names[a] for y in names[b] if x != y}
+        if not pairs:
+            raise r.fail(where, f"names {a!r} twice; a shape is never checked against itself")
+        out.extend((x, y, why) for x, y in sorted(pairs))
+    return tuple(out)
 
 
 def _joint(r: _Reader, t: dict[str, Any], where: str, kinematics: str) -> Joint:
