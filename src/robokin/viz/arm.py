@@ -1,15 +1,19 @@
-"""Draw an arm from :meth:`Robot.fk_frames`: links, joints, every frame's axes and the tool.
+"""Draw an arm: its collision shapes as solids (:mod:`robokin.viz.bodies`), the table and the
+obstacles, and over them the kinematic skeleton from :meth:`Robot.fk_frames` (links, joints, every
+frame's axes and the tool).
 
 The picture of :func:`plot_pose` has three panels: a 3D view with each frame's axes (x red, y green,
 z blue) and its name, a side view (world x–z, seen from -y) and a top view (world x–y). The panels
-are labelled ``"3d"``, ``"side"`` and ``"top"`` (``Axes.get_label()``) and the tool marker has gid
-``"tool"``, so a program (or a test) can find where the tool was drawn.
+are labelled ``"3d"``, ``"side"`` and ``"top"`` (``Axes.get_label()``), the tool marker has gid
+``"tool"``, each solid the gid ``"<role>:<name>"`` (role robot, obstacle, carried or object) and the
+table ``"table"``, so a program (or a test) can find where each was drawn.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -18,6 +22,8 @@ from robokin import validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
+from robokin.scene import Scene
+from robokin.viz.bodies import Bodies, Extra, Outlines2D, draw_bodies_3d, draw_table_2d, draw_table_3d, eye_direction
 from robokin.viz.figure import AXIS_COLORS, BAD_COLOR, JOINT_FACE, LINK_COLOR, TOOL_COLOR, new_figure, save
 
 if TYPE_CHECKING:
@@ -64,10 +70,21 @@ def fmt_q_deg(robot: Robot, q: Array) -> str:
 class Arm2D:
     """An arm drawn on 2D axes as the projection onto two world axes; :meth:`update` moves it."""
 
-    def __init__(self, ax: Axes, robot: Robot, plane: tuple[int, int], *, triad: float, frames_shown: bool = True):
+    def __init__(
+        self,
+        ax: Axes,
+        robot: Robot,
+        plane: tuple[int, int],
+        *,
+        triad: float,
+        frames_shown: bool = True,
+        thin: bool = False,
+    ):
+        """``thin``: a skeleton over the drawn solids (thinner links, smaller joints)."""
         self.ax, self.robot, self.plane, self.triad = ax, robot, plane, triad
-        (self.links,) = ax.plot([], [], "-", color=LINK_COLOR, lw=4, solid_capstyle="round", zorder=2)
-        (self.joints,) = ax.plot([], [], "o", ms=7, mfc=JOINT_FACE, mec="black", mew=1.2, zorder=4)
+        lw, ms = (1.6, 4.5) if thin else (4.0, 7.0)
+        (self.links,) = ax.plot([], [], "-", color=LINK_COLOR, lw=lw, solid_capstyle="round", zorder=2)
+        (self.joints,) = ax.plot([], [], "o", ms=ms, mfc=JOINT_FACE, mec="black", mew=1.0, zorder=4)
         (self.base,) = ax.plot([], [], "s", ms=9, color="black", zorder=3)
         self.axes_lines = [
             [ax.plot([], [], "-", color=c, lw=1.4, zorder=3)[0] for c in AXIS_COLORS]
@@ -110,12 +127,14 @@ def set_square_limits(ax: Axes, centre: Array, half: float, plane: tuple[int, in
     ax.set_ylabel("xyz"[v] + " (m)")
 
 
-def draw_arm_3d(ax: Any, robot: Robot, frames: Array, *, triad: float, labels: bool = True) -> None:
-    """The arm on 3D axes: links, joints, dashed joint axes, each frame's axes and its name, the tool."""
+def draw_arm_3d(ax: Any, robot: Robot, frames: Array, *, triad: float, labels: bool = True, thin: bool = False) -> None:
+    """The arm on 3D axes: links, joints, dashed joint axes, each frame's axes and its name, the
+    tool (``thin``: a skeleton over the drawn solids)."""
     ax.computed_zorder = False  # keep the tool marker on top, where a reader (and a test) looks for it
     P = frames[:, :3, 3]
-    ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color=LINK_COLOR, lw=5, solid_capstyle="round", zorder=2)
-    ax.scatter(*P[1:-1].T, s=55, c=JOINT_FACE, edgecolors="black", linewidths=1.2, depthshade=False, zorder=4)
+    lw, s = (1.8, 22) if thin else (5.0, 55)
+    ax.plot(P[:, 0], P[:, 1], P[:, 2], "-", color=LINK_COLOR, lw=lw, solid_capstyle="round", zorder=2)
+    ax.scatter(*P[1:-1].T, s=s, c=JOINT_FACE, edgecolors="black", linewidths=1.0, depthshade=False, zorder=4)
     ax.scatter(*P[:1].T, s=70, c="black", marker="s", depthshade=False, zorder=3)
     for d, p in zip(joint_axes(robot, frames), P[1:-1], strict=True):
         a, b = p - 0.6 * triad * d, p + 0.6 * triad * d
@@ -143,8 +162,12 @@ def plot_pose(
     title: str | None = None,
     elev: float = 22.0,
     azim: float = -58.0,
+    scene: Scene | None = None,
+    opening: float | None = None,
+    objects: Sequence[Extra] = (),
 ) -> Figure:
-    """Picture of ``robot`` at ``q`` (rad/m): a labelled 3D view and side and top views.
+    """Picture of ``robot`` at ``q`` (rad/m): a labelled 3D view and side and top views, the arm's
+    collision shapes drawn as solids with the table and the obstacles.
 
     Parameters
     ----------
@@ -159,6 +182,13 @@ def plot_pose(
         Replaces the default title (robot name and joint values).
     elev, azim : float
         The 3D view's camera (degrees).
+    scene : Scene, optional
+        The table and obstacles to draw (default ``robot.world``); carried ones ride on the tool.
+    opening : float, optional
+        The gripper's opening (m, between the fingers) the finger shapes are drawn at; None: fully open.
+    objects : sequence of (Shape, (4, 4) array)
+        Extra objects, each drawn at ``T @ shape.pose`` (``T``: its frame in the world; with the
+        shape's default identity pose, where its centre is), e.g. a cube the task moves.
 
     Returns
     -------
@@ -169,16 +199,24 @@ def plot_pose(
     frames = robot.fk_frames(qv)
     size = arm_size(robot)
     triad = 0.11 * size
+    bodies = Bodies(robot, scene, objects)
+    poses = bodies.poses(frames, opening)
     fig = new_figure(12.0, 6.2, dpi)
     gs = fig.add_gridspec(
         2, 2, width_ratios=(1.25, 1.0), left=0.0, right=0.99, top=0.88, bottom=0.07, hspace=0.3, wspace=0.02
     )
     ax3: Any = fig.add_subplot(gs[:, 0], projection="3d", label="3d")
-    draw_arm_3d(ax3, robot, frames, triad=triad)
+    draw_arm_3d(ax3, robot, frames, triad=triad, thin=True)
     ends = np.concatenate(
-        [frames[:, :3, 3], (frames[:, :3, 3, None] + triad * frames[:, :3, :3]).transpose(0, 2, 1).reshape(-1, 3)]
+        [
+            frames[:, :3, 3],
+            (frames[:, :3, 3, None] + triad * frames[:, :3, :3]).transpose(0, 2, 1).reshape(-1, 3),
+            bodies.points(poses),
+        ]
     )
     centre, half = bounds(ends, 0.05 * size)
+    draw_table_3d(ax3, bodies.scene, centre, half)
+    draw_bodies_3d(ax3, bodies, poses, eye=eye_direction(elev, azim))
     ax3.set_xlim(centre[0] - half, centre[0] + half)
     ax3.set_ylim(centre[1] - half, centre[1] + half)
     ax3.set_zlim(centre[2] - half, centre[2] + half)
@@ -190,7 +228,9 @@ def plot_pose(
     ax3.set_title("frames: x red, y green, z blue; dashed: joint axes", fontsize=9)
     for row, name in enumerate(("side", "top")):
         ax = fig.add_subplot(gs[row, 1], label=name)
-        arm = Arm2D(ax, robot, PLANES[name], triad=triad)
+        draw_table_2d(ax, bodies.scene, PLANES[name])
+        Outlines2D(ax, bodies, PLANES[name]).update(poses)
+        arm = Arm2D(ax, robot, PLANES[name], triad=triad, thin=True)
         arm.update(frames)
         set_square_limits(ax, centre, half, PLANES[name])
         ax.set_title(PLANE_TITLES[name], fontsize=9)

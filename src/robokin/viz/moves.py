@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -17,7 +18,9 @@ from robokin import extras, validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
+from robokin.scene import Scene
 from robokin.viz.arm import PLANE_TITLES, PLANES, Arm2D, arm_size, bounds, fmt_q_deg, set_square_limits
+from robokin.viz.bodies import Bodies, Extra, Outlines2D, draw_table_2d
 from robokin.viz.figure import BAD_COLOR, TOOL_COLOR, new_figure, output_path, save
 
 if TYPE_CHECKING:
@@ -67,8 +70,12 @@ def animate(
     *,
     dpi: float = 80.0,
     trace: bool = True,
+    scene: Scene | None = None,
+    opening: object | None = None,
+    objects: Sequence[Extra] = (),
 ) -> Figure:
-    """Write a GIF of ``robot`` following ``q(t)``: side and top views, the tool's path, the time.
+    """Write a GIF of ``robot`` following ``q(t)``: side and top views of its collision shapes (with
+    the table and the obstacles) and its skeleton, the tool's path, the time.
 
     Parameters
     ----------
@@ -86,6 +93,14 @@ def animate(
         Pixels per inch; the figure is 9 x 4.6 inches (720 x 368 pixels at 80 dpi).
     trace : bool
         Draw the tool point's whole path, faintly.
+    scene : Scene, optional
+        The table and obstacles to draw (default ``robot.world``); carried ones ride on the tool.
+    opening : float or (K,) array_like, optional
+        The gripper's opening (m, between the fingers), fixed or at each time; None: fully open.
+    objects : sequence of (Shape, (K, 4, 4) array_like)
+        Extra objects with their frame in the world at each time ``T[k]`` (e.g. a cube a task
+        moves), each drawn at ``T @ shape.pose`` (with the shape's default identity pose, ``T`` is
+        where its centre is). Positions are interpolated between times, orientations not.
 
     Returns
     -------
@@ -105,27 +120,38 @@ def animate(
     frames = robot.fk_frames(qf)  # (F, n + 2, 4, 4)
     size = arm_size(robot)
     triad = 0.11 * size
-    centre, half = bounds(frames[:, :, :3, 3].reshape(-1, 3), 0.12 * size)
+    extra = [(s, _resample_poses(ta, _object_poses(s, P, ta.size, k), tf)) for k, (s, P) in enumerate(objects)]
+    bodies = Bodies(robot, scene, extra)
+    poses = _body_poses(bodies, frames, _openings(opening, ta, tf))
+    points = np.concatenate([frames[:, :, :3, 3].reshape(-1, 3), bodies.points(poses)])
+    centre, half = bounds(points, 0.05 * size)
     fig = new_figure(9.0, 4.6, dpi)
     gs = fig.add_gridspec(1, 2, left=0.07, right=0.98, top=0.80, bottom=0.12, wspace=0.25)
     arms = []
+    outlines = []
     for col, name in enumerate(("side", "top")):
         ax = fig.add_subplot(gs[0, col], label=name)
         set_square_limits(ax, centre, half, PLANES[name])
         ax.set_title(PLANE_TITLES[name], fontsize=9)
         h, v = PLANES[name]
+        draw_table_2d(ax, bodies.scene, PLANES[name])
         if trace:
             tool = frames[:, -1, :3, 3]
-            ax.plot(tool[:, h], tool[:, v], ":", color=TOOL_COLOR, lw=1.5, zorder=1)
-        arms.append(Arm2D(ax, robot, PLANES[name], triad=triad, frames_shown=False))
+            ax.plot(tool[:, h], tool[:, v], ":", color=TOOL_COLOR, lw=1.5, zorder=1.95)
+        outlines.append(Outlines2D(ax, bodies, PLANES[name]))
+        arms.append(Arm2D(ax, robot, PLANES[name], triad=triad, frames_shown=False, thin=True))
     head = fig.text(0.5, 0.93, "", ha="center", fontsize=11)
     sub = fig.text(0.5, 0.865, "", ha="center", fontsize=9)
-    moving = [head, sub, *(x for a in arms for x in a.artists())]
+    drawn = [o.outlines(poses) for o in outlines]  # every frame's outlines in one go
+    moving = [head, sub, *(x for o in outlines for x in o.artists()), *(x for a in arms for x in a.artists())]
     for x in moving:
         x.set_animated(True)
     t0 = time.perf_counter()
     images = _blit_frames(
-        fig, moving, tf.size, lambda k: _frame(arms, head, sub, robot, frames[k], tf[k] - tf[0], qf[k])
+        fig,
+        moving,
+        tf.size,
+        lambda k: _frame(arms, outlines, drawn, head, sub, robot, frames[k], poses[k], k, tf, qf),
     )
     _write_gif(images, out, f)
     for x in moving:
@@ -136,7 +162,59 @@ def animate(
     return fig
 
 
-def _frame(arms: list[Arm2D], head: Any, sub: Any, robot: Robot, frames: Array, t: float, q: Array) -> None:
+def _object_poses(shape: object, poses: object, count: int, k: int) -> Array:
+    """An extra object's poses as ``(count, 4, 4)``, or InputError."""
+    P = validate.finite_array(poses, f"the poses of extra object {k}")
+    if P.shape != (count, 4, 4):
+        raise InputError(f"extra object {k} needs one 4x4 pose per time, shape ({count}, 4, 4), got shape {P.shape}")
+    return P
+
+
+def _resample_poses(t: Array, P: Array, tf: Array) -> Array:
+    """Poses ``(K, 4, 4)`` at times ``t`` taken to the frame times ``tf``: positions interpolated,
+    each orientation that of the nearest earlier time."""
+    out = P[np.clip(np.searchsorted(t, tf, side="right") - 1, 0, len(t) - 1)].copy()
+    for i in range(3):
+        out[:, i, 3] = np.interp(tf, t, P[:, i, 3])
+    return out
+
+
+def _openings(opening: object | None, t: Array, tf: Array) -> Array | float | None:
+    """The gripper opening at each frame time (or one for all), or InputError."""
+    if opening is None:
+        return None
+    w = validate.finite_array(opening, "the gripper opening")
+    if w.ndim == 0:
+        return float(w)
+    if w.shape != t.shape:
+        raise InputError(f"the gripper opening is one number or one per time, shape ({t.size},), got shape {w.shape}")
+    out: Array = np.interp(tf, t, w)
+    return out
+
+
+def _body_poses(bodies: Bodies, frames: Array, opening: Array | float | None) -> Array:
+    """Every body's pose ``(F, B, 4, 4)`` at each frame."""
+    if opening is None or isinstance(opening, float):
+        return bodies.poses(frames, opening)
+    return np.stack([bodies.poses(frames[k], float(opening[k]), index=k) for k in range(len(frames))])
+
+
+def _frame(
+    arms: list[Arm2D],
+    outlines: list[Outlines2D],
+    drawn: list[list[Array]],
+    head: Any,
+    sub: Any,
+    robot: Robot,
+    frames: Array,
+    poses: Array,
+    k: int,
+    tf: Array,
+    qf: Array,
+) -> None:
+    t, q = tf[k] - tf[0], qf[k]
+    for o, xy in zip(outlines, drawn, strict=True):
+        o.update(poses, [x[k] for x in xy])
     for a in arms:
         a.update(frames)
     head.set_text(f"{robot.name}   t = {t:.2f} s")
@@ -155,7 +233,7 @@ def _blit_frames(fig: Figure, moving: list[Any], count: int, update: Any) -> lis
     for k in range(count):
         canvas.restore_region(background)
         update(k)
-        for x in moving:
+        for x in sorted(moving, key=lambda a: a.get_zorder()):  # stable: the list's order within a zorder
             fig.draw_artist(x)
         images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
     return images

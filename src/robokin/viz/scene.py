@@ -115,7 +115,10 @@ class ArmDrawing:
         joint: tuple[int, int, int],
         opacity: float | None = None,
         visible: bool = True,
+        thickness: float = 1.0,
     ) -> None:
+        """``thickness`` scales the links, joints and base (not the tool sphere): below 1, a
+        skeleton inside the arm's drawn shapes."""
         self.robot, self.prefix = robot, prefix
         frames = robot.fk_frames(q)
         self.nodes = [
@@ -123,7 +126,7 @@ class ArmDrawing:
             for k in range(frames.shape[0])
         ]
         self.parts: list[Any] = []
-        r = 0.035 * size
+        r = 0.035 * size * thickness
         kw: dict[str, Any] = {"opacity": opacity, "cast_shadow": False, "receive_shadow": False}
         for k in range(frames.shape[0] - 1):
             # the next frame's origin, seen from this frame: fixed for a revolute joint
@@ -155,7 +158,7 @@ class ArmDrawing:
             )
         self.parts.append(scene.add_box(f"{prefix}/f0/base", color=ARM_BASE, dimensions=(6 * r, 6 * r, 2 * r), **kw))
         last = frames.shape[0] - 1
-        self.parts.append(scene.add_icosphere(f"{prefix}/f{last}/tool", radius=1.2 * r, color=TOOL, **kw))
+        self.parts.append(scene.add_icosphere(f"{prefix}/f{last}/tool", radius=0.042 * size, color=TOOL, **kw))
 
     def update(self, frames: Array) -> None:
         """Move the drawing to the frames ``(n + 2, 4, 4)`` of one configuration."""

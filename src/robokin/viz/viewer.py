@@ -1,7 +1,8 @@
 """A live 3D viewer in the browser (viser): joint sliders, a target gizmo running the closed-form IK.
 
-:class:`Viewer` serves a page (on 127.0.0.1 unless told otherwise) that draws the arm from
-:meth:`Robot.fk_frames` as cylinders and boxes, with
+:class:`Viewer` serves a page (on 127.0.0.1 unless told otherwise) that draws the arm's collision
+shapes as solids (:mod:`robokin.viz.bodies`; the table and the obstacles of ``robot.world`` too)
+over a thin skeleton from :meth:`Robot.fk_frames`, with
 
 * a slider per joint, within its limits (degrees; millimetres for prismatic joints),
 * for closed-form arms, a draggable target gizmo: its position and its pitch (turn it about its
@@ -18,10 +19,10 @@ Everything drawn is reachable through the server's API (``viewer.server``, ``vie
 (:meth:`Viewer.move_slider`, :meth:`~Viewer.move_pitch`, :meth:`~Viewer.move_gizmo`,
 :meth:`~Viewer.choose`), which is also how the tests play the browser.
 
-The scene (:mod:`robokin.viz.scene`), the joint sliders (:mod:`robokin.viz.controls`) and the IK
-target with its ghosts (:mod:`robokin.viz.target`) have modules of their own. This one is about 500
-lines because what is left is one class, :class:`Viewer`, wiring them together: splitting it further
-would split that class.
+The scene (:mod:`robokin.viz.scene`), the solids (:mod:`robokin.viz.bodies`), the joint sliders
+(:mod:`robokin.viz.controls`) and the IK target with its ghosts (:mod:`robokin.viz.target`) have
+modules of their own. This one is about 500 lines because what is left is one class,
+:class:`Viewer`, wiring them together: splitting it further would split that class.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from robokin.ik.analytic import BRANCHES
 from robokin.ik.result import IKResult
 from robokin.model import Robot
 from robokin.viz import target as ik_target
+from robokin.viz.bodies import Bodies, SolidDrawing
 from robokin.viz.controls import add_joint_sliders, display, from_display, slider_value, snap
 from robokin.viz.scene import ARM_JOINT, ARM_LINK, ArmDrawing, add_axes, move_nodes
 from robokin.viz.target import Ghosts
@@ -119,7 +121,9 @@ class Viewer:
     Attributes
     ----------
     arm : ArmDrawing
-        The drawn arm.
+        The drawn arm's skeleton (frame nodes, thin links, the tool sphere).
+    solids : SolidDrawing
+        Its collision shapes, the table and the obstacles (``solids.nodes``, ``solids.table``).
     ghosts : Ghosts or None
         The IK branches' ghosts (``ghosts.arms``, ``ghosts.labels``); None without a closed form.
     frame_axes, dh_axes : list
@@ -166,7 +170,10 @@ class Viewer:
             section_size=0.25 if self.size < 2 else 1.0,
             position=(0.0, 0.0, float(robot.chain.base[2, 3]) - 1e-4),
         )
-        self.arm = ArmDrawing(scene, "/arm", robot, self.q, size=self.size, link=ARM_LINK, joint=ARM_JOINT)
+        self.solids = SolidDrawing(scene, "/solids", Bodies(robot), robot.fk_frames(self.q), size=self.size)
+        self.arm = ArmDrawing(
+            scene, "/arm", robot, self.q, size=self.size, link=ARM_LINK, joint=ARM_JOINT, thickness=0.3
+        )
         self.ghosts = Ghosts(scene, robot, self.q, self.size) if robot.has_closed_form else None
         names = ("base", *robot.joint_names, "tool")
         self.frame_axes = add_axes(scene, "/frames", robot, self.q, names, self.size)
@@ -222,6 +229,11 @@ class Viewer:
                 disabled=self.dh_robot is None,
             )
             self.show_dh.on_update(lambda e: self._toggle(self.dh_axes, bool(e.target.value)))
+        with gui.add_folder("Shapes"):
+            self.show_solids = gui.add_checkbox("collision shapes", initial_value=True)
+            self.show_solids.on_update(lambda e: self.solids.set_visible(bool(e.target.value)))
+            self.solid_opacity = gui.add_slider("opacity", min=0.1, max=1.0, step=0.05, initial_value=1.0)
+            self.solid_opacity.on_update(lambda e: self.solids.set_opacity(float(e.target.value)))
         with gui.add_folder("Send"):
             self.send_button = gui.add_button(f"send to backend: {backend_name}")
             self.send_button.on_click(lambda _: self.send())
@@ -453,6 +465,7 @@ class Viewer:
     def _redraw_arm(self) -> None:
         frames = self.robot.fk_frames(self.q)
         self.arm.update(frames)
+        self.solids.update(frames)
         if self.show_frames.value:
             move_nodes(self.frame_axes, frames)
         if self.dh_robot is not None and self.show_dh.value:
