@@ -1,17 +1,38 @@
-"""MJCF (MuJoCo's model format) generated from a robot's chain, so any robot robokin loads can be
-simulated. Plain text from NumPy: MuJoCo itself is not needed to write it.
+"""MJCF (MuJoCo's model format) generated from a robot's chain, its collision shapes and its world,
+so any robot robokin loads can be simulated. Plain text from NumPy: MuJoCo itself is not needed to
+write it.
 
 The model mirrors the chain one to one: a fixed ``base`` body at ``T_world_base``; for joint ``i``
-a body at ``origin_i`` in its parent with a hinge (revolute) or slide (prismatic) joint of the same
-name, axis and range; a sphere at each joint (its servo) and a capsule along each link; the
-``tool`` site at the chain's tool pose. Mass comes from the geoms (density :data:`DENSITY`).
-Every joint has a position actuator ``<joint>/q`` and a velocity actuator ``<joint>/qd``
-(together a PD controller that tracks position and velocity, with the gains given);
-gravity is on and compensated through the actuators (``actuatorgravcomp``), as a servo's
-integral term would. A robot with a gripper gets two fingers on slide joints ``finger_left`` and
-``finger_right`` across the tool frame's y axis, each at the gripper value, with actuators
-``finger_left/q`` and ``finger_right/q``. Contacts are off: the simulator checks motion, not
-collisions.
+a body ``<joint>/link`` at ``origin_i`` in its parent with a hinge (revolute) or slide (prismatic)
+joint of the same name, axis and range; the ``tool`` site at the chain's tool pose. A robot with a
+gripper gets a ``gripper`` body at the tool pose holding two finger bodies ``finger_left`` and
+``finger_right`` on slide joints of the same names, each at the gripper value. Their frames are
+robokin's finger frames (:mod:`robokin.shapes`): at the gripper value ``g`` the left finger's body
+is at ``+(g - lower)`` along the tool's y axis, the right one at ``-(g - lower)`` turned by
+``Rx(pi)``, so that the opening between them is ``2 (g - lower)`` (:mod:`robokin.gripper`).
+
+What is drawn and what collides are the robot's collision shapes (``robot.collision.shapes``: the
+robot file's shapes, or stand-in capsules), each a geom named after its shape on the body of its
+link (``tool`` shapes on the last link at the tool pose, finger shapes on the finger bodies), with
+no mass.
+
+The world is the robot's scene (``robot.world``): the table as a plane named :data:`TABLE` whose
+top is ``z = table_z``, each fixed obstacle a static geom named after it, and each object the tool
+carries a geom on the last link. Contacts are on between exactly the pairs robokin's own check
+measures (``robot.collision.pairs(robot.world)``), each an explicit MuJoCo ``<pair>`` of the two
+geoms (margin and gap 0; stiff, :data:`CONTACT_TIME`): every geom robokin writes has
+``contype = 0``, so no other pair of them ever touches; adjacent links, the two fingers and the
+pairs the robot file or the scene allow are simply not listed. Their ``conaffinity`` is
+:data:`SCENE_BIT`, so an object a scene adds with ``contype = SCENE_BIT`` (the pick-and-place
+cube) collides with all of them.
+
+Mass does not come from the collision shapes but, as before they existed, from invisible,
+non-colliding geoms (group :data:`MASS_GROUP`: a sphere at each joint, a capsule along each link, a
+box for each finger) at density :data:`DENSITY`, so that the dynamics and the tuned servos do not
+change with a robot file's shapes. Every joint has a position actuator ``<joint>/q`` and a velocity
+actuator ``<joint>/qd`` (together a PD controller that tracks position and velocity, with the gains
+given); gravity is on and compensated through the actuators (``actuatorgravcomp``), as a servo's
+integral term would. The fingers have actuators ``finger_left/q`` and ``finger_right/q``.
 """
 
 from __future__ import annotations
@@ -22,15 +43,41 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Gripper, Robot
+from robokin.scene import TABLE as TABLE_NAME
+from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, TOOL, Shape
 
 #: link density (kg/m^3), about that of a plastic-and-servo arm
 DENSITY = 1000.0
 #: physics time step (s)
 DEFAULT_TIMESTEP = 0.002
 TOOL_SITE = "tool"
-FINGERS = ("finger_left", "finger_right")
+FINGERS = (FINGER_LEFT, FINGER_RIGHT)
+#: the table's geom
+TABLE = TABLE_NAME
+#: the body holding the fingers, at the tool pose
+GRIPPER_BODY = "gripper"
+#: the ``conaffinity`` bit of every geom robokin writes: objects a scene adds with this ``contype``
+#: collide with the arm, the table and the obstacles
+SCENE_BIT = 2
+#: the contacts' time constant (s; at least two time steps): stiff, so that a servo pressing the
+#: arm on the table sinks it by millimetres, not centimetres
+CONTACT_TIME = 0.004
+#: the contacts' impedance (MuJoCo's ``solimp``)
+CONTACT_IMPEDANCE = "0.95 0.99 0.001"
+#: the geom group of the invisible geoms that carry the mass (MuJoCo's viewer shows groups 0-2)
+MASS_GROUP = 3
+
+_ARM_COLORS = ("0.95 0.55 0.1 1", "0.2 0.45 0.85 1")
+_BASE_COLOR = "0.3 0.3 0.35 1"
+_FINGER_COLOR = "0.8 0.8 0.85 1"
+_OBSTACLE_COLOR = "0.45 0.65 0.4 1"
+_CARRIED_COLOR = "0.85 0.3 0.6 1"
+_TABLE_COLOR = "0.72 0.6 0.45 1"
+_MASS_COLOR = "0.5 0.5 0.5 0.3"
+_RX_PI = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
 def quaternion(R: Array) -> Array:
@@ -64,76 +111,150 @@ def _place(el: ET.Element, T: Array) -> None:
         el.set("quat", _num(quaternion(T[:3, :3])))
 
 
-def link_radius(robot: Robot) -> float:
-    """The capsule radius (m): 4% of the summed link lengths, within [6 mm, 50 mm]."""
+def _reach(robot: Robot) -> float:
     lengths = [float(np.linalg.norm(j.origin[:3, 3])) for j in robot.chain.joints[1:]]
-    reach = sum(lengths) + float(np.linalg.norm(robot.chain.tool[:3, 3]))
-    return min(max(0.04 * reach, 0.006), 0.05)
+    return sum(lengths) + float(np.linalg.norm(robot.chain.tool[:3, 3]))
 
 
-def _link(body: ET.Element, to: Array, r: float, color: str) -> None:
+def link_radius(robot: Robot) -> float:
+    """The radius (m) of the mass-carrying capsules: 4% of the summed link lengths, within [6 mm, 50 mm]."""
+    return min(max(0.04 * _reach(robot), 0.006), 0.05)
+
+
+def body_name(link: str) -> str:
+    """The MuJoCo body of a joint's link (``joint2`` -> ``joint2/link``)."""
+    return f"{link}/link"
+
+
+def _mass(body: ET.Element, **attrs: str) -> None:
+    """A geom that carries mass only: not drawn (group :data:`MASS_GROUP`), never in contact."""
+    ET.SubElement(
+        body, "geom", {"group": str(MASS_GROUP), "contype": "0", "conaffinity": "0", "rgba": _MASS_COLOR, **attrs}
+    )
+
+
+def _link_mass(body: ET.Element, to: Array, r: float) -> None:
     """A sphere at the body's origin and a capsule from it to ``to`` (3,) in the body's frame."""
-    ET.SubElement(body, "geom", type="sphere", size=_num([r * 1.2]), rgba="0.15 0.15 0.18 1")
+    _mass(body, type="sphere", size=_num([r * 1.2]))
     if float(np.linalg.norm(to)) > r * 0.5:
-        ET.SubElement(body, "geom", type="capsule", fromto=_num([0.0, 0.0, 0.0, *to]), size=_num([r]), rgba=color)
+        _mass(body, type="capsule", fromto=_num([0.0, 0.0, 0.0, *to]), size=_num([r]))
 
 
-def _fingers(parent: ET.Element, g: Gripper, tool: Array, r: float) -> None:
-    """Two fingers on slide joints across the tool frame's y axis, at ``tool`` in ``parent``."""
-    holder = ET.SubElement(parent, "body", name="gripper")
+def _size(s: Shape) -> str:
+    h = s.half
+    if s.kind == "sphere":
+        return _num([h[0]])
+    if s.kind in ("capsule", "cylinder"):
+        return _num([h[0], h[1]])
+    return _num(h)
+
+
+def shape_geom(parent: ET.Element, s: Shape, T: Array, rgba: str) -> ET.Element:
+    """The geom of shape ``s`` at ``T`` (``T_body_shape``) in ``parent``: named after it, drawn,
+    massless, in contact only through explicit pairs (see the module)."""
+    g = ET.SubElement(
+        parent,
+        "geom",
+        name=s.name,
+        type=s.kind,
+        size=_size(s),
+        rgba=rgba,
+        density="0",
+        contype="0",
+        conaffinity=str(SCENE_BIT),
+    )
+    _place(g, T)
+    return g
+
+
+def _fingers(parent: ET.Element, g: Gripper, tool: Array, r: float) -> dict[str, ET.Element]:
+    """The gripper body at ``tool`` in ``parent`` and the two fingers on their slide joints."""
+    holder = ET.SubElement(parent, "body", name=GRIPPER_BODY)
     _place(holder, tool)
     length, thick = 2.5 * r, 0.4 * r
-    gap = thick / 2.0 - g.lower + 0.001  # at the closed limit the fingers are 2 mm apart
-    for name, side in zip(FINGERS, (1.0, -1.0), strict=True):
+    out: dict[str, ET.Element] = {}
+    for name, frame in zip(FINGERS, (np.eye(4), _RX_PI), strict=True):
+        T = frame.copy()
+        T[1, 3] = -g.lower if name == FINGER_LEFT else g.lower  # at the value g: +-(g - lower)
         finger = ET.SubElement(holder, "body", name=name, gravcomp="1")
+        _place(finger, T)
         ET.SubElement(
             finger,
             "joint",
             name=name,
             type="slide",
-            axis=_num([0.0, side, 0.0]),
+            axis="0 1 0",  # away from the other finger (the right finger's frame is turned)
             range=_num([g.lower, g.upper]),
             actuatorgravcomp="true",
         )
-        ET.SubElement(
+        # the mass of the fingers as before the collision shapes: 2 mm apart at the closed limit
+        _mass(
             finger,
-            "geom",
             type="box",
-            pos=_num([-length / 2.0, side * gap, 0.0]),
+            pos=_num([-length / 2.0, thick / 2.0 + 0.001, 0.0]),
             size=_num([length / 2.0, thick / 2.0, thick * 1.5]),
-            rgba="0.8 0.8 0.85 1",
         )
+        out[name] = finger
+    return out
+
+
+def _check_names(robot: Robot, shapes: tuple[Shape, ...]) -> None:
+    seen: set[str] = set()
+    for s in shapes:
+        if not s.name:
+            raise InputError(f"{robot.name}: every collision shape needs a name for the simulator")
+        if s.name in seen or s.name == TABLE:
+            raise InputError(
+                f"{robot.name}: the simulator names each geom after its shape, and {s.name!r} is taken twice "
+                f"(the robot's shapes, the obstacles and {TABLE!r} need different names)"
+            )
+        seen.add(s.name)
 
 
 def mjcf(
     robot: Robot, *, timestep: float = DEFAULT_TIMESTEP, gains: Mapping[str, tuple[float, float]] | None = None
 ) -> str:
-    """The MJCF text of ``robot`` (see the module's description).
+    """The MJCF text of ``robot`` in its world ``robot.world`` (see the module's description).
 
     ``gains`` maps a joint (or finger) name to its servo's ``(kp, kv)``; joints not in it get
     placeholders (``robokin.backends.sim.tuned_mjcf`` fills them from the model's inertia).
     """
     chain = robot.chain
+    world_scene = robot.world
+    shapes = robot.collision.shapes
+    _check_names(robot, shapes + world_scene.obstacles)
     r = link_radius(robot)
     root = ET.Element("mujoco", model=robot.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    option = ET.SubElement(root, "option", timestep=repr(timestep), integrator="implicitfast", gravity="0 0 -9.81")
-    ET.SubElement(option, "flag", contact="disable")
+    ET.SubElement(root, "option", timestep=repr(timestep), integrator="implicitfast", gravity="0 0 -9.81")
     ET.SubElement(root, "default").append(ET.Element("geom", density=repr(DENSITY)))
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 0 3", dir="0 0 -1")
-    ET.SubElement(world, "geom", name="floor", type="plane", size="2 2 0.01", rgba="0.9 0.9 0.9 1")
+    if world_scene.table:
+        half = max(1.0, 2.0 * _reach(robot))  # drawn this far around the base; collides everywhere
+        ET.SubElement(
+            world,
+            "geom",
+            name=TABLE,
+            type="plane",
+            pos=_num([chain.base[0, 3], chain.base[1, 3], world_scene.table_z]),
+            size=_num([half, half, 0.01]),
+            rgba=_TABLE_COLOR,
+            contype="0",
+            conaffinity=str(SCENE_BIT),
+        )
+    for s in world_scene.fixed:
+        shape_geom(world, s, s.pose, _OBSTACLE_COLOR)
     body = ET.SubElement(world, "body", name="base")
     _place(body, chain.base)
-    ET.SubElement(body, "geom", type="cylinder", size=_num([2.0 * r, r / 2.0]), rgba="0.3 0.3 0.35 1")
+    bodies: dict[str, ET.Element] = {BASE: body}
+    _mass(body, type="cylinder", size=_num([2.0 * r, r / 2.0]))
     first = chain.joints[0].origin[:3, 3] if chain.joints else chain.tool[:3, 3]
     if float(np.linalg.norm(first)) > r * 0.5:
-        ET.SubElement(
-            body, "geom", type="capsule", fromto=_num([0, 0, 0, *first]), size=_num([r]), rgba="0.3 0.3 0.35 1"
-        )
-    colors = ("0.95 0.55 0.1 1", "0.2 0.45 0.85 1")
+        _mass(body, type="capsule", fromto=_num([0, 0, 0, *first]), size=_num([r]))
     for i, joint in enumerate(chain.joints):
-        body = ET.SubElement(body, "body", name=f"{joint.name}/link", gravcomp="1")
+        body = ET.SubElement(body, "body", name=body_name(joint.name), gravcomp="1")
+        bodies[joint.name] = body
         _place(body, joint.origin)
         ET.SubElement(
             body,
@@ -145,11 +266,26 @@ def mjcf(
             actuatorgravcomp="true",
         )
         nxt = chain.joints[i + 1].origin[:3, 3] if i + 1 < chain.dof else chain.tool[:3, 3]
-        _link(body, nxt, r, colors[i % 2])
-    site = ET.SubElement(body, "site", name=TOOL_SITE, size=_num([r / 2.0]), rgba="1 0.1 0.1 1")
+        _link_mass(body, nxt, r)
+    last = body
+    site = ET.SubElement(last, "site", name=TOOL_SITE, size=_num([r / 2.0]), rgba="1 0.1 0.1 1")
     _place(site, chain.tool)
-    if robot.gripper is not None:
-        _fingers(body, robot.gripper, chain.tool, r)
+    fingers = _fingers(last, robot.gripper, chain.tool, r) if robot.gripper is not None else {}
+    index = {name: i for i, name in enumerate(robot.joint_names)}
+    for s in shapes:
+        if s.link in fingers:
+            shape_geom(fingers[s.link], s, s.pose, _FINGER_COLOR)
+        elif s.link in (TOOL, FINGER_LEFT, FINGER_RIGHT):  # fingers of a robot without a gripper: closed
+            shape_geom(last, s, chain.tool @ (_RX_PI if s.link == FINGER_RIGHT else np.eye(4)) @ s.pose, _FINGER_COLOR)
+        else:
+            color = _BASE_COLOR if s.link == BASE else _ARM_COLORS[index[s.link] % 2]
+            shape_geom(bodies[s.link], s, s.pose, color)
+    for s in world_scene.carried:
+        shape_geom(last, s, chain.tool @ s.pose, _CARRIED_COLOR)
+    contact = ET.SubElement(root, "contact")
+    stiff = {"solref": _num([max(CONTACT_TIME, 2.0 * timestep), 1.0]), "solimp": CONTACT_IMPEDANCE}
+    for a, b in robot.collision.pairs(world_scene).names:
+        ET.SubElement(contact, "pair", {"geom1": a, "geom2": b, "margin": "0", "gap": "0", **stiff})
     actuators = ET.SubElement(root, "actuator")
     gains = gains or {}
     for joint in chain.joints:

@@ -1,19 +1,27 @@
 """The MuJoCo simulator backend (the ``sim`` extra; robokin's default backend).
 
-The model is generated from the robot (:mod:`robokin.backends.mjcf`). Each joint is driven by a
-PD servo that tracks the trajectory's position and velocity, tuned from the model's own inertia
-(natural frequency :data:`SERVO_HZ`, critically damped); gravity is on and compensated through
-the actuators. Physics runs as fast as the computer allows unless ``realtime=True``.
+The model is generated from the robot in its world (:mod:`robokin.backends.mjcf`): its collision
+shapes, the table and the obstacles of ``robot.world`` (a robot's scene, e.g. from
+``robokin.connect("sim", scene=Scene(...))`` or a scene file), and contacts on between the pairs
+robokin's collision check measures, so what the check refuses is what the physics would collide.
+Each joint is driven by a PD servo that tracks the trajectory's position and velocity, tuned from
+the model's own inertia (natural frequency :data:`SERVO_HZ`, critically damped); gravity is on and
+compensated through the actuators. Physics runs as fast as the computer allows unless
+``realtime=True``.
 
 After every command the arm's joints and gripper are saved (:mod:`robokin.backends.state`), so
 that the next ``robokin`` command finds the arm where the last one left it. The state is the arm's
 alone, whatever the scene: a scene is given with each connection, never saved.
 
-Optional extras, off by default: a *scene* around the arm (a :data:`Scene`: a function that turns
-the arm's tuned MJCF into the scene's, handed in by whoever wants it, e.g. the pick-and-place task's
-table and cube), a *recorder* called with MuJoCo's tool site at every physics step of a move, and
-*teach mode* (:meth:`SimBackend.set_torque`; with the torque off the arm does not execute
-trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
+Optional extras, off by default: a *scene builder* around the arm (a :data:`Scene`: a function
+that turns the arm's tuned MJCF into the scene's, handed in by whoever wants it, e.g. the
+pick-and-place task's free cube), a *recorder* called with MuJoCo's tool site at every physics
+step of a move, and *teach mode* (:meth:`SimBackend.set_torque`; with the torque off the arm does
+not execute trajectories and is moved "by hand" with :meth:`SimBackend.guide`).
+
+The model is built once per connection from the robot (and its world) the backend was made with:
+a task that checks its moves against another world for a while (:meth:`Backend.world`, the
+pick-and-place cube as an obstacle) changes what is checked, not the physics.
 """
 
 from __future__ import annotations
@@ -48,8 +56,9 @@ SETTLED_POSITION = 2e-5
 SETTLED_VELOCITY = 2e-4
 #: the longest a move may take to settle after its trajectory ends (s of simulated time)
 SETTLE_TIME = 1.0
-#: a scene around the arm: ``scene(robot, xml)`` is the MJCF the simulator runs, given ``xml``, the
-#: arm's own tuned MJCF (:func:`tuned_mjcf`): the arm with a table, objects, contacts turned on
+#: a scene builder around the arm: ``scene(robot, xml)`` is the MJCF the simulator runs, given
+#: ``xml``, the arm's own tuned MJCF in its world (:func:`tuned_mjcf`: the table, the obstacles and
+#: contacts are already there); it adds what robokin's check does not model, e.g. a free cube
 Scene = Callable[[Robot, str], str]
 
 #: called at every physics step of a move with the trajectory's time (s) and the tool site's
@@ -103,8 +112,9 @@ def servo_gains(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> dict[str
 
 
 def tuned_mjcf(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> str:
-    """The MJCF of ``robot`` with its servos tuned (:func:`servo_gains`): what the simulator runs,
-    ready for MuJoCo's own viewer (``python -m mujoco.viewer --mjcf=FILE``)."""
+    """The MJCF of ``robot`` in its world (``robot.world``) with its servos tuned
+    (:func:`servo_gains`): what the simulator runs, ready for MuJoCo's own viewer
+    (``python -m mujoco.viewer --mjcf=FILE``)."""
     return mjcf(robot, timestep=timestep, gains=servo_gains(robot, timestep=timestep))
 
 
@@ -134,8 +144,9 @@ class SimBackend(Backend):
     timestep : float
         Physics step (s).
     scene : Scene, optional
-        A scene around the arm (see :data:`Scene`; default: the arm alone, contacts off).
-        ``robokin.connect("sim", scene="pick-place")`` names the scenes robokin's tasks bring.
+        A scene builder around the arm (see :data:`Scene`; default: the arm in ``robot.world``,
+        its table and obstacles). ``robokin.connect("sim", scene="pick-place")`` names the scenes
+        robokin's tasks bring.
     recorder : callable, optional
         ``recorder(t, position)`` at every physics step of :meth:`execute` (see :data:`Recorder`);
         it may also be set later as the ``recorder`` attribute.
@@ -161,6 +172,7 @@ class SimBackend(Backend):
                 "robokin.connect('sim', scene=NAME) takes a scene's name"
             )
         self.scene = scene
+        self._arm = robot  # what the physics is built from (see the module)
         self.recorder = recorder
         self._torque = True
         self._torque_gripper = True
@@ -205,10 +217,10 @@ class SimBackend(Backend):
         if self._model is not None:
             return
         mj = _mujoco()
-        xml = tuned_mjcf(self.robot, timestep=self.timestep)
+        xml = tuned_mjcf(self._arm, timestep=self.timestep)
         if self.scene is not None:
-            xml = self.scene(self.robot, xml)
-        model = _compile(mj, self.robot, xml)
+            xml = self.scene(self._arm, xml)
+        model = _compile(mj, self._arm, xml)
         self._mj, self._model, self._data = mj, model, mj.MjData(model)
         names = self.robot.joint_names
         self._qadr = np.array([model.joint(n).qposadr[0] for n in names])

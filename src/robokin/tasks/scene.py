@@ -1,12 +1,18 @@
-"""The pick-and-place scene: the arm's own model (:mod:`robokin.backends.mjcf`) on a table, with a
-small cube to pick up.
+"""The pick-and-place scene: the arm's own model (:mod:`robokin.backends.mjcf`) in its world, with
+a small cube to pick up.
 
-Built from the arm's tuned MJCF text with contacts turned on for the fingers, the cube and the
-table only (every other geom of the arm keeps ``contype = conaffinity = 0``): the fingers grip the
-cube by friction, not by a weld. The table's top is the world's ``z = 0`` plane (where the OMX's
-``link1`` frame is); the cube is a free body named :data:`CUBE`. The task hands it to the
-simulator: ``SimBackend(robot, scene=pick_place_mjcf)``, or by name,
+Built from the arm's tuned MJCF text, which already has the table (a plane at the world's
+``z = table_z``; the OMX's ``link1`` frame stands on ``z = 0``) and contacts on between the pairs
+robokin checks. The scene adds the cube, a free body named :data:`CUBE` whose geom has
+``contype`` :data:`~robokin.backends.mjcf.SCENE_BIT`, so that it collides with the table, the
+fingers and every other shape of the arm (and stays visible, between the fingers, not inside a
+link). The fingers grip it by friction, not by a weld: their geoms are the robot's finger shapes,
+given the cube's friction. The task hands the scene to the simulator:
+``SimBackend(robot, scene=pick_place_mjcf)``, or by name,
 ``robokin.connect("sim", scene="pick-place")`` (:data:`SCENES`, :func:`named_scene`).
+
+A robot without finger shapes (the stand-in capsules of a robot file without shapes) grips with
+the boxes that carry its fingers' mass, drawn and made to collide with the cube here.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ import math
 import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING
 
+from robokin.backends.mjcf import FINGERS, MASS_GROUP, SCENE_BIT, TABLE
 from robokin.errors import InputError
 from robokin.model import Robot
 
@@ -35,82 +42,78 @@ FRICTION = "1.5 0.02 0.0001"
 FINGER_KP = 300.0
 #: the fingers' damping (N s/m)
 FINGER_KV = 4.0
+_CUBE_COLOR = "0.85 0.15 0.15 1"
+_FINGER_COLOR = "0.8 0.8 0.85 1"
 
 
 def _num(*values: float) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
+def _grip(geom: ET.Element) -> None:
+    geom.set("condim", "4")
+    geom.set("friction", FRICTION)
+    geom.set("solref", "0.004 1")
+
+
 def pick_place_mjcf(robot: Robot, xml: str, cube: tuple[float, float] = CUBE_START) -> str:
-    """The scene's MJCF: ``xml`` (the arm, as :func:`robokin.backends.sim.tuned_mjcf` writes it)
-    with contacts on, a table, and the cube at ``cube`` (x, y) facing joint 1's axis."""
+    """The scene's MJCF: ``xml`` (the arm in its world, as :func:`robokin.backends.sim.tuned_mjcf`
+    writes it) with the cube at ``cube`` (x, y) on the table, facing joint 1's axis."""
     root = ET.fromstring(xml)  # noqa: S314 (robokin's own generated text, not untrusted input)
     option = root.find("option")
     if option is not None:
-        for flag in option.findall("flag"):
-            option.remove(flag)
         option.set("cone", "elliptic")
         option.set("impratio", "10")
-    default = root.find("default")
-    if default is not None:
-        geom = default.find("geom")
-        if geom is not None:
-            geom.set("contype", "0")
-            geom.set("conaffinity", "0")
     world = root.find("worldbody")
     assert world is not None
-    for g in world.findall("geom"):
-        if g.get("name") == "floor":
-            g.set("pos", "0 0 -0.4")
+    table_z = 0.0
+    table = next((g for g in world.findall("geom") if g.get("name") == TABLE), None)
+    if table is None:  # a world without a table: the cube still needs one to stand on
+        table = ET.SubElement(
+            world, "geom", name=TABLE, type="plane", size="1 1 0.01", rgba="0.72 0.6 0.45 1", contype="0"
+        )
+        table.set("conaffinity", str(SCENE_BIT))
+    else:
+        table_z = float(table.get("pos", "0 0 0").split()[2])
+    table.set("friction", "0.8 0.005 0.0001")
     for body in root.iter("body"):
-        if body.get("name", "").startswith("finger_"):
-            for g in body.findall("geom"):
-                g.set("contype", "1")
-                g.set("conaffinity", "1")
-                g.set("condim", "4")
-                g.set("friction", FRICTION)
-                g.set("solref", "0.004 1")
-    table = ET.SubElement(world, "body", name="table")
-    ET.SubElement(
-        table,
-        "geom",
-        name="table",
-        type="box",
-        pos=_num(0.15, 0.0, -0.01),
-        size=_num(0.3, 0.35, 0.01),
-        rgba="0.72 0.6 0.45 1",
-        contype="1",
-        conaffinity="1",
-        condim="3",
-        friction="0.8 0.005 0.0001",
-    )
+        if body.get("name") in FINGERS:
+            shapes = [g for g in body.findall("geom") if g.get("group") != str(MASS_GROUP)]
+            if not shapes:  # no finger shapes: grip with the mass boxes, drawn and touching the cube
+                shapes = body.findall("geom")
+                for g in shapes:
+                    g.attrib.pop("group", None)
+                    g.set("rgba", _FINGER_COLOR)
+                    g.set("conaffinity", str(SCENE_BIT))
+            for g in shapes:
+                _grip(g)
     axis = robot.chain.joints[0].origin[:3, 3] if robot.dof else (0.0, 0.0, 0.0)
     yaw = math.atan2(cube[1] - float(axis[1]), cube[0] - float(axis[0]))
     body = ET.SubElement(
         world,
         "body",
         name=CUBE,
-        pos=_num(cube[0], cube[1], CUBE_HALF),
+        pos=_num(cube[0], cube[1], table_z + CUBE_HALF),
         quat=_num(math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)),
     )
     ET.SubElement(body, "freejoint", name=CUBE)
-    ET.SubElement(
+    geom = ET.SubElement(
         body,
         "geom",
         name=CUBE,
         type="box",
         size=_num(CUBE_HALF, CUBE_HALF, CUBE_HALF),
         mass=repr(CUBE_MASS),
-        rgba="0.85 0.15 0.15 1",
-        contype="1",
-        conaffinity="1",
-        condim="4",
-        friction=FRICTION,
+        rgba=_CUBE_COLOR,
+        contype=str(SCENE_BIT),
+        conaffinity=str(SCENE_BIT),
     )
+    _grip(geom)
+    geom.attrib.pop("solref")
     actuators = root.find("actuator")
     if actuators is not None:
         for a in actuators.findall("position"):
-            if a.get("name", "").startswith("finger_"):
+            if a.get("name", "").removesuffix("/q") in FINGERS:
                 a.set("kp", repr(FINGER_KP))
                 a.set("kv", repr(FINGER_KV))
     ET.indent(root)
