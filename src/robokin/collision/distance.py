@@ -340,7 +340,7 @@ _VERTS = np.array([[sx, sy, sz] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for 
 
 
 def _sep_box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
-    """Two boxes: B's 12 edges against box A, A's 8 vertices against box B."""
+    """Two boxes: B's 12 edges against box A, A's 8 vertices against box B; 0 if they overlap."""
     # B's edges in A's frame
     cB = _rot_t(A.R, B.c - A.c)  # (3, N)
     axB = [_rot_t(A.R, B.R[:, m]) * B.h[m] for m in range(3)]  # scaled axes of B in A's frame
@@ -360,7 +360,43 @@ def _sep_box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     use_e = d2e[n, ie] <= d2v[n, iv]
     pa = np.where(use_e, A.c + _rot(A.R, b[:, n, ie]), B.c + _rot(B.R, v[:, n, iv]))
     pb = np.where(use_e, A.c + _rot(A.R, q[:, n, ie]), B.c + _rot(B.R, vb[:, n, iv]))
-    return np.sqrt(np.where(use_e, d2e[n, ie], d2v[n, iv])), pa, pb
+    d = np.sqrt(np.where(use_e, d2e[n, ie], d2v[n, iv]))
+    # these features find every gap, but not every overlap (an edge of A through a face of B):
+    # the separating axes tell
+    overlap, _ = _best_axis(A, B, _polytope_axes(A, B))
+    return np.where(overlap > 0.0, 0.0, d), pa, pb
+
+
+def _sep_cyl_seg(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """A cylinder, B a segment: the squared distance of the segment's point to the cylinder is a
+    convex, continuously differentiable function of the segment's parameter; bisection on the sign
+    of its derivative finds the minimum to 2**-48 of the segment's length."""
+    aB = B.R[:, 2]
+    p0 = _rot_t(A.R, B.c - B.h[2] * aB - A.c)
+    d = _rot_t(A.R, (2.0 * B.h[2]) * aB)
+    r, hl = A.h[0], A.h[2]
+
+    def nearest(t: Array) -> tuple[Array, Array]:
+        p = p0 + t * d
+        rho = np.hypot(p[0], p[1])
+        k = np.minimum(1.0, r / np.maximum(rho, 1e-300))
+        return p, np.stack((p[0] * k, p[1] * k, np.clip(p[2], -hl, hl)))
+
+    def slope(t: Array) -> Array:
+        p, q = nearest(t)
+        return _dot(p - q, d)
+
+    zero = np.zeros_like(r)
+    s0, s1 = slope(zero), slope(zero + 1.0)
+    lo, hi = zero, zero + 1.0
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        up = slope(mid) > 0.0
+        hi = np.where(up, mid, hi)
+        lo = np.where(up, lo, mid)
+    t = np.where(s0 >= 0.0, 0.0, np.where(s1 <= 0.0, 1.0, 0.5 * (lo + hi)))
+    p, q = nearest(t)
+    return _norm(p - q), A.c + _rot(A.R, q), A.c + _rot(A.R, p)
 
 
 # ---------------------------------------------------------------------------------- GJK
@@ -473,7 +509,7 @@ def _gjk(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
             if idx.size == 0:
                 break
         cols = np.arange(idx.size)
-        slot = np.argmax(lam <= 0.0, axis=0)
+        slot = np.where(lam[0] <= 0.0, 0, np.where(lam[1] <= 0.0, 1, np.where(lam[2] <= 0.0, 2, 3)))
         WA[:, slot, cols] = sa
         WB[:, slot, cols] = sb
         x, lam, hit = _hull_closest(WA - WB)
@@ -773,6 +809,8 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
         return _solve(A, B, _sep_box_box, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
     if kb == "point":
         return _cyl_point(A, B)
+    if kb == "segment":
+        return _solve(A, B, _sep_cyl_seg, _cyl_depth, lift=1e-9)
     return _solve(A, B, _gjk, _cyl_depth, lift=1e-8)
 
 

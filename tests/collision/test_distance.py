@@ -1,0 +1,463 @@
+"""robokin.collision.distance against two independent references (coal and MuJoCo) and brute force.
+
+Random shapes the size of robot parts (5-60 mm), random rotations, B placed from deep inside A to
+about 100 mm away; seeded, so every run checks the same thousands of pairs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import coal
+import mujoco
+import numpy as np
+import pytest
+
+from robokin.collision.distance import Distance, halfspace_distance, pair_distance
+
+KINDS = ("sphere", "capsule", "cylinder", "box")
+PAIRS = list(itertools.combinations_with_replacement(KINDS, 2))
+N = 1500
+TENTH_MM = 1e-4
+
+
+# ---------------------------------------------------------------------------------- random shapes
+def rotations(rng: np.random.Generator, n: int) -> np.ndarray:
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack(
+        (
+            np.stack((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)), -1),
+            np.stack((2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)), -1),
+            np.stack((2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)), -1),
+        ),
+        1,
+    )
+
+
+def halves(rng: np.random.Generator, kind: str, n: int) -> np.ndarray:
+    h = rng.uniform(0.0025, 0.03, size=(n, 3))  # full sizes 5-60 mm
+    if kind == "sphere":
+        h[:, 1:] = 0.0
+    elif kind in ("capsule", "cylinder"):
+        h[:, 2] = 0.0
+    return h
+
+
+def reach(kind: str, h: np.ndarray) -> np.ndarray:
+    if kind == "sphere":
+        return h[:, 0]
+    if kind == "capsule":
+        return h[:, 0] + h[:, 1]
+    if kind == "cylinder":
+        return np.hypot(h[:, 0], h[:, 1])
+    return np.linalg.norm(h, axis=1)
+
+
+def problems(kind_a: str, kind_b: str, n: int = N, seed: int = 0):
+    """Shapes and poses: B's centre at a random distance from A's, from 0 to both reaches + 100 mm."""
+    rng = np.random.default_rng([seed, KINDS.index(kind_a), KINDS.index(kind_b)])
+    ha, hb = halves(rng, kind_a, n), halves(rng, kind_b, n)
+    Ta = np.tile(np.eye(4), (n, 1, 1))
+    Tb = np.tile(np.eye(4), (n, 1, 1))
+    Ta[:, :3, :3], Tb[:, :3, :3] = rotations(rng, n), rotations(rng, n)
+    Ta[:, :3, 3] = rng.uniform(-0.2, 0.2, (n, 3))
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    far = rng.uniform(0.0, 1.0, n) ** 1.5 * (reach(kind_a, ha) + reach(kind_b, hb) + 0.1)
+    Tb[:, :3, 3] = Ta[:, :3, 3] + u * far[:, None]
+    return ha, Ta, hb, Tb
+
+
+# ---------------------------------------------------------------------------------- references
+def coal_shape(kind: str, h: np.ndarray):
+    if kind == "sphere":
+        return coal.Sphere(h[0])
+    if kind == "capsule":
+        return coal.Capsule(h[0], 2 * h[1])
+    if kind == "cylinder":
+        return coal.Cylinder(h[0], 2 * h[1])
+    return coal.Box(*(2 * h))
+
+
+def coal_distances(kind_a, ha, Ta, kind_b, hb, Tb) -> np.ndarray:
+    out = np.empty(len(Ta))
+    req = coal.DistanceRequest()
+    req.enable_signed_distance = True
+    req.gjk_tolerance = 1e-10
+    for i in range(len(Ta)):
+        res = coal.DistanceResult()
+        t1 = coal.Transform3s(Ta[i, :3, :3], Ta[i, :3, 3])
+        t2 = coal.Transform3s(Tb[i, :3, :3], Tb[i, :3, 3])
+        out[i] = coal.distance(coal_shape(kind_a, ha[i]), t1, coal_shape(kind_b, hb[i]), t2, req, res)
+    return out
+
+
+MJ_TYPE = {"sphere": "sphere", "capsule": "capsule", "cylinder": "cylinder", "box": "box"}
+
+
+def mujoco_distances(kind_a, ha, Ta, kind_b, hb, Tb) -> np.ndarray:
+    xml = (
+        f'<mujoco><worldbody><geom type="{MJ_TYPE[kind_a]}" size="0.01 0.01 0.01"/>'
+        f'<geom type="{MJ_TYPE[kind_b]}" size="0.01 0.01 0.01"/></worldbody></mujoco>'
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    out = np.empty(len(Ta))
+    ft = np.zeros(6)
+    for i in range(len(Ta)):
+        for g, (k, h, T) in enumerate(((kind_a, ha[i], Ta[i]), (kind_b, hb[i], Tb[i]))):
+            m.geom_size[g] = h
+            m.geom_rbound[g] = reach(k, h[None])[0]
+            d.geom_xpos[g] = T[:3, 3]
+            d.geom_xmat[g] = T[:3, :3].ravel()
+        out[i] = mujoco.mj_geomDistance(m, d, 0, 1, 10.0, ft)
+    return out
+
+
+def sdf(kind: str, h: np.ndarray, T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Signed distance of world points ``p`` (n, 3) to the shapes (closed form), for witness checks."""
+    q = np.einsum("nji,nj->ni", T[:, :3, :3], p - T[:, :3, 3])
+    if kind == "sphere":
+        return np.linalg.norm(q, axis=1) - h[:, 0]
+    if kind == "capsule":
+        z = np.clip(q[:, 2], -h[:, 1], h[:, 1])
+        return np.linalg.norm(q - np.stack((0 * z, 0 * z, z), 1), axis=1) - h[:, 0]
+    if kind == "cylinder":
+        dd = np.stack((np.hypot(q[:, 0], q[:, 1]) - h[:, 0], np.abs(q[:, 2]) - h[:, 1]), 1)
+        return np.minimum(dd.max(1), 0) + np.linalg.norm(np.maximum(dd, 0), axis=1)
+    dd = np.abs(q) - h
+    return np.minimum(dd.max(1), 0) + np.linalg.norm(np.maximum(dd, 0), axis=1)
+
+
+def coal_wrong_sphere_in_cylinder(kind_a, ha, Ta, kind_b, hb, Tb) -> np.ndarray:
+    """Where coal 3.0.3 is wrong: a sphere whose centre is inside a cylinder, nearer a cap than the
+    side. coal reports the side's depth (radius - centre's distance from the axis) + the sphere's
+    radius; the shortest way out is through the cap (see the brute-force test below)."""
+    if {kind_a, kind_b} != {"sphere", "cylinder"}:
+        return np.zeros(len(Ta), dtype=bool)
+    (hc, Tc), (_hs, Ts) = ((ha, Ta), (hb, Tb)) if kind_a == "cylinder" else ((hb, Tb), (ha, Ta))
+    q = np.einsum("nji,nj->ni", Tc[:, :3, :3], Ts[:, :3, 3] - Tc[:, :3, 3])
+    dr = hc[:, 0] - np.hypot(q[:, 0], q[:, 1])
+    dz = hc[:, 1] - np.abs(q[:, 2])
+    return (dr > 0) & (dz > 0) & (dz < dr)
+
+
+# ---------------------------------------------------------------------------------- coal
+SEPARATED_TOL = {  # closed form pairs exact; GJK (cylinders) to 1e-10 m, coal's GJK to its tolerance
+    ("sphere", "sphere"): 1e-12,
+    ("sphere", "capsule"): 1e-12,
+    ("capsule", "capsule"): 1e-12,
+    ("sphere", "box"): 1e-12,
+    ("capsule", "box"): 1e-12,
+    ("box", "box"): 1e-12,
+}
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_distances_and_penetration_depths_agree_with_coal_within_a_tenth_of_a_millimetre(kind_a, kind_b):
+    ha, Ta, hb, Tb = problems(kind_a, kind_b)
+    got = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb).distance
+    ref = coal_distances(kind_a, ha, Ta, kind_b, hb, Tb)
+    wrong = coal_wrong_sphere_in_cylinder(kind_a, ha, Ta, kind_b, hb, Tb)
+    sep, pen = (ref > 0) & ~wrong, (ref <= 0) & ~wrong
+    assert sep.sum() > N // 5 and pen.sum() > N // 5
+    err = np.abs(got - ref)
+    print(
+        f"\n{kind_a}-{kind_b}: max |robokin - coal| separated {err[sep].max():.1e} m,"
+        f" penetrating {err[pen].max():.1e} m"
+    )
+    assert err[sep].max() <= SEPARATED_TOL.get((kind_a, kind_b), 1e-6)
+    assert err[pen].max() <= TENTH_MM
+
+
+def test_a_sphere_inside_a_cylinder_near_a_cap_goes_out_through_the_cap_where_coal_reports_the_side():
+    ha, Ta, hb, Tb = problems("cylinder", "sphere", n=3000, seed=5)
+    wrong = coal_wrong_sphere_in_cylinder("cylinder", ha, Ta, "sphere", hb, Tb)
+    assert wrong.sum() > 20
+    i = np.flatnonzero(wrong)
+    got = pair_distance("cylinder", ha[i], Ta[i], "sphere", hb[i], Tb[i]).distance
+    ref = coal_distances("cylinder", ha[i], Ta[i], "sphere", hb[i], Tb[i])
+    hc, Tc, rs = ha[i], Ta[i], hb[i, 0]
+    q = np.einsum("nji,nj->ni", Tc[:, :3, :3], Tb[i, :3, 3] - Tc[:, :3, 3])
+    dr = hc[:, 0] - np.hypot(q[:, 0], q[:, 1])
+    dz = hc[:, 1] - np.abs(q[:, 2])
+    assert np.abs(got + dz + rs).max() <= 1e-12  # out through the cap
+    assert np.abs(ref + dr + rs).max() <= 1e-9  # coal: out through the side, further
+    # brute force: moved robokin's depth (+ 1 nm) along the axis, the sphere clears the cylinder;
+    # moved 0.1 mm less, in none of 20000 random directions nor along the axis
+    rng = np.random.default_rng(7)
+    dirs = rng.normal(size=(20000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    for j, k in enumerate(i[:10]):
+        hc, Tc, rs, c = ha[k], Ta[k], hb[k, 0], Tb[k, :3, 3]
+        depth = -got[j]
+        both = np.concatenate((dirs, [Tc[:3, 2], -Tc[:3, 2]]))  # and the two ways along the axis
+        for scale, clear in ((depth + 1e-9, True), (depth - 1e-4, False)):
+            moved = c + scale * both
+            s = sdf("cylinder", np.tile(hc, (len(both), 1)), np.tile(Tc, (len(both), 1, 1)), moved)
+            assert (s.max() >= rs) == clear
+
+
+# ---------------------------------------------------------------------------------- MuJoCo
+MUJOCO_EXACT_PENETRATION = {
+    ("sphere", "sphere"),
+    ("sphere", "capsule"),
+    ("capsule", "capsule"),
+    ("sphere", "box"),
+    ("sphere", "cylinder"),
+}
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_distances_agree_with_mujoco_within_a_tenth_of_a_millimetre(kind_a, kind_b):
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=600, seed=1)
+    got = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb).distance
+    ref = mujoco_distances(kind_a, ha, Ta, kind_b, hb, Tb)
+    sep = (ref > 0) & (got > 0)
+    err = np.abs(got - ref)
+    msg = f"\n{kind_a}-{kind_b}: max |robokin - MuJoCo| separated {err[sep].max():.1e} m"
+    assert err[sep].max() <= TENTH_MM
+    assert np.all((got > 1e-6) == (ref > 1e-6)) or np.all(np.abs(got[(got > 0) != (ref > 0)]) < TENTH_MM)
+    if (kind_a, kind_b) in MUJOCO_EXACT_PENETRATION:
+        pen = (ref < 0) & (got < 0)
+        msg += f", penetrating {err[pen].max():.1e} m"
+        assert err[pen].max() <= TENTH_MM
+    print(msg)
+
+
+# ---------------------------------------------------------------------------------- witness points
+@pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_witness_points_lie_on_both_surfaces_as_far_apart_as_the_distance(kind_a, kind_b):
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=800, seed=2)
+    r = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    gap = np.linalg.norm(r.point_a - r.point_b, axis=1)
+    assert np.abs(gap - np.abs(r.distance)).max() <= 1e-6
+    assert np.abs(sdf(kind_a, ha, Ta, r.point_a)).max() <= 1e-6
+    assert np.abs(sdf(kind_b, hb, Tb, r.point_b)).max() <= 1e-6
+    # the direction from A's point to B's is the outward one: moving B along it by -distance clears
+    sep = r.distance > 1e-6
+    assert np.all(sdf(kind_a, ha, Ta, r.point_b)[sep] > 0)
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_swapping_the_shapes_gives_the_same_distance_with_the_points_swapped(kind_a, kind_b):
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=500, seed=3)
+    ab = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    ba = pair_distance(kind_b, hb, Tb, kind_a, ha, Ta)
+    assert np.abs(ab.distance - ba.distance).max() <= 1e-9
+    assert np.abs(ab.point_a - ba.point_b).max() <= 1e-9
+    assert np.abs(ab.point_b - ba.point_a).max() <= 1e-9
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_a_batch_gives_what_one_call_per_pair_gives(kind_a, kind_b):
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=60, seed=4)
+    batch = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    for i in range(len(Ta)):
+        one = pair_distance(kind_a, ha[i], Ta[i], kind_b, hb[i], Tb[i])
+        assert one.distance.shape == () and one.point_a.shape == (3,)
+        assert abs(float(one.distance) - batch.distance[i]) <= 1e-12
+        assert np.abs(one.point_a - batch.point_a[i]).max() <= 1e-12
+        assert np.abs(one.point_b - batch.point_b[i]).max() <= 1e-12
+
+
+def test_one_size_broadcasts_over_many_poses_and_leading_shapes_are_kept():
+    ha, Ta, hb, Tb = problems("box", "capsule", n=24, seed=6)
+    r = pair_distance("box", ha[0], Ta.reshape(4, 6, 4, 4), "capsule", hb[0], Tb[:6])
+    assert r.distance.shape == (4, 6) and r.point_a.shape == (4, 6, 3) and r.point_b.shape == (4, 6, 3)
+    flat = pair_distance(
+        "box", np.tile(ha[0], (24, 1)), Ta, "capsule", np.tile(hb[0], (24, 1)), np.tile(Tb[:6], (4, 1, 1))
+    )
+    assert np.abs(r.distance.ravel() - flat.distance).max() <= 1e-12
+    assert isinstance(r, Distance)
+
+
+# ---------------------------------------------------------------------------------- half space
+def extreme_points(kind: str, h: np.ndarray, T: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Brute force: the lowest value of ``n . x`` over many points of the shape's surface."""
+    k = 720
+    th = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    if kind == "box":
+        local = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float) * h
+    elif kind == "cylinder":
+        ring = np.stack((h[0] * np.cos(th), h[0] * np.sin(th), np.zeros(k)), 1)
+        local = np.concatenate((ring + [0, 0, h[1]], ring - [0, 0, h[1]]))
+    else:  # sphere, capsule: the segment's ends, then the radius
+        local = np.array([[0, 0, -h[1]], [0, 0, h[1]]])
+    world = local @ T[:3, :3].T + T[:3, 3]
+    low = (world @ n).min()
+    return low - (h[0] if kind in ("sphere", "capsule") else 0.0)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_half_space_distances_match_coal_and_the_lowest_point_of_the_shape(kind):
+    ha, Ta, _, _ = problems(kind, "sphere", n=400, seed=8)
+    rng = np.random.default_rng(9)
+    normal = rng.normal(size=3)
+    normal /= np.linalg.norm(normal)
+    offset = 0.05
+    r = halfspace_distance(kind, ha, Ta, normal, offset)
+    plane = coal.Halfspace(normal, offset)
+    req = coal.DistanceRequest()
+    req.enable_signed_distance = True
+    for i in range(len(Ta)):
+        res = coal.DistanceResult()
+        t = coal.Transform3s(Ta[i, :3, :3], Ta[i, :3, 3])
+        ref = coal.distance(coal_shape(kind, ha[i]), t, plane, coal.Transform3s(), req, res)
+        assert abs(r.distance[i] - ref) <= 1e-9
+        brute = extreme_points(kind, ha[i], Ta[i], normal) - offset
+        assert abs(r.distance[i] - brute) <= (2e-5 * ha[i, 0] if kind == "cylinder" else 1e-12)
+    assert np.abs(r.point_b @ normal - offset).max() <= 1e-12
+    assert np.abs(np.linalg.norm(r.point_a - r.point_b, axis=1) - np.abs(r.distance)).max() <= 1e-12
+    assert np.abs(sdf(kind, ha, Ta, r.point_a)).max() <= 1e-12
+
+
+def test_the_table_is_the_default_half_space():
+    T = np.eye(4)
+    T[2, 3] = 0.1
+    r = halfspace_distance("box", (0.01, 0.02, 0.03), T)
+    assert math.isclose(float(r.distance), 0.07) and np.allclose(r.point_b, (0, 0, 0))
+
+
+# ---------------------------------------------------------------------------------- degenerate cases
+def pose(p=(0, 0, 0), R=None) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    if R is not None:
+        T[:3, :3] = R
+    return T
+
+
+RX90 = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+DEGENERATE = [
+    (
+        "parallel capsules side by side",
+        "capsule",
+        (0.01, 0.03, 0),
+        pose(),
+        "capsule",
+        (0.01, 0.02, 0),
+        pose((0.03, 0, 0.01)),
+        0.01,
+    ),
+    (
+        "collinear capsules overlapping",
+        "capsule",
+        (0.01, 0.03, 0),
+        pose(),
+        "capsule",
+        (0.01, 0.02, 0),
+        pose((0, 0, 0.01)),
+        -0.02,
+    ),
+    ("coincident spheres", "sphere", (0.01, 0, 0), pose(), "sphere", (0.02, 0, 0), pose(), -0.03),
+    ("crossing capsule cores", "capsule", (0.01, 0.03, 0), pose(), "capsule", (0.01, 0.02, 0), pose(R=RX90), -0.02),
+    ("coincident boxes", "box", (0.01, 0.02, 0.03), pose(), "box", (0.01, 0.02, 0.03), pose(), -0.02),
+    (
+        "axis-aligned boxes face to face",
+        "box",
+        (0.01, 0.01, 0.01),
+        pose(),
+        "box",
+        (0.01, 0.01, 0.01),
+        pose((0.025, 0.005, 0)),
+        0.005,
+    ),
+    (
+        "axis-aligned boxes touching",
+        "box",
+        (0.01, 0.01, 0.01),
+        pose(),
+        "box",
+        (0.02, 0.01, 0.01),
+        pose((0.03, 0, 0)),
+        0.0,
+    ),
+    (
+        "sphere centre inside a box",
+        "box",
+        (0.01, 0.02, 0.03),
+        pose(),
+        "sphere",
+        (0.005, 0, 0),
+        pose((0.008, 0, 0)),
+        -0.007,
+    ),
+    ("sphere centre at the box centre", "box", (0.01, 0.02, 0.03), pose(), "sphere", (0.005, 0, 0), pose(), -0.015),
+    (
+        "capsule along a box's face",
+        "box",
+        (0.01, 0.02, 0.03),
+        pose(),
+        "capsule",
+        (0.005, 0.01, 0),
+        pose((0.02, 0, 0)),
+        0.005,
+    ),
+    (
+        "capsule core through a box centre",
+        "box",
+        (0.01, 0.02, 0.03),
+        pose(),
+        "capsule",
+        (0.005, 0.05, 0),
+        pose(),
+        -0.015,
+    ),
+    ("coaxial cylinders", "cylinder", (0.01, 0.02, 0), pose(), "cylinder", (0.02, 0.01, 0), pose(), -0.03),
+    (
+        "cylinders end to end",
+        "cylinder",
+        (0.01, 0.02, 0),
+        pose(),
+        "cylinder",
+        (0.01, 0.02, 0),
+        pose((0, 0, 0.05)),
+        0.01,
+    ),
+    (
+        "cylinder on a box face",
+        "box",
+        (0.02, 0.02, 0.01),
+        pose(),
+        "cylinder",
+        (0.01, 0.02, 0),
+        pose((0, 0, 0.04)),
+        0.01,
+    ),
+    (
+        "cylinder lying on a box",
+        "box",
+        (0.02, 0.02, 0.01),
+        pose(),
+        "cylinder",
+        (0.01, 0.02, 0),
+        pose((0, 0, 0.025), RX90),
+        0.005,
+    ),
+    ("sphere at a cylinder's centre", "cylinder", (0.01, 0.02, 0), pose(), "sphere", (0.005, 0, 0), pose(), -0.015),
+    ("capsule on a cylinder's axis", "cylinder", (0.01, 0.02, 0), pose(), "capsule", (0.005, 0.01, 0), pose(), -0.015),
+    ("tiny shapes touching", "sphere", (1e-4, 0, 0), pose(), "box", (1e-4, 1e-4, 1e-4), pose((2e-4, 0, 0)), 0.0),
+]
+
+
+@pytest.mark.parametrize("case", DEGENERATE, ids=[c[0] for c in DEGENERATE])
+def test_degenerate_configurations_give_the_right_distance_and_no_nan(case):
+    _, ka, ha, Ta, kb, hb, Tb, expected = case
+    for r in (pair_distance(ka, ha, Ta, kb, hb, Tb), pair_distance(kb, hb, Tb, ka, ha, Ta)):
+        assert np.all(np.isfinite(r.distance)) and np.all(np.isfinite(r.point_a)) and np.all(np.isfinite(r.point_b))
+        assert abs(float(r.distance) - expected) <= 1e-9
+        assert abs(np.linalg.norm(r.point_a - r.point_b) - abs(float(r.distance))) <= 1e-9
+
+
+def test_unknown_kinds_and_bad_shapes_are_refused():
+    with pytest.raises(ValueError, match="kind"):
+        pair_distance("cone", (0.01, 0, 0), np.eye(4), "box", (0.01, 0.01, 0.01), np.eye(4))
+    with pytest.raises(ValueError, match="pose"):
+        pair_distance("box", (0.01, 0.01, 0.01), np.eye(3), "box", (0.01, 0.01, 0.01), np.eye(4))
+    with pytest.raises(ValueError, match="normal"):
+        halfspace_distance("box", (0.01, 0.01, 0.01), np.eye(4), (0, 0, 0))
