@@ -1,8 +1,16 @@
-"""Read the serial chain from a URDF file (standard library XML; no meshes are loaded)."""
+"""Read the serial chain from a URDF file (standard library XML; no meshes are loaded).
+
+Collision geometry: every ``<collision>`` box, cylinder, sphere (and the non-standard capsule) of a
+link that moves with the chain becomes a :class:`~robokin.shapes.Shape` on the robokin frame that
+link is fixed to. robokin reads no meshes: a mesh collision is replaced by the link's primitive
+``<visual>`` geometry when it has some, and otherwise left out; either way one
+:class:`URDFGeometryWarning` says so when the file is loaded.
+"""
 
 from __future__ import annotations
 
 import math
+import warnings
 import xml.etree.ElementTree as ET
 from collections import Counter
 from pathlib import Path
@@ -25,9 +33,21 @@ from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.model import Robot
 from robokin.robotfile import DEFAULT_ACCELERATION, MAX_FILE_BYTES
+from robokin.shapes import BASE, MAX_SIZE, MIN_SIZE, Shape, ShapeKind
 
 _MOVING = {"revolute", "continuous", "prismatic"}
 _KNOWN = _MOVING | {"fixed", "floating", "planar"}
+#: URDF geometry elements robokin reads as shapes, with the attributes each needs
+_PRIMITIVES: dict[str, tuple[str, ...]] = {
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+    "capsule": ("radius", "length"),  # not URDF standard, but some exporters write it
+}
+
+
+class URDFGeometryWarning(UserWarning):
+    """A URDF's collision geometry could not be read as it is (a mesh): what stands in for it."""
 
 
 def _floats(text: str | None, count: int, where: str, default: str) -> Array:
@@ -128,8 +148,12 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
     pending = np.eye(4)  # fixed transforms since the last moving joint
     base: Array | None = None
     joints: list[Joint] = []
+    start = str(path_joints[0].find("parent").get("link")) if path_joints else tool  # type: ignore[union-attr]
+    before_base: dict[str, Array] = {start: np.eye(4)}  # links before the first moving joint: T_root_link
+    frame_of: dict[str, tuple[str, Array]] = {}  # link -> (robokin frame, T_frame_link)
     for j in path_joints:
         name, kind = str(j.get("name")), str(j.get("type"))
+        child = str(j.find("child").get("link"))  # type: ignore[union-attr]
         where = f"{label}: joint {name!r}"
         o = j.find("origin")
         xyz = _floats(None if o is None else o.get("xyz"), 3, f"{where} origin xyz", "0 0 0")
@@ -143,6 +167,10 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         T = pending @ transform_from(matrix_from_rpy(rpy), xyz)
         if kind == "fixed":
             pending = T
+            if base is None:
+                before_base[child] = T
+            else:
+                frame_of[child] = (joints[-1].name, T)
             continue
         a = j.find("axis")
         axis = _floats(None if a is None else a.get("xyz"), 3, f"{where} axis", "1 0 0")
@@ -176,10 +204,139 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
         if problem is not None:
             raise RobotFileError(f"{where} limit velocity: {problem}")
         joints.append(Joint(name, jkind, T, axis / norm, lower, upper, speed, DEFAULT_ACCELERATION))
+        frame_of[child] = (name, np.eye(4))
         pending = np.eye(4)
     if not joints:
         raise RobotFileError(f"{label}: no revolute or prismatic joint between the root and {tool!r}")
     if base is None:  # unreachable: joints is not empty, so a moving joint set the base
         base = np.eye(4)
+    inverse_base = np.linalg.inv(base)
+    for link_name, T_root_link in before_base.items():
+        frame_of[link_name] = (BASE, inverse_base @ T_root_link)
+    shapes = _collision_shapes(root, label, p.name, frame_of)
     name = root.get("name") or p.stem
-    return Robot(name, Chain(tuple(joints), base, pending, tool), f"from {p.name}", {}, source=label)
+    return Robot(name, Chain(tuple(joints), base, pending, tool), f"from {p.name}", {}, source=label, shapes=shapes)
+
+
+def _origin(e: ET.Element, where: str) -> Array:
+    o = e.find("origin")
+    xyz = _floats(None if o is None else o.get("xyz"), 3, f"{where} origin xyz", "0 0 0")
+    rpy = _floats(None if o is None else o.get("rpy"), 3, f"{where} origin rpy", "0 0 0")
+    _bounded(xyz, f"{where} origin xyz", MAX_LENGTH, "m", "a link offset")
+    _bounded(rpy, f"{where} origin rpy", MAX_FRAME_ANGLE, "rad", "two turns")
+    return transform_from(matrix_from_rpy(rpy), xyz)
+
+
+def _geometry(e: ET.Element, where: str) -> tuple[ShapeKind, Array] | None:
+    """The ``<geometry>`` of a ``<collision>`` or ``<visual>``: (kind, half), or None for a mesh."""
+    g = e.find("geometry")
+    items = [] if g is None else list(g)
+    if len(items) != 1:
+        raise RobotFileError(f"{where}: needs a <geometry> holding one box, cylinder, sphere or mesh")
+    item = items[0]
+    if item.tag == "mesh":
+        return None
+    if item.tag not in _PRIMITIVES:
+        raise RobotFileError(
+            f"{where}: <{item.tag}> is not a URDF geometry robokin reads (box, cylinder, sphere, capsule, mesh)"
+        )
+    values: list[float] = []
+    for key in _PRIMITIVES[item.tag]:
+        text = item.get(key)
+        if text is None:
+            raise RobotFileError(f"{where}: a <{item.tag}> needs {' and '.join(_PRIMITIVES[item.tag])}")
+        got = _floats(text, 3 if key == "size" else 1, f"{where} {item.tag} {key}", "")
+        for i, v in enumerate(got.tolist()):
+            problem = range_problem(v, MIN_SIZE, MAX_SIZE, "m")
+            if problem is not None:
+                at = f"[{i}]" if key == "size" else ""
+                raise RobotFileError(f"{where} {item.tag} {key}{at}: {problem}")
+        values.extend(got.tolist())
+    if item.tag == "box":
+        return "box", np.array(values) / 2.0
+    if item.tag == "sphere":
+        return "sphere", np.array([values[0], 0.0, 0.0])
+    return ("capsule" if item.tag == "capsule" else "cylinder"), np.array([values[0], values[1] / 2.0, 0.0])
+
+
+def _collision_shapes(
+    root: ET.Element, label: str, file_name: str, frame_of: dict[str, tuple[str, Array]]
+) -> tuple[Shape, ...]:
+    """The collision geometry of every link fixed to the chain's frames (``frame_of``, grown here
+    by the links hung on them through fixed joints), as Shapes; one warning for what stands in for
+    a mesh and for links the chain does not move (e.g. fingers on their own joints)."""
+    children: dict[str, list[ET.Element]] = {}
+    for j in root.findall("joint"):
+        children.setdefault(str(j.find("parent").get("link")), []).append(j)  # type: ignore[union-attr]
+    elements = {str(link.get("name")): link for link in root.findall("link")}
+    todo = list(frame_of)
+    off_chain: list[str] = []
+    while todo:
+        parent = todo.pop()
+        frame, T = frame_of[parent]
+        for j in children.get(parent, []):
+            child = str(j.find("child").get("link"))  # type: ignore[union-attr]
+            if child in frame_of:
+                continue
+            if j.get("type") == "fixed":
+                frame_of[child] = (frame, T @ _origin(j, f"{label}: joint {j.get('name')!r}"))
+                todo.append(child)
+            else:
+                stack = [child]
+                while stack:  # this link and everything after it move with a joint robokin does not drive
+                    below = stack.pop()
+                    if elements[below].find("collision") is not None:
+                        off_chain.append(below)
+                    for below_joint in children.get(below, []):
+                        stack.append(str(below_joint.find("child").get("link")))  # type: ignore[union-attr]
+    shapes: list[Shape] = []
+    notes: list[str] = []
+    taken: set[str] = set()
+    for link_name, link in elements.items():
+        if link_name not in frame_of:
+            continue
+        frame, T = frame_of[link_name]
+        found: list[tuple[ShapeKind, Array, Array, str]] = []
+        mesh = False
+        for k, element in enumerate(link.findall("collision")):
+            where = f"{label}: link {link_name!r} <collision> {k + 1}"
+            geometry = _geometry(element, where)
+            if geometry is None:
+                mesh = True
+                continue
+            source = f"{file_name}: <collision> of link {link_name}"
+            found.append((geometry[0], geometry[1], _origin(element, where), source))
+        if mesh:
+            stand_ins: list[tuple[ShapeKind, Array, Array, str]] = []
+            for k, element in enumerate(link.findall("visual")):
+                where = f"{label}: link {link_name!r} <visual> {k + 1}"
+                geometry = _geometry(element, where)
+                if geometry is not None:
+                    source = f"{file_name}: <visual> {geometry[0]} of link {link_name}, for its mesh collision"
+                    stand_ins.append((geometry[0], geometry[1], _origin(element, where), source))
+            found.extend(stand_ins)
+            kinds = ", ".join(sorted({s[0] for s in stand_ins}))
+            notes.append(
+                f"link {link_name!r}: mesh collision replaced by its <visual> {kinds}"
+                if stand_ins
+                else f"link {link_name!r}: mesh collision left out (no primitive <visual> to stand in for it)"
+            )
+        for k, (kind, half, pose, source) in enumerate(found):
+            shape_name = link_name if len(found) == 1 else f"{link_name}_{k + 1}"
+            while shape_name in taken:
+                shape_name += "_"
+            taken.add(shape_name)
+            shapes.append(Shape(kind, half, T @ pose, frame, shape_name, source))
+    if off_chain:
+        notes.append(
+            f"links {', '.join(sorted(off_chain))}: not moved by the chain to the tool, so their collision "
+            "geometry is left out"
+        )
+    if notes:
+        warnings.warn(
+            f"{label}: robokin reads no meshes and only the chain's links: {'; '.join(notes)}. "
+            "Give collision shapes in a robot file ([[shape]], docs/robot-files.md) where these matter.",
+            URDFGeometryWarning,
+            stacklevel=4,
+        )
+    return tuple(shapes)
