@@ -267,9 +267,11 @@ def _shapes(
     names: dict[str, tuple[str, ...]] = {}
     for i, t in enumerate(raw, 1):
         where = f"[[shape]] {i}"
-        r.known(t, where, {"name", "link", "type", "size", "radius", "length", "xyz", "rpy", "source"})
         name = t.get("name")
-        if not isinstance(name, str) or not name.strip() or len(name) > 64 or name != name.strip():
+        named = isinstance(name, str) and bool(name.strip()) and len(name) <= 64 and name == name.strip()
+        keys = {"name", "link", "type", "size", "radius", "length", "xyz", "rpy", "source"}
+        r.known(t, f"{where} ({name})" if named else where, keys)
+        if not named:
             raise r.fail(f"{where}.name", f"expected a name (text, 1 to 64 characters, no outer spaces), got {name!r}")
         where = f"{where} ({name})"
         link = t.get("link")
