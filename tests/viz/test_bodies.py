@@ -192,6 +192,9 @@ def test_gif_draws_the_shapes_at_the_last_frame_with_the_opening_and_objects(omx
         for i, s in enumerate(omx.collision.shapes):
             assert matched(drawn[f"robot:{s.name}"].get_xy(), outline_2d(s, poses[i], plane)), s.name
         assert matched(drawn["object:cube"].get_xy(), outline_2d(cube, T[-1], plane))
+        # the held cube is drawn over the fingers and the gripper around it, under the skeleton
+        robot_z = max(p.get_zorder() for g, p in drawn.items() if g.startswith("robot:"))
+        assert robot_z < drawn["object:cube"].get_zorder() < 2.0
     assert "table" in patches(fig, "side")
     with pytest.raises(robokin.InputError, match=r"shape \(11, 4, 4\)"):
         animate(omx, t, q, tmp_path / "m.gif", objects=[(cube, T[:3])])

@@ -334,7 +334,9 @@ def draw_bodies_3d(
     """Each body as a shaded ``Poly3DCollection`` (gid ``"<role>:<name>"``) at ``poses (B, 4, 4)``.
 
     The panel draws artists in zorder (``computed_zorder`` is off so that markers stay on top), so
-    the bodies get zorders within ``zorder``, farthest from the ``eye`` first.
+    the bodies get zorders within ``zorder``, farthest from the ``eye`` first, and the objects the
+    tool carries or the caller moves (:func:`in_front`) over the rest: a held cube shows between
+    the fingers.
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
@@ -355,11 +357,24 @@ def draw_bodies_3d(
             shade=True,
             **edges,
             gid=b.label,
-            zorder=lo + (hi - lo) * float(rank[i]) / max(len(bodies.items), 1),
+            zorder=_zorder(lo, hi, float(rank[i]) / max(len(bodies.items), 1), b),
         )
         ax.add_collection3d(coll, autolim=False)
         out.append(coll)
     return out
+
+
+def in_front(body: Body) -> bool:
+    """Whether a picture draws ``body`` over the others whatever its depth: the objects the tool
+    carries or a caller moves, which would otherwise hide between the fingers they are held in."""
+    return body.role in (CARRIED, OBJECT)
+
+
+def _zorder(lo: float, hi: float, rank: float, body: Body) -> float:
+    """Depth ``rank`` (0 farthest, below 1) as a zorder: robot and obstacles in the lower 3/4 of
+    ``(lo, hi)``, :func:`in_front` bodies in the top quarter."""
+    split = lo + 0.75 * (hi - lo)
+    return split + (hi - split) * rank if in_front(body) else lo + (split - lo) * rank
 
 
 def draw_table_3d(ax: Any, scene: Scene, centre: Array, half: float) -> Any:
@@ -390,7 +405,8 @@ def draw_table_2d(ax: Axes, scene: Scene, plane: tuple[int, int]) -> Any:
 class Outlines2D:
     """Each body's outline in a 2D view (the world axes ``plane``), a filled polygon (gid
     ``"<role>:<name>"``, vertices from :func:`outline_2d`); :meth:`update` moves them, nearer bodies
-    drawn over farther ones (zorders within ``zorder``: over the grid, under the skeleton's lines)."""
+    drawn over farther ones (zorders within ``zorder``: over the grid, under the skeleton's lines),
+    carried and moved objects over everything else (:func:`in_front`)."""
 
     def __init__(self, ax: Axes, bodies: Bodies, plane: tuple[int, int], *, zorder: tuple[float, float] = (1.6, 1.9)):
         from matplotlib.patches import Polygon
@@ -422,4 +438,4 @@ class Outlines2D:
         n = max(len(self.patches), 1)
         for i, (p, xy) in enumerate(zip(self.patches, outlines or self.outlines(poses), strict=True)):
             p.set_xy(xy)
-            p.set_zorder(lo + (hi - lo) * float(rank[i]) / n)
+            p.set_zorder(_zorder(lo, hi, float(rank[i]) / n, self.bodies.items[i]))
