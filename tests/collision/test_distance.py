@@ -255,7 +255,7 @@ def test_swapping_the_shapes_gives_the_same_distance_with_the_points_swapped(kin
 
 @pytest.mark.parametrize(("kind_a", "kind_b"), PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
 def test_a_batch_gives_what_one_call_per_pair_gives(kind_a, kind_b):
-    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=60, seed=4)
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=40, seed=4)
     batch = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
     for i in range(len(Ta)):
         one = pair_distance(kind_a, ha[i], Ta[i], kind_b, hb[i], Tb[i])

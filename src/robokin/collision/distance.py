@@ -712,7 +712,9 @@ def _solve(
     d = np.empty(N)
     pa = np.empty((3, N))
     pb = np.empty((3, N))
-    for lo in range(0, N, _CHUNK):
+    if N <= _CHUNK:
+        d, pa, pb = sep(A, B)
+    for lo in range(0, N if N > _CHUNK else 0, _CHUNK):
         sl = slice(lo, min(N, lo + _CHUNK))
         idx = np.arange(sl.start, sl.stop)
         Ac, Bc = A.take(idx), B.take(idx)
@@ -818,6 +820,12 @@ _RANK = {"box": 0, "cylinder": 1, "capsule": 2, "sphere": 3}
 
 
 # ---------------------------------------------------------------------------------- public API
+def _flat(a: Array, shape: tuple[int, ...], n: int, tail: tuple[int, ...]) -> Array:
+    """``a`` broadcast to ``shape + tail``, flattened to ``n`` and turned component first."""
+    b = np.broadcast_to(a, shape + tail).reshape((n,) + tail)
+    return np.ascontiguousarray(b.T if len(tail) == 1 else b.transpose(1, 2, 0))
+
+
 def _poses(T: ArrayLike) -> Array:
     a = np.asarray(T, dtype=float)
     if a.shape[-2:] != (4, 4):
@@ -862,13 +870,18 @@ def pair_distance(
         return Distance(r.distance, r.point_b, r.point_a)
     shape = np.broadcast_shapes(ha.shape[:-1], hb.shape[:-1], Ta.shape[:-2], Tb.shape[:-2])
     N = int(np.prod(shape, dtype=np.int64))
-
-    def flat(a: Array, tail: tuple[int, ...]) -> Array:
-        b = np.broadcast_to(a, shape + tail).reshape((N,) + tail)
-        return np.ascontiguousarray(np.moveaxis(b, 0, -1))
-
-    A = _core(kind_a, flat(ha, (3,)), flat(Ta[..., :3, :3], (3, 3)), flat(Ta[..., :3, 3], (3,)))
-    B = _core(kind_b, flat(hb, (3,)), flat(Tb[..., :3, :3], (3, 3)), flat(Tb[..., :3, 3], (3,)))
+    A = _core(
+        kind_a,
+        _flat(ha, shape, N, (3,)),
+        _flat(Ta[..., :3, :3], shape, N, (3, 3)),
+        _flat(Ta[..., :3, 3], shape, N, (3,)),
+    )
+    B = _core(
+        kind_b,
+        _flat(hb, shape, N, (3,)),
+        _flat(Tb[..., :3, :3], shape, N, (3, 3)),
+        _flat(Tb[..., :3, 3], shape, N, (3,)),
+    )
     sw = None
     if kind_a == kind_b:
         sw = _key(A) > _key(B)
@@ -879,9 +892,7 @@ def pair_distance(
     pb = pb - B.r * n
     if sw is not None:
         pa, pb = np.where(sw, pb, pa), np.where(sw, pa, pb)
-    return Distance(
-        dist.reshape(shape), np.moveaxis(pa, 0, -1).reshape(shape + (3,)), np.moveaxis(pb, 0, -1).reshape(shape + (3,))
-    )
+    return Distance(dist.reshape(shape), pa.T.reshape(shape + (3,)), pb.T.reshape(shape + (3,)))
 
 
 def halfspace_distance(
@@ -914,13 +925,10 @@ def halfspace_distance(
     nrm = np.asarray(normal, dtype=float)
     shape = np.broadcast_shapes(h.shape[:-1], Tm.shape[:-2], nrm.shape[:-1])
     N = int(np.prod(shape, dtype=np.int64))
-
-    def flat(a: Array, tail: tuple[int, ...]) -> Array:
-        b = np.broadcast_to(a, shape + tail).reshape((N,) + tail)
-        return np.ascontiguousarray(np.moveaxis(b, 0, -1))
-
-    k = _core(kind, flat(h, (3,)), flat(Tm[..., :3, :3], (3, 3)), flat(Tm[..., :3, 3], (3,)))
-    u = flat(nrm, (3,))
+    k = _core(
+        kind, _flat(h, shape, N, (3,)), _flat(Tm[..., :3, :3], shape, N, (3, 3)), _flat(Tm[..., :3, 3], shape, N, (3,))
+    )
+    u = _flat(nrm, shape, N, (3,))
     un = _norm(u)
     if np.any(un < 1e-12):
         raise ValueError("the half space's normal is zero")
@@ -928,6 +936,4 @@ def halfspace_distance(
     low = _support(k, -u) - k.r * u
     dist = _dot(u, low) - offset
     on = low - dist * u
-    return Distance(
-        dist.reshape(shape), np.moveaxis(low, 0, -1).reshape(shape + (3,)), np.moveaxis(on, 0, -1).reshape(shape + (3,))
-    )
+    return Distance(dist.reshape(shape), low.T.reshape(shape + (3,)), on.T.reshape(shape + (3,)))
