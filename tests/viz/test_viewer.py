@@ -91,7 +91,8 @@ def page(viewer):
 
 
 def shot(pg) -> np.ndarray:
-    return np.asarray(Image.open(BytesIO(pg.screenshot())).convert("RGB")).astype(int)
+    # software WebGL on a loaded machine (two cores, load 5) takes up to ~40 s for a first frame
+    return np.asarray(Image.open(BytesIO(pg.screenshot(timeout=120_000))).convert("RGB")).astype(int)
 
 
 def project(camera, point) -> tuple[float, float]:
