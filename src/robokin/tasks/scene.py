@@ -30,8 +30,9 @@ if TYPE_CHECKING:
 
 #: the cube's body and free joint
 CUBE = "cube"
-#: half the cube's side (m)
-CUBE_HALF = 0.0125
+#: half the cube's side (m): a 36 mm cube, within the OMX gripper's stroke (its finger blades are 22 mm
+#: apart when closed, 80 mm when open), held with the fingers 14 mm past closed
+CUBE_HALF = 0.018
 #: the cube's mass (kg)
 CUBE_MASS = 0.01
 #: where the cube starts (x, y) unless moved (m)
