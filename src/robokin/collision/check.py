@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from robokin.collision.model import Clearances, CollisionModel, clearances, witness
+from robokin.collision.model import Clearances, clearances, witness
+from robokin.collision.pairs import Measure
 from robokin.errors import CollisionError
 from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
@@ -82,6 +83,10 @@ def measure(robot: Robot, q: Array, *, opening: float | None = None, scene: Scen
     return clearances(robot.collision, world, frames, world.margin + step(world.margin), opening=opening)
 
 
+#: the coarsest level of the check: configurations this far (m of motion) apart are measured first
+COARSE = 0.032
+
+
 def first_contact(
     robot: Robot,
     t: Array,
@@ -90,77 +95,125 @@ def first_contact(
     opening: float | None = None,
     scene: Scene | None = None,
 ) -> Contact | None:
-    """The first pair to come within the margin along ``q(t)`` (linear between samples), or None."""
+    """The first pair to come within the margin along ``q(t)`` (linear between samples), or None.
+
+    The decision is that of measuring every pair at every configuration of :func:`densify` (no
+    point moving more than :func:`step` between two), made with far fewer measurements: pairs are
+    measured at configurations :data:`COARSE` apart first, and an interval is split only while a
+    pair may come within the margin in it. Over an interval in which any point moves at most
+    ``S``, a pair at distances ``d0`` and ``d1`` at its ends stays at least
+    ``(d0 + d1 - f S) / 2`` apart, ``f`` being how many of its two bodies move (2 for two parts of
+    the arm, 1 for the arm and the world); an interval where that is at least the margin needs no
+    more measurements, and no configuration inside it would have been refused.
+    """
     world = robot.world if scene is None else scene
     model = robot.collision
     pairs = model.pairs(world)
     if pairs.count == 0:
         return None
-    try:  # TEMPORARY while the distance kernels are being written (same session): remove
-        import robokin.collision.distance  # noqa: F401
-    except ModuleNotFoundError:
-        return None
     s = step(world.margin)
     tt, qq = densify(robot, np.asarray(t, dtype=float), np.asarray(q, dtype=float), s)
-    threshold = world.margin + s
-    # a pair already within the margin where the motion starts (an arm resting on the table) may
-    # move apart, or stay as close, but not come closer than it started by more than a step
-    d0 = clearances(model, world, robot.fk_frames(qq[:1]), threshold, opening=opening, pairs=pairs).distance[0]
-    limit = np.where(d0 < world.margin, np.minimum(world.margin, d0 - s), world.margin)
-    if len(tt) == 1:
-        limit = np.full_like(d0, world.margin)  # one configuration: is it clear?
-    for lo in range(0, len(tt), CHUNK):
-        frames = robot.fk_frames(qq[lo : lo + CHUNK])
-        c = clearances(model, world, frames, threshold, opening=opening, pairs=pairs)
-        bad = c.distance < limit
-        if not bad.any():
-            continue
-        k0 = int(np.argmax(bad.any(axis=1)))
-        # the worst moment of that pair over its first stretch below the margin (maybe past this chunk)
-        p = int(np.argmin(np.where(bad[k0], c.distance[k0], np.inf)))
-        run = _stretch(robot, model, world, tt, qq, lo + k0, p, threshold, opening, float(limit[p]))
-        k = int(np.argmin(run)) + lo + k0
-        fr = robot.fk_frames(qq[k])
-        d = witness(model, world, fr, p, opening=opening)
-        tool = fr[-1, :3, 3]
-        a, b = pairs.names[p]
-        return Contact(
-            a,
-            b,
-            float(d.distance),
-            float(tt[k]),
-            float(tt[lo + k0]),
-            (float(tool[0]), float(tool[1]), float(tool[2])),
-            (float(d.point_a[0]), float(d.point_a[1]), float(d.point_a[2])),
-            world.margin,
-        )
-    return None
+    M, P = len(tt), pairs.count
+    m = Measure(model, world, qq, opening=opening, pairs=pairs)
+    cum = np.concatenate([[0.0], np.cumsum(model.step_bound(np.diff(qq, axis=0)))])
+    D = np.full((M, P), np.nan)
+    exact = np.zeros((M, P), dtype=bool)
 
+    def lower(k: Array, p: Array) -> None:
+        new = np.isnan(D[k, p])
+        if new.any():
+            D[k[new], p[new]] = m.lower(k[new], p[new])
 
-def _stretch(
-    robot: Robot,
-    model: CollisionModel,
-    world: Scene,
-    tt: Array,
-    qq: Array,
-    k0: int,
-    p: int,
-    threshold: float,
-    opening: float | None,
-    limit: float,
-) -> Array:
-    """Pair ``p``'s distances from sample ``k0`` while it stays below ``limit``."""
-    pairs = model.pairs(world)
-    out: list[Array] = []
-    for lo in range(k0, len(tt), CHUNK):
-        frames = robot.fk_frames(qq[lo : lo + CHUNK])
-        d = clearances(model, world, frames, threshold, opening=opening, pairs=pairs).distance[:, p]
-        above = np.nonzero(d >= limit)[0]
-        if len(above):
-            out.append(d[: int(above[0])])
+    def refine(k: Array, p: Array) -> None:
+        new = ~exact[k, p]
+        if new.any():
+            kk, pp = k[new], p[new]
+            D[kk, pp] = m.exact(kk, pp)
+            exact[kk, pp] = True
+
+    # the start: a pair already within the margin may keep its distance, not come closer by a step
+    p_all = np.arange(P)
+    k0 = np.zeros(P, dtype=int)
+    lower(k0, p_all)
+    close = D[0] < world.margin + s
+    refine(k0[close], p_all[close])
+    limit = np.full(P, world.margin)
+    if M > 1:
+        inside = D[0] < world.margin
+        limit[inside] = np.minimum(world.margin, D[0, inside] - s)
+    bad_k: list[Array] = []
+    bad_p: list[Array] = []
+    if M == 1:
+        hit = D[0] < limit
+        bad_k.append(np.zeros(int(hit.sum()), dtype=int))
+        bad_p.append(p_all[hit])
+        i0 = i1 = ip = np.zeros(0, dtype=int)
+    else:
+        # coarse samples: every `stride` fine ones, stride a power of two
+        stride = 1
+        while stride * 2 * s <= COARSE and stride * 2 < M:
+            stride *= 2
+        coarse = np.unique(np.append(np.arange(0, M, stride), M - 1))
+        kc, pc = np.repeat(coarse, P), np.tile(p_all, len(coarse))
+        lower(kc, pc)
+        near = D[kc, pc] < limit[pc] + s
+        refine(kc[near], pc[near])
+        i0, i1 = np.repeat(coarse[:-1], P), np.repeat(coarse[1:], P)
+        ip = np.tile(p_all, len(coarse) - 1)
+    while len(ip):
+        S = cum[i1] - cum[i0]
+        f = pairs.factor[ip]
+        lim = limit[ip]
+        unsure = (D[i0, ip] + D[i1, ip] - f * S) / 2.0 < lim
+        # a bound was not enough: measure the ends exactly and look again
+        loose = unsure & ~(exact[i0, ip] & exact[i1, ip])
+        if loose.any():
+            refine(np.concatenate([i0[loose], i1[loose]]), np.concatenate([ip[loose], ip[loose]]))
+            unsure = (D[i0, ip] + D[i1, ip] - f * S) / 2.0 < lim
+        i0, i1, ip = i0[unsure], i1[unsure], ip[unsure]
+        last = i1 - i0 == 1
+        if last.any():  # finest: both ends are checked configurations
+            for k in (i0[last], i1[last]):
+                hit = D[k, ip[last]] < limit[ip[last]]
+                bad_k.append(k[hit])
+                bad_p.append(ip[last][hit])
+        i0, i1, ip = i0[~last], i1[~last], ip[~last]
+        mid = (i0 + i1) // 2
+        lower(mid, ip)
+        i0, i1, ip = np.concatenate([i0, mid]), np.concatenate([mid, i1]), np.concatenate([ip, ip])
+    if not bad_k:
+        return None
+    ks, ps = np.concatenate(bad_k), np.concatenate(bad_p)
+    if len(ks) == 0:
+        return None
+    first = int(ks.min())
+    at = ps[ks == first]
+    p = int(at[np.argmin(D[first, at])])
+    # the worst moment of that pair over its stretch within its limit, from the first one
+    k = first
+    for lo in range(first, M, CHUNK):
+        kk = np.arange(lo, min(M, lo + CHUNK))
+        d = m.exact(kk, np.full(len(kk), p))
+        out = np.nonzero(d >= limit[p])[0]
+        seg = d if len(out) == 0 else d[: int(out[0])]
+        if len(seg) and seg.min() < D[k, p]:
+            k = lo + int(np.argmin(seg))
+            D[k, p] = float(seg.min())
+        if len(out):
             break
-        out.append(d)
-    return np.concatenate(out) if out else np.zeros(1)
+    w = m.witness(np.array([k]), np.array([p]))
+    tool = m.tool[k, :3, 3]
+    a, b = pairs.names[p]
+    return Contact(
+        a,
+        b,
+        float(w.distance[0]),
+        float(tt[k]),
+        float(tt[first]),
+        (float(tool[0]), float(tool[1]), float(tool[2])),
+        (float(w.point_a[0, 0]), float(w.point_a[0, 1]), float(w.point_a[0, 2])),
+        world.margin,
+    )
 
 
 def contact_text(c: Contact, duration: float | None = None) -> str:

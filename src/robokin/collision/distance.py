@@ -367,6 +367,154 @@ def _sep_box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     return np.where(overlap > 0.0, 0.0, d), pa, pb
 
 
+# ---------------------------------------------------------------------------------- box - box, fast
+# Everything in A's frame: t (3, N) B's centre, C (3, 3, N) B's axes (C[:, j] is B's axis j).
+_BB_I = np.repeat(np.arange(3), 3)  # edge pair p = (i, j): A's edge along axis i, B's along axis j
+_BB_J = np.tile(np.arange(3), 3)
+_BB_AX = np.eye(3)[:, :, None]  # (3, 3, 1): A's axes in its own frame
+
+
+def _bb_frame(A: _Core, B: _Core) -> tuple[Array, Array]:
+    t = _rot_t(A.R, B.c - A.c)
+    C = np.empty((3, 3, t.shape[1]))
+    for j in range(3):
+        C[:, j] = _rot_t(A.R, B.R[:, j])
+    return t, C
+
+
+def _bb_sat(t: Array, C: Array, ha: Array, hb: Array) -> tuple[Array, Array]:
+    """The least overlap of two boxes over their 15 separating axes and that (unit) axis, A's frame."""
+    N = t.shape[1]
+    U = np.empty((3, 15, N))
+    U[:, 0:3] = _BB_AX
+    U[:, 3:6] = C
+    U[:, 6:15] = _cross(_BB_AX[:, _BB_I], C[:, _BB_J])
+    u, ok = _normalised(U)
+    ext = ha[0] * np.abs(u[0]) + ha[1] * np.abs(u[1]) + ha[2] * np.abs(u[2])
+    for j in range(3):
+        ext += hb[j] * np.abs(_dot(C[:, j, None], u))
+    ov = np.where(ok, ext - np.abs(_dot(t[:, None], u)), np.inf)
+    k = np.argmin(ov, axis=0)
+    n = np.arange(N)
+    return ov[k, n], u[:, k, n]
+
+
+def _bb_sep(t: Array, C: Array, ha: Array, hb: Array) -> tuple[Array, Array, Array]:
+    """Distance of two separated (or touching) boxes and their closest points, in A's frame.
+
+    The closest points of two disjoint boxes are a vertex of one and its nearest point of the other
+    (point - box, closed form), or two edges, one of A's along axis i and one of B's along axis j,
+    whose common normal ``n = e_i x f_j`` is the separating direction; ``n`` then picks the edges:
+    A's is the one farthest along ``n``, B's the one farthest against it (the signs of n's other two
+    components in each frame). A component that is (nearly) 0 leaves two edges: both are tried.
+    The orientation of ``n`` is the sign of ``n . t`` (``n . t >= distance``): rows where that is
+    (nearly) 0 for a non-parallel pair are also checked by B's 12 edges against box A.
+    """
+    N = t.shape[1]
+    hb_ax = C * hb[None]  # (3, 3, N): B's scaled axes
+    # A's vertices against box B (in B's frame)
+    va = _VERTS.T[:, :, None] * ha[:, None]  # (3, 8, N)
+    rel = va - t[:, None]
+    vb = np.empty_like(va)
+    for j in range(3):
+        vb[j] = _dot(C[:, j, None], rel)
+    cb = np.clip(vb, -hb[:, None], hb[:, None])
+    dv = vb - cb
+    d2a = _dot(dv, dv)
+    pb_a = t[:, None] + _rot(C[:, :, None], cb)  # (3, 8, N)
+    # B's vertices against box A
+    vB = t[:, None] + _rot(hb_ax[:, :, None], _VERTS.T[:, :, None])
+    ca = np.clip(vB, -ha[:, None], ha[:, None])
+    dv = vB - ca
+    d2b = _dot(dv, dv)
+    # edge pairs
+    CJ = C[:, _BB_J]  # (3, 9, N)
+    w = _cross(_BB_AX[:, _BB_I], CJ)
+    wt = _dot(w, t[:, None])
+    ww = _dot(w, w)
+    wn = np.sqrt(ww)
+    nA = w * _sgn(wt)  # A's frame, pointing from A towards B
+    nB = np.empty_like(nA)
+    for j in range(3):
+        nB[j] = _dot(C[:, j, None], nA)
+    iI = np.arange(9)
+
+    def edges(n: Array, h: Array, ax: Array, sign: float) -> tuple[Array, Array]:
+        # start points in the box's own frame (3, 9, N) of the edge along ax and of its neighbour
+        s = _sgn(sign * n)
+        an = np.abs(n)
+        an[ax, iI] = np.inf
+        flip = np.argmin(an, axis=0)  # the smaller of the other two components
+        s[ax, iI] = -1.0
+        p = s * h[:, None]
+        p2 = p.copy()
+        f = np.arange(3)[:, None, None] == flip[None]
+        p2[f] = -p2[f]
+        return p, p2
+
+    pa1, pa2 = edges(nA, ha, _BB_I, 1.0)
+    da = np.zeros((3, 9, N))
+    da[_BB_I, iI] = 2.0 * ha[_BB_I]
+    qb1, qb2 = edges(nB, hb, _BB_J, -1.0)
+    pb1 = t[:, None] + _rot(C[:, :, None], qb1)
+    pb2 = t[:, None] + _rot(C[:, :, None], qb2)
+    db = 2.0 * hb_ax[:, _BB_J]
+    P1 = np.concatenate((pa1, pa2, pa1, pa2), axis=1)
+    P2 = np.concatenate((pb1, pb1, pb2, pb2), axis=1)
+    D1 = np.concatenate((da, da, da, da), axis=1)
+    D2 = np.concatenate((db, db, db, db), axis=1)
+    s, u = _seg_seg(P1, D1, P2, D2)
+    qa = P1 + s * D1
+    qb = P2 + u * D2
+    de = qb - qa
+    d2e = _dot(de, de)
+    # the nearest candidate
+    d2 = np.concatenate((d2a, d2b, d2e))  # (52, N)
+    k = np.argmin(d2, axis=0)
+    n = np.arange(N)
+    PA = np.concatenate((va, ca, qa), axis=1)
+    PB = np.concatenate((pb_a, vB, qb), axis=1)
+    best = d2[k, n]
+    pa, pb = PA[:, k, n], PB[:, k, n]
+    flag = np.flatnonzero(((ww > 1e-24) & (np.abs(wt) <= 1e-9 * wn + 1e-15 * _norm(t)[None])).any(axis=0))
+    if flag.size:
+        tf, Cf = t[:, flag], C[:, :, flag]
+        axf = Cf * hb[None, :, flag]
+        p0 = tf[:, :, None] + sum(axf[:, m, :, None] * _EDGE_START[:, m] for m in range(3))
+        dd = sum(axf[:, m, :, None] * _EDGE_DIR[:, m] for m in range(3))
+        q, b, d2f = _seg_box(p0, dd, ha[:, flag, None])  # (3, n, 12)
+        j = np.argmin(d2f, axis=1)
+        m = np.arange(flag.size)
+        better = d2f[m, j] < best[flag]
+        g = flag[better]
+        best[g] = d2f[m, j][better]
+        pa[:, g] = b[:, m, j][:, better]
+        pb[:, g] = q[:, m, j][:, better]
+    return np.sqrt(best), pa, pb
+
+
+def _box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
+    """Two boxes: the separating axes decide overlap and give the depth; :func:`_bb_sep` the gap."""
+    t, C = _bb_frame(A, B)
+    ha, hb = A.h, B.h
+    ov, u = _bb_sat(t, C, ha, hb)
+    d, pa, pb = _bb_sep(t, C, ha, hb)
+    d = np.where(ov > 0.0, 0.0, d)
+    nl = (pb - pa) / np.where(d > _TOUCH, d, 1.0)
+    touch = np.flatnonzero(d <= _TOUCH)
+    if touch.size:
+        depth = ov[touch]
+        ut = u[:, touch]
+        ut = ut * _sgn(_dot(t[:, touch], ut))
+        Ct, hat, hbt = C[:, :, touch], ha[:, touch], hb[:, touch]
+        _, qa, qb = _bb_sep(t[:, touch] + ut * depth, Ct, hat, hbt)
+        d[touch] = -depth
+        pa[:, touch] = qa
+        pb[:, touch] = qb - ut * depth
+        nl[:, touch] = ut
+    return d, A.c + _rot(A.R, pa), A.c + _rot(A.R, pb), _rot(A.R, nl)
+
+
 def _sep_cyl_seg(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     """A cylinder, B a segment: the squared distance of the segment's point to the cylinder is a
     convex, continuously differentiable function of the segment's parameter; bisection on the sign
@@ -808,7 +956,7 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
     if ka == "box" and kb in ("point", "segment"):
         return _solve(A, B, _sep_box_seg, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
     if ka == "box" and kb == "box":
-        return _solve(A, B, _sep_box_box, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
+        return _box_box(A, B)
     if kb == "point":
         return _cyl_point(A, B)
     if kb == "segment":

@@ -10,7 +10,6 @@ and the scene's ``allow`` name more pairs that may touch. Everything else is che
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -18,36 +17,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robokin.geometry import Array
-from robokin.scene import TABLE, Scene
+from robokin.scene import Scene
 from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, TOOL, Shape
 
 if TYPE_CHECKING:
     from robokin.collision.distance import Distance
+    from robokin.collision.pairs import Pairs
     from robokin.model import Robot
 
 #: frame indices standing for the finger frames (fk_frames has no such frames)
 _LEFT, _RIGHT = -1, -2
 _FLIP = np.diag([1.0, -1.0, -1.0, 1.0])  # Rx(pi)
-
-
-@dataclass(frozen=True, eq=False)
-class Pairs:
-    """The pairs a check measures, grouped by kind so each group is one vectorised call.
-
-    ``moving`` are the robot's shapes followed by the objects the tool carries; ``fixed`` the
-    obstacles in the world. Pair ``p`` is ``names[p] = (a, b)``; ``groups`` maps a kind pair to the
-    ``(pair index, index of a in moving, index of b in moving or fixed, b is fixed)`` arrays.
-    """
-
-    names: tuple[tuple[str, str], ...]
-    self_groups: tuple[tuple[str, str, Array, Array, Array], ...]
-    fixed_groups: tuple[tuple[str, str, Array, Array, Array], ...]
-    table_groups: tuple[tuple[str, Array, Array], ...]
-    table_z: float
-
-    @property
-    def count(self) -> int:
-        return len(self.names)
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,12 +95,13 @@ class CollisionModel:
         """:meth:`world_poses` from ``robot.fk_frames(q)`` ``(..., n + 2, 4, 4)``."""
         w = self.default_opening() if opening is None else float(opening)
         f = self._frames
-        tool = frames[..., -1, :, :]
-        left, right = self.finger_frames(tool, w)
-        src = frames[..., np.maximum(f, 0), :, :]
-        src = np.where((f == _LEFT)[:, None, None], left[..., None, :, :], src)
-        src = np.where((f == _RIGHT)[:, None, None], right[..., None, :, :], src)
-        out: Array = src @ self._local
+        F = frames.shape[-3]
+        if np.any(f < 0):
+            left, right = self.finger_frames(frames[..., -1, :, :], w)
+            frames = np.concatenate([frames, left[..., None, :, :], right[..., None, :, :]], axis=-3)
+        index = np.where(f == _LEFT, F, np.where(f == _RIGHT, F + 1, f))
+        F_ = frames[..., index, :, :]
+        out: Array = (F_[..., :, :, None] * self._local[..., None, :, :]).sum(axis=-2)  # matmul, faster on 4x4s
         return out
 
     @cached_property
@@ -162,8 +143,20 @@ class CollisionModel:
 
     # ------------------------------------------------------------------ pairs
     def pairs(self, scene: Scene) -> Pairs:
-        """The pairs a check of ``scene`` measures (see the module docstring)."""
-        return _pairs(self, scene)
+        """The pairs a check of ``scene`` measures (see the module docstring), built once per scene."""
+        key = id(scene)
+        hit = self._pairs_cache.get(key)
+        if hit is None or hit[0] is not scene:
+            from robokin.collision.pairs import build
+
+            hit = (scene, build(self, scene))
+            self._pairs_cache.clear()  # one scene at a time is the common case; keep memory flat
+            self._pairs_cache[key] = hit
+        return hit[1]
+
+    @cached_property
+    def _pairs_cache(self) -> dict[int, tuple[Scene, Pairs]]:
+        return {}
 
 
 #: the radius (m) of the stand-in capsules of a robot whose file gives no shapes
@@ -200,70 +193,9 @@ def stick_shapes(robot: Robot) -> tuple[Shape, ...]:
     return tuple(out)
 
 
-def _adjacent(a: int, b: int, n: int) -> bool:
-    if a == b:
-        return True
-    lo, hi = min(a, b), max(a, b)
-    if hi <= n:
-        return hi - lo == 1
-    # fingers: children of body n, siblings of each other
-    return lo == n or lo > n
-
-
-def _allowed(robot: Robot, scene: Scene, a: str, b: str) -> bool:
-    for x, y, *_ in robot.allowed_pairs:
-        if {x, y} == {a, b}:
-            return True
-    return scene.allows(a, b)
-
-
-def _group(
-    rows: Sequence[tuple[str, str, int, int, int]],
-) -> tuple[tuple[str, str, Array, Array, Array], ...]:
-    out: dict[tuple[str, str], list[tuple[int, int, int]]] = {}
-    for ka, kb, p, i, j in rows:
-        out.setdefault((ka, kb), []).append((p, i, j))
-    return tuple(
-        (ka, kb, np.array([r[0] for r in v]), np.array([r[1] for r in v]), np.array([r[2] for r in v]))
-        for (ka, kb), v in out.items()
-    )
-
-
-def _pairs(model: CollisionModel, scene: Scene) -> Pairs:
-    robot = model.robot
-    n = robot.dof
-    moving = list(model.shapes) + list(scene.carried)
-    bodies = list(model.bodies) + [n] * len(scene.carried)
-    names: list[tuple[str, str]] = []
-    self_rows: list[tuple[str, str, int, int, int]] = []
-    for i, a in enumerate(moving):
-        for j in range(i + 1, len(moving)):
-            b = moving[j]
-            if _adjacent(int(bodies[i]), int(bodies[j]), n) or _allowed(robot, scene, a.name, b.name):
-                continue
-            self_rows.append((a.kind, b.kind, len(names), i, j))
-            names.append((a.name, b.name))
-    fixed_rows: list[tuple[str, str, int, int, int]] = []
-    for i, a in enumerate(moving):
-        for j, b in enumerate(scene.fixed):
-            if _allowed(robot, scene, a.name, b.name):
-                continue
-            fixed_rows.append((a.kind, b.kind, len(names), i, j))
-            names.append((a.name, b.name))
-    table: dict[str, list[tuple[int, int]]] = {}
-    if scene.table:
-        for i, a in enumerate(moving):
-            if (i < len(model.shapes) and int(bodies[i]) == 0) or _allowed(robot, scene, a.name, TABLE):
-                continue  # the base stands on the table
-            table.setdefault(a.kind, []).append((len(names), i))
-            names.append((a.name, TABLE))
-    table_groups = tuple((k, np.array([r[0] for r in v]), np.array([r[1] for r in v])) for k, v in table.items())
-    return Pairs(tuple(names), _group(self_rows), _group(fixed_rows), table_groups, scene.table_z)
-
-
 @dataclass(frozen=True, eq=False)
 class Clearances:
-    """Signed distances of every pair at every configuration (``(..., P)``, m).
+    """Signed distances of every pair at every configuration (``(K, P)``, m).
 
     Where the bounding spheres alone show a pair farther apart than ``threshold`` the value is
     that lower bound (``exact`` is False there); everywhere else it is the exact signed distance.
@@ -282,79 +214,23 @@ def clearances(
     *,
     opening: float | None = None,
     pairs: Pairs | None = None,
+    q: Array | None = None,
 ) -> Clearances:
-    """Signed distances ``(K, P)`` of ``pairs`` (default: all of ``scene``'s) at the robot frames
-    ``(K, n + 2, 4, 4)`` (``robot.fk_frames(q)``), exact wherever they may be below ``threshold`` (m)."""
-    from robokin.collision.distance import halfspace_distance, pair_distance
+    """Signed distances ``(K, P)`` of ``pairs`` (default: all of ``scene``'s) at the configurations
+    whose frames are ``frames = robot.fk_frames(q)`` ``(K, n + 2, 4, 4)`` (or at ``q`` ``(K, n)``
+    when given), exact wherever they may be below ``threshold`` (m)."""
+    from robokin.collision.pairs import Measure
 
-    pairs = model.pairs(scene) if pairs is None else pairs
-    poses = model.poses_from_frames(frames, opening)
-    K = poses.shape[0]
-    carried = scene.carried
-    if carried:
-        extra = frames[:, -1][:, None] @ np.array([s.pose for s in carried])[None]
-        poses = np.concatenate([poses, extra], axis=1)
-    halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
-    radii = np.concatenate([model.radii, np.array([s.radius for s in carried])])
-    fixed = scene.fixed
-    fixed_T = np.array([s.pose for s in fixed]).reshape(-1, 4, 4)
-    fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
-    fixed_r = np.array([s.radius for s in fixed])
-    D = np.full((K, pairs.count), np.inf)
-    exact = np.zeros((K, pairs.count), dtype=bool)
-    centres = poses[..., :3, 3]
-    for ka, kb, p, i, j in pairs.self_groups:
-        lb = np.linalg.norm(centres[:, i] - centres[:, j], axis=-1) - radii[i] - radii[j]
-        k, c = _near(D, p, lb, threshold)
-        if len(k):
-            d = pair_distance(ka, halves[i[c]], poses[k, i[c]], kb, halves[j[c]], poses[k, j[c]])
-            D[k, p[c]], exact[k, p[c]] = d.distance, True
-    for ka, kb, p, i, j in pairs.fixed_groups:
-        lb = np.linalg.norm(centres[:, i] - fixed_T[j, :3, 3][None], axis=-1) - radii[i] - fixed_r[j]
-        k, c = _near(D, p, lb, threshold)
-        if len(k):
-            d = pair_distance(ka, halves[i[c]], poses[k, i[c]], kb, fixed_h[j[c]], fixed_T[j[c]])
-            D[k, p[c]], exact[k, p[c]] = d.distance, True
-    for kind, p, i in pairs.table_groups:
-        lb = centres[:, i, 2] - pairs.table_z - radii[i]
-        k, c = _near(D, p, lb, threshold)
-        if len(k):
-            d = halfspace_distance(kind, halves[i[c]], poses[k, i[c]], (0.0, 0.0, 1.0), pairs.table_z)
-            D[k, p[c]], exact[k, p[c]] = d.distance, True
-    return Clearances(D, exact, pairs)
+    m = Measure(model, scene, q, frames=None if q is not None else frames, opening=opening, pairs=pairs)
+    D, exact = m.grid(threshold)
+    return Clearances(D, exact, m.pairs)
 
 
 def witness(model: CollisionModel, scene: Scene, frames: Array, pair: int, *, opening: float | None = None) -> Distance:
     """The exact distance and nearest points of one pair at one configuration (frames ``(n + 2, 4, 4)``)."""
-    from robokin.collision.distance import halfspace_distance, pair_distance
+    from robokin.collision.distance import Distance
+    from robokin.collision.pairs import Measure
 
-    pairs = model.pairs(scene)
-    poses = model.poses_from_frames(frames, opening)
-    carried = scene.carried
-    moving = list(model.shapes) + list(carried)
-    if carried:
-        poses = np.concatenate([poses, frames[-1][None] @ np.array([s.pose for s in carried])], axis=0)
-    for ka, kb, p, i, j in pairs.self_groups:
-        hit = np.nonzero(p == pair)[0]
-        if len(hit):
-            a, b = int(i[hit[0]]), int(j[hit[0]])
-            return pair_distance(ka, moving[a].half, poses[a], kb, moving[b].half, poses[b])
-    for ka, kb, p, i, j in pairs.fixed_groups:
-        hit = np.nonzero(p == pair)[0]
-        if len(hit):
-            a, b = int(i[hit[0]]), int(j[hit[0]])
-            o = scene.fixed[b]
-            return pair_distance(ka, moving[a].half, poses[a], kb, o.half, o.pose)
-    for kind, p, i in pairs.table_groups:
-        hit = np.nonzero(p == pair)[0]
-        if len(hit):
-            a = int(i[hit[0]])
-            return halfspace_distance(kind, moving[a].half, poses[a], (0.0, 0.0, 1.0), pairs.table_z)
-    raise IndexError(pair)
-
-
-def _near(D: Array, p: Array, lb: Array, threshold: float) -> tuple[Array, Array]:
-    """Store the lower bounds ``lb`` ``(K, G)`` of pairs ``p``; the (sample, pair) entries below ``threshold``."""
-    D[:, p] = lb
-    k, c = np.nonzero(lb < threshold)
-    return k, c
+    m = Measure(model, scene, frames=frames, opening=opening)
+    r = m.witness(np.zeros(1, dtype=int), np.array([pair]))
+    return Distance(r.distance[0], r.point_a[0], r.point_b[0])

@@ -1,0 +1,273 @@
+"""The pairs a check measures, and measuring them at any (configuration, pair) entries.
+
+``moving`` shapes are the robot's (:attr:`~robokin.collision.model.CollisionModel.shapes`)
+followed by the objects the tool carries; ``fixed`` are the scene's obstacles in the world. Pair
+``p`` is of one of three types: two moving shapes (:data:`SELF`), a moving shape and a fixed
+obstacle (:data:`FIXED`), a moving shape and the table (:data:`TABLE_PAIR`).
+
+:class:`Measure` evaluates entries ``(k, p)``: configuration ``k`` of a batch, pair ``p``. A
+cheap lower bound first (bounding spheres; the height above the table), the exact signed
+distance (:mod:`robokin.collision.distance`) where asked. Shape poses are computed for a
+configuration only when one of its entries is first measured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from robokin.geometry import Array
+from robokin.scene import TABLE, Scene
+
+if TYPE_CHECKING:
+    from robokin.collision.distance import Distance
+    from robokin.collision.model import CollisionModel
+    from robokin.model import Robot
+
+SELF, FIXED, TABLE_PAIR = 0, 1, 2
+#: entries measured at once by :meth:`Measure.grid`
+GRID_ENTRIES = 20_000
+
+
+@dataclass(frozen=True, eq=False)
+class Pairs:
+    """Every checked pair, as flat arrays over pairs ``(P,)``.
+
+    Attributes
+    ----------
+    names : tuple of (str, str)
+        ``(a, b)``; ``b`` is ``"table"`` for the table.
+    type : (P,) int
+        :data:`SELF`, :data:`FIXED` or :data:`TABLE_PAIR`.
+    a, b : (P,) int
+        ``a`` indexes the moving shapes; ``b`` the moving shapes (self), the fixed ones, or -1.
+    group : (P,) int
+        Which entry of ``groups`` (kind of a, kind of b, type) the pair belongs to.
+    factor : (P,) float
+        How many of the two bodies move (2 for a self pair, else 1): a pair's distance changes
+        at most ``factor`` times as fast as a point of the arm moves.
+    """
+
+    names: tuple[tuple[str, str], ...]
+    type: Array
+    a: Array
+    b: Array
+    group: Array
+    groups: tuple[tuple[str, str, int], ...]
+    factor: Array
+
+    @property
+    def count(self) -> int:
+        return len(self.names)
+
+
+def _adjacent(a: int, b: int, n: int) -> bool:
+    """Bodies that touch by construction: the same, parent and child, or the two fingers."""
+    if a == b:
+        return True
+    lo, hi = min(a, b), max(a, b)
+    if hi <= n:
+        return hi - lo == 1
+    return lo >= n  # a finger and the last link, or the two fingers
+
+
+def _allowed(robot: Robot, scene: Scene, a: str, b: str) -> bool:
+    return any({x, y} == {a, b} for x, y, *_ in robot.allowed_pairs) or scene.allows(a, b)
+
+
+def build(model: CollisionModel, scene: Scene) -> Pairs:
+    """The pairs a check of ``scene`` measures (see :mod:`robokin.collision.model`)."""
+    robot = model.robot
+    n = robot.dof
+    moving = list(model.shapes) + list(scene.carried)
+    bodies = [int(b) for b in model.bodies] + [n] * len(scene.carried)
+    rows: list[tuple[str, str, int, int, int, str, str]] = []  # kind a, kind b, type, a, b, names
+    for i, sa in enumerate(moving):
+        for j in range(i + 1, len(moving)):
+            sb = moving[j]
+            if not (_adjacent(bodies[i], bodies[j], n) or _allowed(robot, scene, sa.name, sb.name)):
+                rows.append((sa.kind, sb.kind, SELF, i, j, sa.name, sb.name))
+    for i, sa in enumerate(moving):
+        for j, sb in enumerate(scene.fixed):
+            if not _allowed(robot, scene, sa.name, sb.name):
+                rows.append((sa.kind, sb.kind, FIXED, i, j, sa.name, sb.name))
+    if scene.table:
+        for i, sa in enumerate(moving):
+            on_base = i < len(model.shapes) and bodies[i] == 0  # the base stands on the table
+            if not (on_base or _allowed(robot, scene, sa.name, TABLE)):
+                rows.append((sa.kind, "", TABLE_PAIR, i, -1, sa.name, TABLE))
+    keys: dict[tuple[str, str, int], int] = {}
+    group = [keys.setdefault((r[0], r[1], r[2]), len(keys)) for r in rows]
+    types = np.array([r[2] for r in rows], dtype=int)
+    return Pairs(
+        tuple((r[5], r[6]) for r in rows),
+        types,
+        np.array([r[3] for r in rows], dtype=int),
+        np.array([r[4] for r in rows], dtype=int),
+        np.array(group, dtype=int),
+        tuple(keys),
+        np.where(types == SELF, 2.0, 1.0),
+    )
+
+
+class Measure:
+    """Signed distances of chosen entries at the configurations ``q`` ``(K, n)`` of one batch."""
+
+    def __init__(
+        self,
+        model: CollisionModel,
+        scene: Scene,
+        q: Array | None = None,
+        *,
+        frames: Array | None = None,
+        opening: float | None = None,
+        pairs: Pairs | None = None,
+    ) -> None:
+        self.model, self.scene, self.opening = model, scene, opening
+        self.pairs = model.pairs(scene) if pairs is None else pairs
+        n = model.robot.dof
+        #: the robot's frames (K, n + 2, 4, 4) when given instead of the joints
+        self.frames = None if frames is None else np.asarray(frames, dtype=float).reshape(-1, n + 2, 4, 4)
+        if q is None and self.frames is None:
+            raise ValueError("Measure needs the joints q or their frames")
+        self.q = np.zeros((len(self.frames), n)) if q is None else np.asarray(q, dtype=float).reshape(-1, n)
+        carried = scene.carried
+        self._carried = np.array([s.pose for s in carried]).reshape(-1, 4, 4)
+        self.halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
+        self.radii = np.concatenate([model.radii, np.array([s.radius for s in carried])])
+        fixed = scene.fixed
+        self.fixed_T = np.array([s.pose for s in fixed]).reshape(-1, 4, 4)
+        self.fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
+        self.fixed_r = np.array([s.radius for s in fixed])
+        self.boxes = bounding_box(np.array([s.kind for s in (*model.shapes, *carried)]), self.halves)
+        self.fixed_box = bounding_box(np.array([s.kind for s in fixed]), self.fixed_h)
+        K, S = len(self.q), len(self.halves)
+        self.poses = np.empty((K, S, 4, 4))
+        self.tool = np.empty((K, 4, 4))
+        self._have = np.zeros(K, dtype=bool)
+
+    def ensure(self, k: Array) -> None:
+        """Compute the shape poses of configurations ``k`` not yet computed."""
+        need = np.unique(k[~self._have[k]])
+        if len(need) == 0:
+            return
+        frames = self.model.robot.fk_frames(self.q[need]) if self.frames is None else self.frames[need]
+        poses = self.model.poses_from_frames(frames, self.opening)
+        tool = frames[:, -1]
+        if len(self._carried):
+            poses = np.concatenate([poses, tool[:, None] @ self._carried[None]], axis=1)
+        self.poses[need] = poses
+        self.tool[need] = tool
+        self._have[need] = True
+
+    def lower(self, k: Array, p: Array) -> Array:
+        """Lower bounds of the signed distances of entries ``(k, p)``: the larger of the bounding
+        spheres' gap and the separating-axis gap of the shapes' bounding boxes (:func:`box_gap`);
+        for the table, the exact distance (a closed form, as cheap as a bound)."""
+        self.ensure(k)
+        pr = self.pairs
+        t, a, b = pr.type[p], pr.a[p], pr.b[p]
+        out = np.empty(len(p))
+        for kind, Tb, hb, rb in (
+            (SELF, lambda m: self.poses[k[m], b[m]], lambda m: self.boxes[b[m]], lambda m: self.radii[b[m]]),
+            (FIXED, lambda m: self.fixed_T[b[m]], lambda m: self.fixed_box[b[m]], lambda m: self.fixed_r[b[m]]),
+        ):
+            m = t == kind
+            if not m.any():
+                continue
+            Ta, T2 = self.poses[k[m], a[m]], Tb(m)
+            sphere = np.linalg.norm(Ta[:, :3, 3] - T2[:, :3, 3], axis=-1) - self.radii[a[m]] - rb(m)
+            out[m] = np.maximum(sphere, box_gap(Ta, self.boxes[a[m]], T2, hb(m)))
+        m = t == TABLE_PAIR
+        if m.any():
+            out[m] = self.exact(k[m], p[m])
+        return out
+
+    def exact(self, k: Array, p: Array) -> Array:
+        """The exact signed distances (m) of entries ``(k, p)``."""
+        return self.witness(k, p).distance
+
+    def witness(self, k: Array, p: Array) -> Distance:
+        """The exact signed distances and nearest points of entries ``(k, p)``."""
+        from robokin.collision.distance import Distance, halfspace_distance, pair_distance
+
+        self.ensure(k)
+        pr = self.pairs
+        d, pa, pb = np.empty(len(p)), np.empty((len(p), 3)), np.empty((len(p), 3))
+        g = pr.group[p]
+        for gid in np.unique(g):
+            sel = np.nonzero(g == gid)[0]
+            ka, kb, kind = pr.groups[int(gid)]
+            kk, a, b = k[sel], pr.a[p[sel]], pr.b[p[sel]]
+            Ta, ha = self.poses[kk, a], self.halves[a]
+            if kind == SELF:
+                r = pair_distance(ka, ha, Ta, kb, self.halves[b], self.poses[kk, b])
+            elif kind == FIXED:
+                r = pair_distance(ka, ha, Ta, kb, self.fixed_h[b], self.fixed_T[b])
+            else:
+                r = halfspace_distance(ka, ha, Ta, (0.0, 0.0, 1.0), self.scene.table_z)
+            d[sel], pa[sel], pb[sel] = r.distance, r.point_a, r.point_b
+        return Distance(d, pa, pb)
+
+    def grid(self, threshold: float) -> tuple[Array, Array]:
+        """Every pair at every configuration ``(K, P)``: exact where the bound is below
+        ``threshold``, the bound elsewhere; and where it is exact."""
+        K, P = len(self.q), self.pairs.count
+        D, exact = np.empty((K, P)), np.zeros((K, P), dtype=bool)
+        rows = max(1, GRID_ENTRIES // max(P, 1))
+        for lo in range(0, K, rows):  # in blocks: bounded memory for long batches
+            k = np.repeat(np.arange(lo, min(K, lo + rows)), P)
+            p = np.tile(np.arange(P), len(k) // P)
+            d = self.lower(k, p)
+            near = threshold > d
+            if near.any():
+                d[near] = self.exact(k[near], p[near])
+            D[lo : lo + rows], exact[lo : lo + rows] = d.reshape(-1, P), near.reshape(-1, P)
+        return D, exact
+
+
+def bounding_box(kinds: Array, halves: Array) -> Array:
+    """``(S, 3)`` half extents of the box around each shape, in the shape's own frame."""
+    out = np.array(halves, dtype=float).reshape(-1, 3).copy()
+    r, h = out[:, 0].copy(), out[:, 1].copy()
+    sphere, capsule, cylinder = kinds == "sphere", kinds == "capsule", kinds == "cylinder"
+    out[sphere] = np.stack([r, r, r], axis=-1)[sphere]
+    out[capsule] = np.stack([r, r, h + r], axis=-1)[capsule]
+    out[cylinder] = np.stack([r, r, h], axis=-1)[cylinder]
+    return out
+
+
+def _mm(A: Array, B: Array) -> Array:
+    """``A @ B`` for stacks of small matrices, as broadcast products (NumPy's matmul is slow on 3x3s)."""
+    out: Array = (A[..., :, :, None] * B[..., None, :, :]).sum(axis=-2)
+    return out
+
+
+def box_gap(Ta: Array, ha: Array, Tb: Array, hb: Array) -> Array:
+    """``(N,)``: the widest gap between two boxes (poses ``(N, 4, 4)``, half extents ``(N, 3)``)
+    over the 15 separating axes (the faces of each, the cross products of their edges): at most
+    their distance, and positive only when they are apart. Negative values mean nothing."""
+    Ra, Rb = Ta[:, :3, :3], Tb[:, :3, :3]
+    C = (Ra[:, :, :, None] * Rb[:, :, None, :]).sum(axis=1)  # C_ij = a_i . b_j
+    d = Tb[:, :3, 3] - Ta[:, :3, 3]
+    t = (Ra * d[:, :, None]).sum(axis=1)  # d in A's frame
+    A = np.abs(C) + 1e-12
+    gaps = [
+        np.abs(t) - ha - (A * hb[:, None, :]).sum(axis=-1),  # A's faces
+        np.abs((C * t[:, :, None]).sum(axis=1)) - (A * ha[:, :, None]).sum(axis=1) - hb,  # B's faces
+    ]
+    for i in range(3):  # the axes a_i x b_j, in A's frame (0 on component i)
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        l1, l2 = -C[:, i2], C[:, i1]  # (N, 3 over j): components i1 and i2 of a_i x b_j
+        norm = np.sqrt(l1 * l1 + l2 * l2)
+        proj = np.abs(t[:, i1, None] * l1 + t[:, i2, None] * l2)
+        ra = ha[:, i1, None] * np.abs(l1) + ha[:, i2, None] * np.abs(l2)
+        # (a_i x b_j) . b_n = l1 C[i1, n] + l2 C[i2, n]
+        LB = l1[:, :, None] * C[:, i1, None, :] + l2[:, :, None] * C[:, i2, None, :]
+        rb = (np.abs(LB) * hb[:, None, :]).sum(axis=-1)
+        ok = norm > 1e-6
+        gaps.append(np.where(ok, (proj - ra - rb) / np.where(ok, norm, 1.0), -np.inf))
+    out: Array = np.max(np.concatenate(gaps, axis=-1), axis=-1)
+    return out
