@@ -29,9 +29,17 @@ from robokin.motion import Trajectory, plan_joint_move
 
 
 def _target(robot, fraction: float = 0.3) -> np.ndarray:
-    """A goal within limits, ``fraction`` of the way from the middle of each range to its top."""
+    """A goal within limits and clear of the table and the arm itself, ``fraction`` of the way from
+    the middle of each range to its bottom (for the OMX the arm leans back and up; towards the
+    tops the tool would go into the table), else to its top."""
+    from robokin.collision.check import in_collision
+
     mid = (robot.lower + robot.upper) / 2.0
-    return mid + fraction * (robot.upper - mid)
+    for end in (robot.lower, robot.upper):  # the UR5e at 0.6 of its bottoms has its wrist in the table
+        goal = mid + fraction * (end - mid)
+        if not in_collision(robot, goal):
+            return goal
+    raise AssertionError(f"no clear contract goal at {fraction} for {robot.name}")
 
 
 class BackendContract:

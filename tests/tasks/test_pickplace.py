@@ -1,5 +1,5 @@
 """Pick and place in MuJoCo's pick-place scene: contact physics (no weld), success judged by
-MuJoCo's cube position, ``robokin demo pick-place``; the default simulator keeps contacts off."""
+MuJoCo's cube position, ``robokin demo pick-place``; every move collision-checked with the cube."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import pytest
 
 import robokin
 from robokin.backends.sim import SimBackend
-from robokin.tasks.pickplace import TOLERANCE, cube_position, pick_and_place, place_cube
-from robokin.tasks.scene import pick_place_mjcf
+from robokin.tasks.pickplace import HOVER, TOLERANCE, cube_position, grasp_height, pick_and_place, place_cube
+from robokin.tasks.scene import CUBE_HALF, pick_place_mjcf
 
 pytestmark = pytest.mark.slow
 
@@ -32,18 +32,19 @@ def test_the_cube_is_carried_by_friction_and_placed_within_a_centimetre(scene):
     assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     report = scene.pick_and_place((0.2, 0.1), (0.15, -0.12))
     assert report.success
-    assert report.lifted > 0.06  # it really was carried through the air
+    assert report.lifted > HOVER - grasp_height(scene.robot) - 0.005  # it really was carried through the air
+    assert "fingers with the cube" in report.allowed
     assert report.held > scene.robot.gripper.lower + 0.005  # the fingers stopped on the cube
     end = cube_position(scene.backend)
     assert np.linalg.norm(end[:2] - [0.15, -0.12]) <= TOLERANCE
-    assert end[2] == pytest.approx(0.0125, abs=1e-3)
+    assert end[2] == pytest.approx(CUBE_HALF, abs=1e-3)
 
 
 def test_an_empty_grasp_is_reported(scene):
     place_cube(scene.backend, (0.1, -0.2))
     scene.gripper("open")
     scene.move_to([0.2, 0.1, 0.08], 1.5708)
-    scene.line_to([0.2, 0.1, 0.007], 1.5708)
+    scene.line_to([0.2, 0.1, grasp_height(scene.robot)], 1.5708)
     assert scene.gripper("close") == pytest.approx(0.0, abs=2e-3)  # nothing between the fingers: they meet
     assert scene.gripper_position == pytest.approx(scene.robot.gripper.lower, abs=1e-3)
 
@@ -55,9 +56,10 @@ def test_an_unreachable_place_is_refused_before_anything_moves(scene):
     np.testing.assert_allclose(scene.joints, before)
 
 
-def test_the_default_simulator_keeps_contacts_off_and_has_no_cube(omx, tmp_path):
+def test_the_default_simulator_has_the_arms_contacts_on_and_no_cube(omx, tmp_path):
     with SimBackend(omx, state_dir=tmp_path) as sim:
-        assert sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+        assert not sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+        assert sim.model.npair == omx.collision.pairs(omx.world).count
         assert "cube" not in [sim.model.body(i).name for i in range(sim.model.nbody)]
     with pytest.raises(robokin.InputError, match="unknown simulator scene 'kitchen'; known scenes: pick-place"):
         robokin.connect("sim", omx, scene="kitchen", state_dir=tmp_path)

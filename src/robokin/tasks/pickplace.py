@@ -2,7 +2,7 @@
 
 The sequence, every move planned and validated before it runs: open the gripper; a joint move
 above the cube (:data:`HOVER` m up, the tool pointing down); a straight line down to
-:data:`GRASP` m above the table; close the gripper (the fingers stop on the cube's faces and
+:func:`grasp_height` above the table; close the gripper (the fingers stop on the cube's faces and
 squeeze it); a line up; a joint move above the goal; a line down; open; a line up. Success is
 judged by MuJoCo's own position of the cube.
 
@@ -35,9 +35,10 @@ from robokin import gripper as gripper_
 from robokin.backends.base import Backend, Progress
 from robokin.errors import BackendError, InputError, JointLimitError, UnreachableError
 from robokin.geometry import Array, invert_transform, transform_from
+from robokin.model import Robot
 from robokin.motion.plan import plan_joints, plan_pose_move
 from robokin.scene import TABLE
-from robokin.shapes import TOOL, Shape, box
+from robokin.shapes import FINGER_LEFT, FINGER_RIGHT, TOOL, Shape, box
 from robokin.tasks.scene import CUBE, CUBE_HALF
 
 if TYPE_CHECKING:
@@ -45,8 +46,8 @@ if TYPE_CHECKING:
 
 #: the tool point's height above the table while carrying (m)
 HOVER = 0.08
-#: the tool point's height above the table when gripping (m): the cube's middle, so that the
-#: fingertips stay clear of the table by the clearance margin
+#: the tool point's least height above the table when gripping (m): the cube's middle; higher when
+#: the fingertips reach past the tool point (:func:`grasp_height`)
 GRASP = CUBE_HALF
 #: what the collision check lets touch during the task
 ALLOWED = "the fingers with the cube while gripping it; the cube with the table as it is lifted and set down"
@@ -125,6 +126,22 @@ def place_cube(backend: Backend, xy: object) -> Array:
     return cube_position(sim)
 
 
+def grasp_height(robot: Robot) -> float:
+    """How high (m) the tool point is when gripping: :data:`GRASP`, or higher so that the
+    fingertips (the finger shapes' ends past the tool point, along the tool's x axis: down) stay
+    a millimetre outside the clearance margin above the table. For the OMX the blades reach
+    20.7 mm past the tool point, so 26.7 mm with the default 5 mm margin."""
+    from robokin.collision.pairs import bounding_box
+
+    fingers = [s for s in robot.collision.shapes if s.link in (FINGER_LEFT, FINGER_RIGHT)]
+    if not fingers:
+        return GRASP
+    half = bounding_box(np.array([s.kind for s in fingers]), np.array([s.half for s in fingers]))
+    # the finger frames keep the tool's x axis (Rx(pi) for the right one), so x extents carry over
+    tips = max(float(s.pose[0, 3] + np.abs(s.pose[0, :3]) @ h) for s, h in zip(fingers, half, strict=True))
+    return max(GRASP, tips + robot.world.margin + 0.001)
+
+
 def _cube_at(backend: Backend, carried_by: Array | None = None) -> Shape:
     """The cube where MuJoCo has it, as a collision shape: on the table (in the world), or, given
     ``T_world_tool``, carried by the tool."""
@@ -179,6 +196,7 @@ def pick_and_place(
     """
     a, b = _xy(source, "--from"), _xy(target, "--to")
     robot = backend.robot
+    grasp = grasp_height(robot)
 
     def move(xyz: list[float], *, line: bool = False) -> None:
         plan = plan_pose_move(robot, backend.read_joints(), xyz, PITCH, line=line)
@@ -188,7 +206,7 @@ def pick_and_place(
         return backend.gripper(gripper_.target(robot, value))
 
     for where, (x, y) in (("--from", a), ("--to", b)):
-        for z in (HOVER, GRASP):
+        for z in (HOVER, grasp):
             try:
                 robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
             except (UnreachableError, JointLimitError) as e:
@@ -198,7 +216,7 @@ def pick_and_place(
     with backend.world(world.with_obstacles(_cube_at(backend))):
         grip("open")
         move([a[0], a[1], HOVER])
-        move([a[0], a[1], GRASP], line=True)
+        move([a[0], a[1], grasp], line=True)
         held = grip("close")
     g = robot.gripper
     assert g is not None
@@ -211,7 +229,7 @@ def pick_and_place(
     with backend.world(world.with_obstacles(carried)):
         move([b[0], b[1], HOVER])
     with backend.world(world.with_obstacles(carried).allowing([(CUBE, TABLE)])):
-        move([b[0], b[1], GRASP + 0.001], line=True)
+        move([b[0], b[1], grasp + 0.001], line=True)
     with backend.world(world.with_obstacles(_cube_at(backend))):
         grip("open")
         move([b[0], b[1], HOVER], line=True)
