@@ -461,3 +461,29 @@ def test_unknown_kinds_and_bad_shapes_are_refused():
         pair_distance("box", (0.01, 0.01, 0.01), np.eye(3), "box", (0.01, 0.01, 0.01), np.eye(4))
     with pytest.raises(ValueError, match="normal"):
         halfspace_distance("box", (0.01, 0.01, 0.01), np.eye(4), (0, 0, 0))
+
+
+def test_boxes_turned_about_a_common_axis_like_parallel_joints_agree_with_coal():
+    """Box - box picks its edge pair from the separating axes; boxes turned about one common axis (the
+    arm's parallel pitch joints: edges parallel, cross axes all along that axis, centres coplanar or
+    not) are where a wrong pick would show."""
+    rng = np.random.default_rng(11)
+    n = 600
+    ha, hb = halves(rng, "box", n), halves(rng, "box", n)
+    Ta = np.tile(np.eye(4), (n, 1, 1))
+    Tb = np.tile(np.eye(4), (n, 1, 1))
+    for T in (Ta, Tb):
+        a = rng.uniform(-np.pi, np.pi, n)
+        a[: n // 4] = rng.choice([0.0, np.pi / 2, np.pi / 4], n // 4)
+        T[:, 0, 0], T[:, 0, 2], T[:, 2, 0], T[:, 2, 2] = np.cos(a), np.sin(a), -np.sin(a), np.cos(a)
+    Tb[:, :3, 3] = rng.uniform(-0.08, 0.08, (n, 3))
+    Tb[: n // 2, 1, 3] = 0.0  # coplanar centres
+    got = pair_distance("box", ha, Ta, "box", hb, Tb)
+    ref = coal_distances("box", ha, Ta, "box", hb, Tb)
+    sep = ref > 0
+    assert sep.sum() > n // 5 and (~sep).sum() > n // 10
+    assert np.abs(got.distance - ref)[sep].max() <= 1e-10  # coal's GJK (tolerance 1e-10) on these: 6e-12
+    assert np.abs(got.distance - ref)[~sep].max() <= TENTH_MM
+    assert np.abs(np.linalg.norm(got.point_a - got.point_b, axis=1) - np.abs(got.distance)).max() <= 1e-9
+    assert np.abs(sdf("box", ha, Ta, got.point_a)).max() <= 1e-9
+    assert np.abs(sdf("box", hb, Tb, got.point_b)).max() <= 1e-9

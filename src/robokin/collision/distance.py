@@ -368,10 +368,13 @@ def _sep_box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
 
 
 # ---------------------------------------------------------------------------------- box - box, fast
-# Everything in A's frame: t (3, N) B's centre, C (3, 3, N) B's axes (C[:, j] is B's axis j).
-_BB_I = np.repeat(np.arange(3), 3)  # edge pair p = (i, j): A's edge along axis i, B's along axis j
+# Everything in A's frame: t (3, N) B's centre, C (3, 3, N) B's axes (C[i, j] = e_i . f_j, A's
+# axis i and B's axis j). The cross axes e_i x f_j are numbered p = 3 i + j.
+_BB_I = np.repeat(np.arange(3), 3)
 _BB_J = np.tile(np.arange(3), 3)
-_BB_AX = np.eye(3)[:, :, None]  # (3, 3, 1): A's axes in its own frame
+_BB_K, _BB_M = (_BB_I + 1) % 3, (_BB_I + 2) % 3  # A's other two axes (cyclic)
+_BB_P, _BB_Q = (_BB_J + 1) % 3, (_BB_J + 2) % 3  # B's other two axes (cyclic)
+_VS = _VERTS.T[:, :, None]  # (3, 8, 1) vertex signs
 
 
 def _bb_frame(A: _Core, B: _Core) -> tuple[Array, Array]:
@@ -382,135 +385,153 @@ def _bb_frame(A: _Core, B: _Core) -> tuple[Array, Array]:
     return t, C
 
 
-def _bb_sat(t: Array, C: Array, ha: Array, hb: Array) -> tuple[Array, Array]:
-    """The least overlap of two boxes over their 15 separating axes and that (unit) axis, A's frame."""
-    N = t.shape[1]
-    U = np.empty((3, 15, N))
-    U[:, 0:3] = _BB_AX
-    U[:, 3:6] = C
-    U[:, 6:15] = _cross(_BB_AX[:, _BB_I], C[:, _BB_J])
-    u, ok = _normalised(U)
-    ext = ha[0] * np.abs(u[0]) + ha[1] * np.abs(u[1]) + ha[2] * np.abs(u[2])
-    for j in range(3):
-        ext += hb[j] * np.abs(_dot(C[:, j, None], u))
-    ov = np.where(ok, ext - np.abs(_dot(t[:, None], u)), np.inf)
-    k = np.argmin(ov, axis=0)
-    n = np.arange(N)
-    return ov[k, n], u[:, k, n]
+def _bb_sat(t: Array, C: Array, ha: Array, hb: Array) -> tuple[Array, Array, Array]:
+    """Overlaps of two boxes on their separating axes (Gottschalk's closed forms), A's frame.
+
+    Returns ``(ov_face (6, N), ov_cross (9, N), cross axes (3, 9, N) unit)``: the overlap along A's
+    three face normals, B's three, and the nine edge crosses (inf where an edge pair is parallel).
+    """
+    aC = np.abs(C)
+    tB = _rot_t(C, t)  # B's centre offset in B's frame
+    ov_face = np.empty((6, t.shape[1]))
+    ov_face[:3] = ha + hb[0] * aC[:, 0] + hb[1] * aC[:, 1] + hb[2] * aC[:, 2] - np.abs(t)
+    ov_face[3:] = hb + ha[0] * aC[0] + ha[1] * aC[1] + ha[2] * aC[2] - np.abs(tB)
+    Ckj, Cmj = C[_BB_K, _BB_J], C[_BB_M, _BB_J]
+    L = np.zeros((3, 9, t.shape[1]))  # e_i x f_j: component k is -C[m, j], component m is C[k, j]
+    L[_BB_K, np.arange(9)] = -Cmj
+    L[_BB_M, np.arange(9)] = Ckj
+    ln = np.sqrt(Ckj * Ckj + Cmj * Cmj)
+    ok = ln > 1e-12
+    inv = np.where(ok, 1.0, 0.0) / np.where(ok, ln, 1.0)
+    ra = ha[_BB_K] * aC[_BB_M, _BB_J] + ha[_BB_M] * aC[_BB_K, _BB_J]
+    rb = hb[_BB_P] * aC[_BB_I, _BB_Q] + hb[_BB_Q] * aC[_BB_I, _BB_P]
+    tl = t[_BB_M] * Ckj - t[_BB_K] * Cmj
+    ov_cross = np.where(ok, (ra + rb - np.abs(tl)) * inv, np.inf)
+    return ov_face, ov_cross, L * inv
 
 
-def _bb_sep(t: Array, C: Array, ha: Array, hb: Array) -> tuple[Array, Array, Array]:
-    """Distance of two separated (or touching) boxes and their closest points, in A's frame.
+def _bb_sep(t: Array, C: Array, ha: Array, hb: Array, ov_cross: Array, L: Array) -> tuple[Array, Array, Array]:
+    """Distance of two disjoint (or touching) boxes and their closest points, in A's frame.
 
     The closest points of two disjoint boxes are a vertex of one and its nearest point of the other
-    (point - box, closed form), or two edges, one of A's along axis i and one of B's along axis j,
-    whose common normal ``n = e_i x f_j`` is the separating direction; ``n`` then picks the edges:
-    A's is the one farthest along ``n``, B's the one farthest against it (the signs of n's other two
-    components in each frame). A component that is (nearly) 0 leaves two edges: both are tried.
-    The orientation of ``n`` is the sign of ``n . t`` (``n . t >= distance``): rows where that is
-    (nearly) 0 for a non-parallel pair are also checked by B's 12 edges against box A.
+    (point - box, closed form), or interior points of an edge of A along axis i and an edge of B
+    along axis j, whose common normal ``e_i x f_j`` is then the direction of the gap. The separation
+    along that axis is then the distance, and along any other axis less: so only the cross axis
+    ``p`` (N,) of largest separation can be it. Its edges are A's farthest along the axis and B's
+    farthest against it (signs of the other two components in each frame); where one of these is
+    (nearly) 0 the neighbouring edge is tried too (four edge pairs in all). Where two cross axes
+    separate equally (within 1 nm: parallel axes, as for boxes turned about one common axis), the
+    rows are checked by B's 12 edges against box A as well (exact, slower).
     """
     N = t.shape[1]
-    hb_ax = C * hb[None]  # (3, 3, N): B's scaled axes
-    # A's vertices against box B (in B's frame)
-    va = _VERTS.T[:, :, None] * ha[:, None]  # (3, 8, N)
-    rel = va - t[:, None]
-    vb = np.empty_like(va)
-    for j in range(3):
-        vb[j] = _dot(C[:, j, None], rel)
-    cb = np.clip(vb, -hb[:, None], hb[:, None])
-    dv = vb - cb
-    d2a = _dot(dv, dv)
-    pb_a = t[:, None] + _rot(C[:, :, None], cb)  # (3, 8, N)
-    # B's vertices against box A
-    vB = t[:, None] + _rot(hb_ax[:, :, None], _VERTS.T[:, :, None])
-    ca = np.clip(vB, -ha[:, None], ha[:, None])
-    dv = vB - ca
-    d2b = _dot(dv, dv)
-    # edge pairs
-    CJ = C[:, _BB_J]  # (3, 9, N)
-    w = _cross(_BB_AX[:, _BB_I], CJ)
-    wt = _dot(w, t[:, None])
-    ww = _dot(w, w)
-    wn = np.sqrt(ww)
-    nA = w * _sgn(wt)  # A's frame, pointing from A towards B
-    nB = np.empty_like(nA)
-    for j in range(3):
-        nB[j] = _dot(C[:, j, None], nA)
-    iI = np.arange(9)
-
-    def edges(n: Array, h: Array, ax: Array, sign: float) -> tuple[Array, Array]:
-        # start points in the box's own frame (3, 9, N) of the edge along ax and of its neighbour
-        s = _sgn(sign * n)
-        an = np.abs(n)
-        an[ax, iI] = np.inf
-        flip = np.argmin(an, axis=0)  # the smaller of the other two components
-        s[ax, iI] = -1.0
-        p = s * h[:, None]
-        p2 = p.copy()
-        f = np.arange(3)[:, None, None] == flip[None]
-        p2[f] = -p2[f]
-        return p, p2
-
-    pa1, pa2 = edges(nA, ha, _BB_I, 1.0)
-    da = np.zeros((3, 9, N))
-    da[_BB_I, iI] = 2.0 * ha[_BB_I]
-    qb1, qb2 = edges(nB, hb, _BB_J, -1.0)
-    pb1 = t[:, None] + _rot(C[:, :, None], qb1)
-    pb2 = t[:, None] + _rot(C[:, :, None], qb2)
-    db = 2.0 * hb_ax[:, _BB_J]
-    P1 = np.concatenate((pa1, pa2, pa1, pa2), axis=1)
-    P2 = np.concatenate((pb1, pb1, pb2, pb2), axis=1)
-    D1 = np.concatenate((da, da, da, da), axis=1)
-    D2 = np.concatenate((db, db, db, db), axis=1)
-    s, u = _seg_seg(P1, D1, P2, D2)
-    qa = P1 + s * D1
-    qb = P2 + u * D2
-    de = qb - qa
-    d2e = _dot(de, de)
-    # the nearest candidate
-    d2 = np.concatenate((d2a, d2b, d2e))  # (52, N)
-    k = np.argmin(d2, axis=0)
     n = np.arange(N)
-    PA = np.concatenate((va, ca, qa), axis=1)
-    PB = np.concatenate((pb_a, vB, qb), axis=1)
-    best = d2[k, n]
-    pa, pb = PA[:, k, n], PB[:, k, n]
-    flag = np.flatnonzero(((ww > 1e-24) & (np.abs(wt) <= 1e-9 * wn + 1e-15 * _norm(t)[None])).any(axis=0))
-    if flag.size:
-        tf, Cf = t[:, flag], C[:, :, flag]
-        axf = Cf * hb[None, :, flag]
-        p0 = tf[:, :, None] + sum(axf[:, m, :, None] * _EDGE_START[:, m] for m in range(3))
-        dd = sum(axf[:, m, :, None] * _EDGE_DIR[:, m] for m in range(3))
-        q, b, d2f = _seg_box(p0, dd, ha[:, flag, None])  # (3, n, 12)
-        j = np.argmin(d2f, axis=1)
-        m = np.arange(flag.size)
-        better = d2f[m, j] < best[flag]
-        g = flag[better]
-        best[g] = d2f[m, j][better]
-        pa[:, g] = b[:, m, j][:, better]
-        pb[:, g] = q[:, m, j][:, better]
+    two = np.partition(ov_cross, 1, axis=0)
+    p = np.argmin(ov_cross, axis=0)
+    tie = np.flatnonzero(two[1] - two[0] <= 1e-9)
+    # A's vertices against box B, in B's frame
+    tB = _rot_t(C, t)
+    a_ax = C * ha[:, None]  # a_ax[i] (3, N): A's axis i scaled, B's frame
+    va = (a_ax[0][:, None] * _VS[0] + a_ax[1][:, None] * _VS[1] + a_ax[2][:, None] * _VS[2]) - tB[:, None]
+    dv = va - np.clip(va, -hb[:, None], hb[:, None])
+    d2a = _dot(dv, dv)  # (8, N)
+    # B's vertices against box A
+    b_ax = C * hb[None]  # b_ax[:, j]: B's axis j scaled, A's frame
+    vb = (b_ax[:, 0, None] * _VS[0] + b_ax[:, 1, None] * _VS[1] + b_ax[:, 2, None] * _VS[2]) + t[:, None]
+    dv = vb - np.clip(vb, -ha[:, None], ha[:, None])
+    d2b = _dot(dv, dv)
+    # the edge pair of the cross axis p
+    i, j = _BB_I[p], _BB_J[p]
+    u = L[:, p, n]
+    u = u * _sgn(_dot(u, t))  # from A towards B
+    uB = _rot_t(C, u)
+    k, m = (i + 1) % 3, (i + 2) % 3
+    q, r = (j + 1) % 3, (j + 2) % 3
+    # A's edge: coordinate i from -h_i to h_i, k and m at the signs of u
+    sk, sm = _sgn(u[k, n]), _sgn(u[m, n])
+    flip_a = np.abs(u[k, n]) < np.abs(u[m, n])  # the alternative flips the smaller component
+    sb_q, sb_r = -_sgn(uB[q, n]), -_sgn(uB[r, n])
+    flip_b = np.abs(uB[q, n]) < np.abs(uB[r, n])
+    P1 = np.empty((3, 4, N))
+    P2 = np.empty((3, 4, N))
+    D1 = np.zeros((3, N))
+    D1[i, n] = 2.0 * ha[i, n]
+    D2 = 2.0 * b_ax[:, j, n]
+    for c, (fa, fb) in enumerate(((False, False), (True, False), (False, True), (True, True))):
+        ska = np.where(flip_a & fa, -sk, sk)
+        sma = np.where(~flip_a & fa, -sm, sm)
+        pa = np.empty((3, N))
+        pa[i, n] = -ha[i, n]
+        pa[k, n] = ska * ha[k, n]
+        pa[m, n] = sma * ha[m, n]
+        P1[:, c] = pa
+        sqb = np.where(flip_b & fb, -sb_q, sb_q)
+        srb = np.where(~flip_b & fb, -sb_r, sb_r)
+        P2[:, c] = t + sqb * b_ax[:, q, n] + srb * b_ax[:, r, n] - b_ax[:, j, n]
+    s, w = _seg_seg(P1, D1[:, None], P2, D2[:, None])
+    Q1 = P1 + s * D1[:, None]
+    Q2 = P2 + w * D2[:, None]
+    de = Q2 - Q1
+    d2e = _dot(de, de)  # (4, N)
+    d2 = np.concatenate((d2a, d2b, d2e))  # (20, N)
+    kk = np.argmin(d2, axis=0)
+    best = d2[kk, n]
+    # the points of the winner
+    ia = np.minimum(kk, 7)
+    v = va[:, ia, n]  # A's vertex in B's frame
+    pa_v = _rot(C, v + tB)  # ... in A's frame
+    pb_v = t + _rot(C, np.clip(v, -hb, hb))
+    ib = np.clip(kk - 8, 0, 7)
+    w2 = vb[:, ib, n]
+    pa_w = np.clip(w2, -ha, ha)
+    ie = np.clip(kk - 16, 0, 3)
+    pa_e, pb_e = Q1[:, ie, n], Q2[:, ie, n]
+    isa, isb = kk < 8, (kk >= 8) & (kk < 16)
+    pa = np.where(isa, pa_v, np.where(isb, pa_w, pa_e))
+    pb = np.where(isa, pb_v, np.where(isb, w2, pb_e))
+    if tie.size:
+        tf = t[:, tie]
+        axf = b_ax[:, :, tie]
+        p0 = tf[:, :, None] + sum(axf[:, m_, :, None] * _EDGE_START[:, m_] for m_ in range(3))
+        dd = sum(axf[:, m_, :, None] * _EDGE_DIR[:, m_] for m_ in range(3))
+        qe, be, d2f = _seg_box(p0, dd, ha[:, tie, None])  # (3, n, 12)
+        je = np.argmin(d2f, axis=1)
+        mm = np.arange(tie.size)
+        better = d2f[mm, je] < best[tie]
+        g = tie[better]
+        best[g] = d2f[mm, je][better]
+        pa[:, g] = be[:, mm, je][:, better]
+        pb[:, g] = qe[:, mm, je][:, better]
     return np.sqrt(best), pa, pb
 
 
 def _box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
-    """Two boxes: the separating axes decide overlap and give the depth; :func:`_bb_sep` the gap."""
+    """Two boxes: the 15 separating axes decide overlap and give the depth; :func:`_bb_sep` the gap."""
     t, C = _bb_frame(A, B)
     ha, hb = A.h, B.h
-    ov, u = _bb_sat(t, C, ha, hb)
-    d, pa, pb = _bb_sep(t, C, ha, hb)
-    d = np.where(ov > 0.0, 0.0, d)
+    N = t.shape[1]
+    n = np.arange(N)
+    ov_face, ov_cross, L = _bb_sat(t, C, ha, hb)
+    d, pa, pb = _bb_sep(t, C, ha, hb, ov_cross, L)
+    ov = np.concatenate((ov_face, ov_cross))
+    kmin = np.argmin(ov, axis=0)
+    depth = ov[kmin, n]
+    d = np.where(depth > 0.0, 0.0, d)
     nl = (pb - pa) / np.where(d > _TOUCH, d, 1.0)
     touch = np.flatnonzero(d <= _TOUCH)
     if touch.size:
-        depth = ov[touch]
-        ut = u[:, touch]
+        kt = kmin[touch]
+        # the axis of least overlap: a face normal of A (the identity), of B (C's columns), or a cross
+        ut = np.where(kt < 3, np.eye(3)[:, np.minimum(kt, 2)], C[:, np.clip(kt - 3, 0, 2), touch])
+        ut = np.where(kt < 6, ut, L[:, np.clip(kt - 6, 0, 8), touch])
+        dt = depth[touch]
         ut = ut * _sgn(_dot(t[:, touch], ut))
+        t2 = t[:, touch] + ut * dt
         Ct, hat, hbt = C[:, :, touch], ha[:, touch], hb[:, touch]
-        _, qa, qb = _bb_sep(t[:, touch] + ut * depth, Ct, hat, hbt)
-        d[touch] = -depth
+        _, oc2, L2 = _bb_sat(t2, Ct, hat, hbt)
+        _, qa, qb = _bb_sep(t2, Ct, hat, hbt, oc2, L2)
+        d[touch] = -dt
         pa[:, touch] = qa
-        pb[:, touch] = qb - ut * depth
+        pb[:, touch] = qb - ut * dt
         nl[:, touch] = ut
     return d, A.c + _rot(A.R, pa), A.c + _rot(A.R, pb), _rot(A.R, nl)
 
