@@ -18,7 +18,7 @@ from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
-from robokin.scene import Scene
+from robokin.scene import DEFAULT_SCENE, Scene
 from robokin.shapes import Shape
 
 if TYPE_CHECKING:  # IK dispatch, the numeric solver and the collision model are imported on first use
@@ -130,7 +130,7 @@ class Robot:
     def world(self) -> Scene:
         """The scene its motions are checked against: :attr:`scene`, or the default (the table at
         z = 0, no obstacles, a 5 mm margin)."""
-        return Scene() if self.scene is None else self.scene
+        return DEFAULT_SCENE if self.scene is None else self.scene
 
     def with_scene(self, scene: Scene | None) -> Robot:
         """This robot in another world (``None``: the default scene)."""

@@ -131,6 +131,10 @@ class Scene:
         return ", ".join(parts) + f"; margin {self.margin * 1000:g} mm"
 
 
+#: the scene of a robot given none: the table at z = 0, no obstacles, a 5 mm margin
+DEFAULT_SCENE = Scene()
+
+
 def _number_text(value: object, scale: float, unit: str) -> str:
     if isinstance(value, int | float) and math.isfinite(value):
         return f"{value * scale:g} {unit}"

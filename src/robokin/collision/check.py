@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from robokin.collision.model import Clearances, clearances, witness
-from robokin.collision.pairs import Measure
+from robokin.collision.pairs import TABLE_PAIR, Measure
 from robokin.errors import CollisionError
 from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
@@ -101,10 +101,11 @@ def first_contact(
     point moving more than :func:`step` between two), made with far fewer measurements: pairs are
     measured at configurations :data:`COARSE` apart first, and an interval is split only while a
     pair may come within the margin in it. Over an interval in which any point moves at most
-    ``S``, a pair at distances ``d0`` and ``d1`` at its ends stays at least
-    ``(d0 + d1 - f S) / 2`` apart, ``f`` being how many of its two bodies move (2 for two parts of
-    the arm, 1 for the arm and the world); an interval where that is at least the margin needs no
-    more measurements, and no configuration inside it would have been refused.
+    ``S`` (the pair's lever arms times the joints' travel, both shapes together), a pair at
+    distances ``d0`` and ``d1`` at its ends stays at least ``(d0 + d1 - S) / 2`` apart; an
+    interval where that is at least the margin needs no more measurements, and no configuration
+    inside it would have been refused. Distances are bounded cheaply first (bounding spheres,
+    then bounding boxes by separating axes) and measured exactly only where that is not enough.
     """
     world = robot.world if scene is None else scene
     model = robot.collision
@@ -115,28 +116,36 @@ def first_contact(
     tt, qq = densify(robot, np.asarray(t, dtype=float), np.asarray(q, dtype=float), s)
     M, P = len(tt), pairs.count
     m = Measure(model, world, qq, opening=opening, pairs=pairs)
-    cum = np.concatenate([[0.0], np.cumsum(model.step_bound(np.diff(qq, axis=0)))])
-    D = np.full((M, P), np.nan)
-    exact = np.zeros((M, P), dtype=bool)
+    travel = np.concatenate([np.zeros((1, robot.dof)), np.cumsum(np.abs(np.diff(qq, axis=0)), axis=0)])
+    D = np.empty((M, P))  # read only where tier > 0
+    tier = np.zeros((M, P), dtype=np.int8)  # what D holds: 0 nothing, 1 spheres, 2 boxes, 3 exact
+    table = pairs.type == TABLE_PAIR
 
-    def lower(k: Array, p: Array) -> None:
-        new = np.isnan(D[k, p])
-        if new.any():
-            D[k[new], p[new]] = m.lower(k[new], p[new])
-
-    def refine(k: Array, p: Array) -> None:
-        new = ~exact[k, p]
-        if new.any():
-            kk, pp = k[new], p[new]
-            D[kk, pp] = m.exact(kk, pp)
-            exact[kk, pp] = True
+    def measure(k: Array, p: Array, level: int) -> None:
+        """Bring entries (k, p) up to ``level``: 1 bounding spheres, 2 bounding boxes, 3 exact."""
+        low = tier[k, p] < level
+        k, p = k[low], p[low]
+        if not len(k):
+            return
+        if level == 3:
+            D[k, p], tier[k, p] = m.exact(k, p), 3
+            return
+        t = table[p]  # the table's distance is a closed form: exact at once
+        if t.any():
+            D[k[t], p[t]], tier[k[t], p[t]] = m.exact(k[t], p[t]), 3
+        k, p = k[~t], p[~t]
+        if level == 1:
+            D[k, p], tier[k, p] = m.spheres(k, p), 1
+        else:
+            D[k, p], tier[k, p] = np.maximum(D[k, p], m.boxes(k, p)), 2
 
     # the start: a pair already within the margin may keep its distance, not come closer by a step
     p_all = np.arange(P)
     k0 = np.zeros(P, dtype=int)
-    lower(k0, p_all)
-    close = D[0] < world.margin + s
-    refine(k0[close], p_all[close])
+    measure(k0, p_all, 1)
+    for level in (2, 3):
+        close = D[0] < world.margin + s
+        measure(k0[close], p_all[close], level)
     limit = np.full(P, world.margin)
     if M > 1:
         inside = D[0] < world.margin
@@ -154,32 +163,28 @@ def first_contact(
         while stride * 2 * s <= COARSE and stride * 2 < M:
             stride *= 2
         coarse = np.unique(np.append(np.arange(0, M, stride), M - 1))
-        kc, pc = np.repeat(coarse, P), np.tile(p_all, len(coarse))
-        lower(kc, pc)
-        near = D[kc, pc] < limit[pc] + s
-        refine(kc[near], pc[near])
+        measure(np.repeat(coarse, P), np.tile(p_all, len(coarse)), 1)
         i0, i1 = np.repeat(coarse[:-1], P), np.repeat(coarse[1:], P)
         ip = np.tile(p_all, len(coarse) - 1)
     while len(ip):
-        S = cum[i1] - cum[i0]
-        f = pairs.factor[ip]
-        lim = limit[ip]
-        unsure = (D[i0, ip] + D[i1, ip] - f * S) / 2.0 < lim
-        # a bound was not enough: measure the ends exactly and look again
-        loose = unsure & ~(exact[i0, ip] & exact[i1, ip])
-        if loose.any():
-            refine(np.concatenate([i0[loose], i1[loose]]), np.concatenate([ip[loose], ip[loose]]))
-            unsure = (D[i0, ip] + D[i1, ip] - f * S) / 2.0 < lim
+        # how far the pair's two shapes move (m) over each interval, at most
+        S = ((travel[i1] - travel[i0]) * pairs.levers[ip]).sum(axis=-1)
+        unsure = (D[i0, ip] + D[i1, ip] - S) / 2.0 < limit[ip]
+        for level in (2, 3):  # a bound was not enough: measure the ends better and look again
+            loose = unsure & ((tier[i0, ip] < level) | (tier[i1, ip] < level))
+            if loose.any():
+                measure(np.concatenate([i0[loose], i1[loose]]), np.concatenate([ip[loose], ip[loose]]), level)
+                unsure = (D[i0, ip] + D[i1, ip] - S) / 2.0 < limit[ip]
         i0, i1, ip = i0[unsure], i1[unsure], ip[unsure]
         last = i1 - i0 == 1
-        if last.any():  # finest: both ends are checked configurations
+        if last.any():  # finest: both ends are checked configurations, measured exactly
             for k in (i0[last], i1[last]):
                 hit = D[k, ip[last]] < limit[ip[last]]
                 bad_k.append(k[hit])
                 bad_p.append(ip[last][hit])
         i0, i1, ip = i0[~last], i1[~last], ip[~last]
         mid = (i0 + i1) // 2
-        lower(mid, ip)
+        measure(mid, ip, 1)
         i0, i1, ip = np.concatenate([i0, mid]), np.concatenate([mid, i1]), np.concatenate([ip, ip])
     if not bad_k:
         return None

@@ -106,12 +106,26 @@ class CollisionModel:
 
     @cached_property
     def levers(self) -> Array:
-        """``(n,)``: how far (m) a point of any shape moves at most per radian (or metre) of each joint.
+        """``(n,)``: how far (m) a point of any shape moves at most per radian (or metre) of each
+        joint: the largest row of :attr:`shape_levers`."""
+        out: Array = self.shape_levers.max(axis=0) if len(self.shapes) else np.zeros(self.robot.dof)
+        return out
+
+    @cached_property
+    def shape_levers(self) -> Array:
+        """``(S, n)``: how far (m) a point of each shape moves at most per radian (or metre) of each
+        joint (:meth:`lever_rows`)."""
+        return self.lever_rows(self._frames, self._local, self.radii)
+
+    def lever_rows(self, frames: Array, local: Array, radii: Array) -> Array:
+        """``(S, n)`` lever arms of shapes on frames ``frames`` (fk_frames indices; -1, -2 the fingers)
+        at poses ``local`` ``(S, 4, 4)`` in them, of radius ``radii``.
 
         A revolute joint ``j`` moves the bodies after it by turning them about its axis, so a point
         moves at most its distance from joint ``j``'s origin per radian; that distance is at most
         the offsets of the later joints, the tool's, the shape's own offset and radius (and the
-        finger travel). A prismatic joint moves them one metre per metre.
+        finger travel). A prismatic joint moves them one metre per metre. Shapes on the base, and
+        on links before a joint, do not move with it (0).
         """
         chain = self.robot.chain
         n = chain.dof
@@ -120,20 +134,18 @@ class CollisionModel:
         ]
         travel = [max(abs(j.lower), abs(j.upper)) if j.kind == "prismatic" else 0.0 for j in chain.joints]
         finger = self.default_opening() / 2.0
-        out = np.zeros(n)
-        f = self._frames
-        for s, frame, local in zip(self.shapes, f, self._local, strict=True):
-            extra = float(np.linalg.norm(local[:3, 3])) + s.radius
+        out = np.zeros((len(frames), n))
+        for row, (frame, T, radius) in enumerate(zip(frames, local, radii, strict=True)):
+            extra = float(np.linalg.norm(T[:3, 3])) + float(radius)
             last = n + 1 if frame < 0 else int(frame)  # fingers ride on the tool
             if frame < 0:
                 extra += finger
             for j in range(min(last, n)):
                 if chain.joints[j].kind == "prismatic":
-                    out[j] = max(out[j], 1.0)
+                    out[row, j] = 1.0
                     continue
                 # from joint j's origin (frame j + 1) out to this shape's frame
-                r = sum(offsets[k] for k in range(j + 1, last)) + sum(travel[j + 1 : last]) + extra
-                out[j] = max(out[j], r)
+                out[row, j] = sum(offsets[k] for k in range(j + 1, last)) + sum(travel[j + 1 : last]) + extra
         return out
 
     def step_bound(self, dq: Array) -> Array:

@@ -45,9 +45,10 @@ class Pairs:
         ``a`` indexes the moving shapes; ``b`` the moving shapes (self), the fixed ones, or -1.
     group : (P,) int
         Which entry of ``groups`` (kind of a, kind of b, type) the pair belongs to.
-    factor : (P,) float
-        How many of the two bodies move (2 for a self pair, else 1): a pair's distance changes
-        at most ``factor`` times as fast as a point of the arm moves.
+    levers : (P, n) float
+        The two shapes' lever arms summed (:attr:`~robokin.collision.model.CollisionModel.shape_levers`;
+        the world's are 0): the pair's distance changes by at most ``levers @ |dq|`` when the
+        joints move by ``dq``.
     """
 
     names: tuple[tuple[str, str], ...]
@@ -56,7 +57,7 @@ class Pairs:
     b: Array
     group: Array
     groups: tuple[tuple[str, str, int], ...]
-    factor: Array
+    levers: Array
 
     @property
     def count(self) -> int:
@@ -100,16 +101,18 @@ def build(model: CollisionModel, scene: Scene) -> Pairs:
                 rows.append((sa.kind, "", TABLE_PAIR, i, -1, sa.name, TABLE))
     keys: dict[tuple[str, str, int], int] = {}
     group = [keys.setdefault((r[0], r[1], r[2]), len(keys)) for r in rows]
-    types = np.array([r[2] for r in rows], dtype=int)
-    return Pairs(
-        tuple((r[5], r[6]) for r in rows),
-        types,
-        np.array([r[3] for r in rows], dtype=int),
-        np.array([r[4] for r in rows], dtype=int),
-        np.array(group, dtype=int),
-        tuple(keys),
-        np.where(types == SELF, 2.0, 1.0),
+    types = np.array([r[2] for r in rows], dtype=int).reshape(-1)
+    a = np.array([r[3] for r in rows], dtype=int).reshape(-1)
+    b = np.array([r[4] for r in rows], dtype=int).reshape(-1)
+    tool = robot.dof + 1
+    carried = model.lever_rows(
+        np.full(len(scene.carried), tool),
+        np.array([s.pose for s in scene.carried]).reshape(-1, 4, 4),
+        np.array([s.radius for s in scene.carried]),
     )
+    L = np.concatenate([model.shape_levers.reshape(-1, robot.dof), carried])
+    levers = L[a] + np.where((types == SELF)[:, None], L[np.maximum(b, 0)], 0.0)
+    return Pairs(tuple((r[5], r[6]) for r in rows), types, a, b, np.array(group, dtype=int), tuple(keys), levers)
 
 
 class Measure:
@@ -141,7 +144,7 @@ class Measure:
         self.fixed_T = np.array([s.pose for s in fixed]).reshape(-1, 4, 4)
         self.fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
         self.fixed_r = np.array([s.radius for s in fixed])
-        self.boxes = bounding_box(np.array([s.kind for s in (*model.shapes, *carried)]), self.halves)
+        self.boxes_ = bounding_box(np.array([s.kind for s in (*model.shapes, *carried)]), self.halves)
         self.fixed_box = bounding_box(np.array([s.kind for s in fixed]), self.fixed_h)
         K, S = len(self.q), len(self.halves)
         self.poses = np.empty((K, S, 4, 4))
@@ -163,26 +166,47 @@ class Measure:
         self._have[need] = True
 
     def lower(self, k: Array, p: Array) -> Array:
-        """Lower bounds of the signed distances of entries ``(k, p)``: the larger of the bounding
-        spheres' gap and the separating-axis gap of the shapes' bounding boxes (:func:`box_gap`);
-        for the table, the exact distance (a closed form, as cheap as a bound)."""
+        """Lower bounds of the signed distances of entries ``(k, p)``: the larger of
+        :meth:`spheres` and :meth:`boxes`; for the table, the exact distance (a closed form, as
+        cheap as a bound)."""
+        out = self.spheres(k, p)
+        m = self.pairs.type[p] == TABLE_PAIR
+        if m.any():
+            out[m] = self.exact(k[m], p[m])
+        m = ~m
+        if m.any():
+            out[m] = np.maximum(out[m], self.boxes(k[m], p[m]))
+        return out
+
+    def spheres(self, k: Array, p: Array) -> Array:
+        """The gap between the entries' bounding spheres (for the table: the lowest point of the
+        bounding sphere's height above it): at most their distance."""
         self.ensure(k)
         pr = self.pairs
         t, a, b = pr.type[p], pr.a[p], pr.b[p]
+        ca = self.poses[k, a, :3, 3]
         out = np.empty(len(p))
-        for kind, Tb, hb, rb in (
-            (SELF, lambda m: self.poses[k[m], b[m]], lambda m: self.boxes[b[m]], lambda m: self.radii[b[m]]),
-            (FIXED, lambda m: self.fixed_T[b[m]], lambda m: self.fixed_box[b[m]], lambda m: self.fixed_r[b[m]]),
-        ):
-            m = t == kind
-            if not m.any():
-                continue
-            Ta, T2 = self.poses[k[m], a[m]], Tb(m)
-            sphere = np.linalg.norm(Ta[:, :3, 3] - T2[:, :3, 3], axis=-1) - self.radii[a[m]] - rb(m)
-            out[m] = np.maximum(sphere, box_gap(Ta, self.boxes[a[m]], T2, hb(m)))
+        m = t == SELF
+        out[m] = np.linalg.norm(ca[m] - self.poses[k[m], b[m], :3, 3], axis=-1) - self.radii[a[m]] - self.radii[b[m]]
+        m = t == FIXED
+        out[m] = np.linalg.norm(ca[m] - self.fixed_T[b[m], :3, 3], axis=-1) - self.radii[a[m]] - self.fixed_r[b[m]]
         m = t == TABLE_PAIR
+        out[m] = ca[m, 2] - self.scene.table_z - self.radii[a[m]]
+        return out
+
+    def boxes(self, k: Array, p: Array) -> Array:
+        """The separating-axis gap of the entries' bounding boxes (:func:`box_gap`): at most their
+        distance. Not for table pairs."""
+        self.ensure(k)
+        pr = self.pairs
+        t, a, b = pr.type[p], pr.a[p], pr.b[p]
+        out = np.full(len(p), -np.inf)
+        m = t == SELF
         if m.any():
-            out[m] = self.exact(k[m], p[m])
+            out[m] = box_gap(self.poses[k[m], a[m]], self.boxes_[a[m]], self.poses[k[m], b[m]], self.boxes_[b[m]])
+        m = t == FIXED
+        if m.any():
+            out[m] = box_gap(self.poses[k[m], a[m]], self.boxes_[a[m]], self.fixed_T[b[m]], self.fixed_box[b[m]])
         return out
 
     def exact(self, k: Array, p: Array) -> Array:
