@@ -491,8 +491,11 @@ def _bb_sep(t: Array, C: Array, ha: Array, hb: Array, ov_cross: Array, L: Array)
     if tie.size:
         tf = t[:, tie]
         axf = b_ax[:, :, tie]
-        p0 = tf[:, :, None] + sum(axf[:, m_, :, None] * _EDGE_START[:, m_] for m_ in range(3))
-        dd = sum(axf[:, m_, :, None] * _EDGE_DIR[:, m_] for m_ in range(3))
+        p0 = tf[:, :, None] + axf[:, 0, :, None] * _EDGE_START[:, 0]
+        dd = axf[:, 0, :, None] * _EDGE_DIR[:, 0]
+        for m_ in (1, 2):
+            p0 = p0 + axf[:, m_, :, None] * _EDGE_START[:, m_]
+            dd = dd + axf[:, m_, :, None] * _EDGE_DIR[:, m_]
         qe, be, d2f = _seg_box(p0, dd, ha[:, tie, None])  # (3, n, 12)
         je = np.argmin(d2f, axis=1)
         mm = np.arange(tie.size)
