@@ -32,13 +32,16 @@ def _target(robot, fraction: float = 0.3) -> np.ndarray:
     """A goal within limits and clear of the table and the arm itself, ``fraction`` of the way from
     the middle of each range to its bottom (for the OMX the arm leans back and up; towards the
     tops the tool would go into the table), else to its top."""
-    from robokin.collision.check import in_collision
+    from robokin.collision.check import first_contact
 
     mid = (robot.lower + robot.upper) / 2.0
-    for end in (robot.lower, robot.upper):  # the UR5e at 0.6 of its bottoms has its wrist in the table
-        goal = mid + fraction * (end - mid)
-        if not in_collision(robot, goal):
-            return goal
+    starts = [np.zeros(robot.dof)] + [robot.pose("home")] * ("home" in robot.poses)
+    for scale in (1.0, 0.5, 0.25):  # the UR5e at 0.6 of its bottoms has its wrist in the table
+        for end in (robot.lower, robot.upper):
+            goal = mid + scale * fraction * (end - mid)
+            # clear on the straight way from where a backend starts (zeros or home)
+            if all(first_contact(robot, np.array([0.0, 1.0]), np.stack([s, goal])) is None for s in starts):
+                return goal
     raise AssertionError(f"no clear contract goal at {fraction} for {robot.name}")
 
 

@@ -9,8 +9,10 @@ import pytest
 
 import robokin
 from robokin import InputError, JointLimitError
+from robokin.errors import CollisionError
 from robokin.motion import PROFILES, TimeScaling, Trajectory, plan_joint_move, validate_trajectory
 from robokin.motion.profile import fastest, sample_times, with_duration
+from robokin.scene import Scene
 
 
 def _accelerations(traj: Trajectory) -> np.ndarray:
@@ -77,7 +79,7 @@ def test_a_joint_move_starts_and_ends_exactly_on_its_end_points_at_rest(omx, pro
 
 @pytest.mark.parametrize("profile", PROFILES)
 def test_every_joint_moves_along_the_same_straight_segment_and_arrives_together(omx, profile):
-    start, goal = omx.pose("home"), np.array([-1.0, 0.5, 0.5, -0.5])
+    start, goal = omx.pose("home"), np.array([-1.0, 0.3, 0.2, -0.5])  # the arm clear of the table all along
     traj = plan_joint_move(omx, start, goal, profile=profile)
     fraction = (traj.q - start) / (goal - start)
     np.testing.assert_allclose(fraction, np.repeat(fraction[:, :1], 4, axis=1), atol=1e-12)
@@ -86,10 +88,15 @@ def test_every_joint_moves_along_the_same_straight_segment_and_arrives_together(
 @pytest.mark.parametrize("profile", PROFILES)
 def test_random_moves_keep_every_joint_within_its_velocity_and_acceleration_limits_and_use_them(omx, ur5e, profile):
     rng = np.random.default_rng(11)
-    for robot in (omx, ur5e):
-        for _ in range(25):
+    for robot in (omx, ur5e.with_scene(Scene(table=False))):
+        planned = 0
+        while planned < 12:
             start, goal = robot.random_configurations(2, rng)
-            traj = plan_joint_move(robot, start, goal, profile=profile, rate=1000.0)
+            try:
+                traj = plan_joint_move(robot, start, goal, profile=profile, rate=1000.0)
+            except CollisionError:
+                continue  # through the table or the arm itself: another move
+            planned += 1
             v = np.max(np.abs(traj.qd), axis=0) / robot.velocity_limits
             a = np.max(np.abs(_accelerations(traj)), axis=0) / robot.acceleration_limits
             assert np.all(v <= 1.0 + 1e-9)

@@ -181,8 +181,9 @@ def test_a_move_is_streamed_and_reports_its_final_error(omx, emu, arm):
 
 
 def test_nothing_outside_the_limits_is_ever_written_even_near_them(omx, emu, arm):
-    # goals exactly on the limits, including joint1 at +pi (its tick, 4096, is beyond the last one, 4095)
-    goal = np.array([omx.upper[0], omx.lower[1], omx.upper[2], omx.lower[3]])
+    # goals exactly on the limits, including joint1 at +pi (its tick, 4096, is beyond the last one, 4095);
+    # the arm leant back with the wrist up: clear of the table and itself (most other corners are not)
+    goal = np.array([omx.upper[0], omx.lower[1], omx.lower[2], omx.upper[3]])
     traj = plan_joint_move(omx, arm.read_joints(), goal)
     assert arm.execute(traj).completed
     assert emu.goal_writes(11)[-1] == 4095
@@ -253,14 +254,14 @@ def test_status_reports_every_servo(omx, emu, arm):
 def test_a_hardware_error_blocks_a_move_and_names_the_bit(omx, emu, arm):
     with emu.lock:
         emu[12].fail(1 << 2)
-    traj = plan_joint_move(omx, arm.read_joints(), [0.3, 0.3, 0.3, 0.3])
+    traj = plan_joint_move(omx, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])
     before = len(emu.goal_writes(11))
     with pytest.raises(robokin.BackendError, match=r"ID 12 \(joint2\) reports a hardware error: overheating error"):
         arm.execute(traj)
     assert len(emu.goal_writes(11)) == before
     arm.reboot()
     assert emu[12].get("hardware_error_status") == 0 and emu[12].torque
-    assert arm.execute(plan_joint_move(omx, arm.read_joints(), [0.3, 0.3, 0.3, 0.3])).completed
+    assert arm.execute(plan_joint_move(omx, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])).completed
 
 
 def test_stop_with_a_stop_event_is_thread_safe_while_streaming(omx, emu, arm):
