@@ -59,6 +59,10 @@ _CHUNK = 8192
 #: angles sampled on each curved family of normals (over half a turn), then refined
 _SAMPLES = 8
 _GOLDEN_ITERS = 30
+#: Newton steps of the segment - cylinder minimisation
+_NEWTON_ITERS = 14
+#: rim-rim axes refined by Newton's method from the best sampled ones
+_RIM_STARTS = 3
 
 
 class Distance(NamedTuple):
@@ -539,36 +543,63 @@ def _box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
     return d, A.c + _rot(A.R, pa), A.c + _rot(A.R, pb), _rot(A.R, nl)
 
 
+def _seg_cyl(p0: Array, d: Array, r: Array, hl: Array, iters: int = _NEWTON_ITERS) -> tuple[Array, Array, Array]:
+    """Closest points of the segment ``p0 + t d`` (t in [0, 1]) and the solid cylinder ``rho <= r``,
+    ``|z| <= hl`` (its frame; arrays (3, ...) and (...)).
+
+    The squared distance of the segment's point to the cylinder is convex and continuously
+    differentiable in ``t``; its derivative ``g(t) = (1 - r/rho)+ (p_xy . d_xy) + (z - clip(z)) d_z``
+    is non-decreasing, with a closed-form derivative piece by piece. Its root is found by Newton's
+    method inside a shrinking bracket (bisection where a step leaves it), from the regula falsi
+    point of the ends: quadratic in each smooth piece, it reaches the root to rounding in a few
+    steps. Returns ``(p, q, d2)``: the segment's point, the cylinder's point, the squared distance.
+    """
+    bb = d[0] * d[0] + d[1] * d[1]
+    dz = d[2]
+    dz2 = dz * dz
+
+    def g_dg(t: Array) -> tuple[Array, Array]:
+        x = p0[0] + t * d[0]
+        y = p0[1] + t * d[1]
+        z = p0[2] + t * dz
+        pb = x * d[0] + y * d[1]
+        inv = 1.0 / np.maximum(np.sqrt(x * x + y * y), 1e-300)
+        out = r * inv < 1.0
+        ri = np.where(out, r * inv, 1.0)
+        ez = z - np.clip(z, -hl, hl)
+        g = (1.0 - ri) * pb + ez * dz
+        dg = np.where(out, bb - ri * (bb - pb * pb * inv * inv), 0.0) + np.where(ez != 0.0, dz2, 0.0)
+        return g, dg
+
+    zero = np.zeros(np.broadcast_shapes(p0.shape[1:], d.shape[1:], np.shape(r)))
+    g0, _ = g_dg(zero)
+    g1, _ = g_dg(zero + 1.0)
+    lo, hi = zero, zero + 1.0
+    span = g1 - g0
+    t = np.clip(np.where(span > 0.0, -g0 / np.where(span > 0.0, span, 1.0), 0.5), 0.0, 1.0)
+    for _ in range(iters):
+        g, dg = g_dg(t)
+        neg = g < 0.0
+        lo = np.where(neg, t, lo)
+        hi = np.where(neg, hi, t)
+        tn = t - g / np.where(dg > 0.0, dg, np.inf)
+        t = np.where((tn >= lo) & (tn <= hi), tn, 0.5 * (lo + hi))
+    t = np.where(g0 >= 0.0, 0.0, np.where(g1 <= 0.0, 1.0, t))
+    p = p0 + t * d
+    rho = np.hypot(p[0], p[1])
+    k = np.minimum(1.0, r / np.maximum(rho, 1e-300))
+    q = np.stack((p[0] * k, p[1] * k, np.clip(p[2], -hl, hl)))
+    dq = p - q
+    return p, q, _dot(dq, dq)
+
+
 def _sep_cyl_seg(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
-    """A cylinder, B a segment: the squared distance of the segment's point to the cylinder is a
-    convex, continuously differentiable function of the segment's parameter; bisection on the sign
-    of its derivative finds the minimum to 2**-48 of the segment's length."""
+    """A cylinder, B a segment (or a point): :func:`_seg_cyl` in the cylinder's frame."""
     aB = B.R[:, 2]
     p0 = _rot_t(A.R, B.c - B.h[2] * aB - A.c)
     d = _rot_t(A.R, (2.0 * B.h[2]) * aB)
-    r, hl = A.h[0], A.h[2]
-
-    def nearest(t: Array) -> tuple[Array, Array]:
-        p = p0 + t * d
-        rho = np.hypot(p[0], p[1])
-        k = np.minimum(1.0, r / np.maximum(rho, 1e-300))
-        return p, np.stack((p[0] * k, p[1] * k, np.clip(p[2], -hl, hl)))
-
-    def slope(t: Array) -> Array:
-        p, q = nearest(t)
-        return _dot(p - q, d)
-
-    zero = np.zeros_like(r)
-    s0, s1 = slope(zero), slope(zero + 1.0)
-    lo, hi = zero, zero + 1.0
-    for _ in range(48):
-        mid = 0.5 * (lo + hi)
-        up = slope(mid) > 0.0
-        hi = np.where(up, mid, hi)
-        lo = np.where(up, lo, mid)
-    t = np.where(s0 >= 0.0, 0.0, np.where(s1 <= 0.0, 1.0, 0.5 * (lo + hi)))
-    p, q = nearest(t)
-    return _norm(p - q), A.c + _rot(A.R, q), A.c + _rot(A.R, p)
+    p, q, d2 = _seg_cyl(p0, d, A.h[0], A.h[2])
+    return np.sqrt(d2), A.c + _rot(A.R, q), A.c + _rot(A.R, p)
 
 
 # ---------------------------------------------------------------------------------- GJK
@@ -735,43 +766,41 @@ def _polytope_axes(A: _Core, B: _Core) -> Array:
     return np.stack(faces + crosses, axis=2)
 
 
-def _cyl_families(A: _Core, B: _Core) -> list[Callable[[Array], Array]]:
-    """The curved families of separating axes of a cylinder pair, each a function of an angle.
+def _cyl_families(A: _Core, B: _Core) -> tuple[Array, Array]:
+    """The curved families of separating axes of a cylinder pair, stacked: ``P, Q`` (3, N, F), the
+    axes ``u(theta) = P cos(theta) + Q sin(theta)``.
 
-    A cylinder's side has the radial normals ``u(theta)``; its rim circles run along the tangents
-    ``t(theta)``, which cross the other core's edges (and the other rim's tangents: a two-angle
-    family, searched one angle at a time).
+    A cylinder's side has the radial normals ``e1 cos + e2 sin``; its rim circles run along the
+    tangents ``t(theta) = e2 cos - e1 sin``, which cross the other core's straight edges ``e``:
+    ``t x e = (e2 x e) cos - (e1 x e) sin``. (The rim-rim family of two cylinders, two angles, is
+    searched by :func:`_rim_rim`.)
     """
-    fams: list[Callable[[Array], Array]] = []
-
-    def radial(k: _Core) -> Callable[[Array], Array]:
-        e1, e2 = k.R[:, 0], k.R[:, 1]
-        return lambda th: _x(e1, th.ndim - 1) * np.cos(th) + _x(e2, th.ndim - 1) * np.sin(th)
-
-    def tangent(k: _Core) -> Callable[[Array], Array]:
-        e1, e2 = k.R[:, 0], k.R[:, 1]
-        return lambda th: _x(e2, th.ndim - 1) * np.cos(th) - _x(e1, th.ndim - 1) * np.sin(th)
-
-    def edges(k: _Core) -> list[Array]:
-        if k.kind == "box":
-            return [k.R[:, j] for j in range(3)]
-        if k.kind in ("segment", "cylinder"):
-            return [k.R[:, 2]]
-        return []
-
+    Ps: list[Array] = []
+    Qs: list[Array] = []
     for k, other in ((A, B), (B, A)):
         if k.kind != "cylinder":
             continue
-        fams.append(radial(k))
-        tk = tangent(k)
-        for e in edges(other):
-            fams.append(partial(_cross_family, tk, e))
-    return fams
+        e1, e2 = k.R[:, 0], k.R[:, 1]
+        Ps.append(e1)
+        Qs.append(e2)
+        if other.kind == "box":
+            edges = [other.R[:, j] for j in range(3)]
+        elif other.kind in ("segment", "cylinder"):
+            edges = [other.R[:, 2]]
+        else:
+            edges = []
+        for e in edges:
+            Ps.append(_cross(e2, e))
+            Qs.append(-_cross(e1, e))
+    return np.stack(Ps, axis=2), np.stack(Qs, axis=2)
 
 
-def _cross_family(tk: Callable[[Array], Array], e: Array, th: Array) -> Array:
-    """The axes ``tk(th) x e``: a rim's tangents crossed with a straight edge ``e`` (3, N)."""
-    return _cross(tk(th), _x(e, th.ndim - 1))
+def _family_value(A: _Core, B: _Core, P: Array, Q: Array, th: Array) -> Array:
+    """The overlap of the cores along the family axes ``P cos(th) + Q sin(th)``, th (N, F, ...)."""
+    nd = th.ndim - 2
+    u, ok = _normalised(_x(P, nd) * np.cos(th) + _x(Q, nd) * np.sin(th))
+    out: Array = np.where(ok, _overlap(A, B, u), np.inf)
+    return out
 
 
 def _golden_min(f: Callable[[Array], Array], lo: Array, hi: Array, iters: int) -> tuple[Array, Array]:
@@ -793,12 +822,55 @@ def _golden_min(f: Callable[[Array], Array], lo: Array, hi: Array, iters: int) -
     return np.where(best, x1, x2), np.where(best, f1, f2)
 
 
+def _rim_rim(A: _Core, B: _Core, u: Array, iters: int = 8) -> Array:
+    """The rim-rim axis of two cylinders near the axis ``u`` (3, N), directed A -> B.
+
+    Where the least overlap is along a rim-rim axis, the deepest points ``a`` of A (along u) and
+    ``b`` of B (against u) are points of a rim each, and ``a - b`` is perpendicular to both rims'
+    tangents: a stationary point of ``|a(alpha) - b(beta)|^2 / 2``, found by Newton's method in the
+    two angles from the rim points of the supports along ``u``. Returns the unit axis ``ta x tb``
+    (zero where the tangents are parallel).
+    """
+    aA, aB = A.R[:, 2], B.R[:, 2]
+    e1, e2, f1, f2 = A.R[:, 0], A.R[:, 1], B.R[:, 0], B.R[:, 1]
+    rA, rB = A.h[0], B.h[0]
+    ca = A.c + (A.h[2] * _sgn(_dot(aA, u))) * aA
+    cb = B.c - (B.h[2] * _sgn(_dot(aB, u))) * aB
+    al = np.arctan2(_dot(e2, u), _dot(e1, u))
+    be = np.arctan2(-_dot(f2, u), -_dot(f1, u))
+    for _ in range(iters):
+        cs, sn, cb_, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+        ra = e1 * cs + e2 * sn
+        rb = f1 * cb_ + f2 * sb
+        ta = e2 * cs - e1 * sn
+        tb = f2 * cb_ - f1 * sb
+        w = ca + rA * ra - cb - rB * rb
+        ga = rA * _dot(w, ta)
+        gb = -rB * _dot(w, tb)
+        haa = rA * rA - rA * _dot(w, ra)
+        hbb = rB * rB + rB * _dot(w, rb)
+        hab = -rA * rB * _dot(ta, tb)
+        det = haa * hbb - hab * hab
+        ok = np.abs(det) > 1e-30
+        dets = np.where(ok, det, 1.0)
+        da = np.clip((hbb * ga - hab * gb) / dets, -0.5, 0.5)
+        db = np.clip((haa * gb - hab * ga) / dets, -0.5, 0.5)
+        al = np.where(ok, al - da, al)
+        be = np.where(ok, be - db, be)
+    ta = e2 * np.cos(al) - e1 * np.sin(al)
+    tb = f2 * np.cos(be) - f1 * np.sin(be)
+    n, ok = _normalised(_cross(ta, tb))
+    return np.where(ok, n, 0.0)
+
+
 def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
     """Penetration depth and axis of overlapping cores, at least one a cylinder: ``(depth, u)``.
 
     The least overlap over the fixed axes (the cylinders' axes, box faces, crosses of straight
-    edges) and over each curved family, sampled then refined by golden section; the rim-rim family
-    of two cylinders (two angles) by alternating golden sections from its best sample.
+    edges) and over the curved families, all sampled at once then refined together by golden
+    section; for two cylinders also the rim-rim axis near the best sampled one (:func:`_rim_rim`).
+    Every candidate axis is scored by the exact overlap along it, so the depth is never below the
+    truth.
     """
     n = A.c.shape[1]
     fixed: list[Array] = []
@@ -825,45 +897,37 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
 
     step = np.pi / _SAMPLES
     grid = np.arange(_SAMPLES) * step  # (S,)
-
-    def value(fam: Callable[[Array], Array], th: Array) -> Array:
-        u, ok = _normalised(fam(th))
-        return np.where(ok, _overlap(A, B, u), np.inf)
-
-    for fam in _cyl_families(A, B):
-        th = np.broadcast_to(grid, (n, _SAMPLES))
-        vals = value(fam, th)
-        j = np.argmin(vals, axis=1)
-        t0 = grid[j]
-        th1, v1 = _golden_min(partial(value, fam), t0 - step, t0 + step, _GOLDEN_ITERS)
-        u1, _ = _normalised(fam(th1))
-        consider(v1, u1)
+    P, Q = _cyl_families(A, B)
+    F = P.shape[2]
+    vals = _family_value(A, B, P, Q, np.broadcast_to(grid, (n, F, _SAMPLES)))  # (N, F, S)
+    t0 = grid[np.argmin(vals, axis=2)]  # (N, F)
+    th, v = _golden_min(partial(_family_value, A, B, P, Q), t0 - step, t0 + step, _GOLDEN_ITERS)
+    j = np.argmin(v, axis=1)
+    rows = np.arange(n)
+    tj = th[rows, j]
+    u1, _ = _normalised(P[:, rows, j] * np.cos(tj) + Q[:, rows, j] * np.sin(tj))
+    consider(v[rows, j], u1)
 
     if A.kind == "cylinder" and B.kind == "cylinder":
         tA1, tA2 = A.R[:, 0], A.R[:, 1]
         tB1, tB2 = B.R[:, 0], B.R[:, 1]
-
-        def rimrim(ta: Array, tb: Array) -> Array:
-            nd = ta.ndim - 1
-            a = _x(tA2, nd) * np.cos(ta) - _x(tA1, nd) * np.sin(ta)
-            b = _x(tB2, nd) * np.cos(tb) - _x(tB1, nd) * np.sin(tb)
-            u, ok = _normalised(_cross(a, b))
-            return np.where(ok, _overlap(A, B, u), np.inf)
-
         ga, gb = np.meshgrid(grid, grid, indexing="ij")
-        vals = rimrim(np.broadcast_to(ga.ravel(), (n, ga.size)), np.broadcast_to(gb.ravel(), (n, gb.size)))
-        j = np.argmin(vals, axis=1)
-        a0, b0 = ga.ravel()[j], gb.ravel()[j]
-        wa = np.full(n, step)
-        for _ in range(3):
-            a0, _v = _golden_min(partial(rimrim, tb=b0), a0 - wa, a0 + wa, _GOLDEN_ITERS // 2)
-            b0, v = _golden_min(partial(rimrim, a0), b0 - wa, b0 + wa, _GOLDEN_ITERS // 2)
-            wa = wa / 3.0
-        a0, v = _golden_min(partial(rimrim, tb=b0), a0 - wa, a0 + wa, _GOLDEN_ITERS)
-        ta = tA2 * np.cos(a0) - tA1 * np.sin(a0)
-        tb = tB2 * np.cos(b0) - tB1 * np.sin(b0)
-        u2, _ = _normalised(_cross(ta, tb))
-        consider(v, u2)
+        ga, gb = ga.ravel(), gb.ravel()
+        ta = _x(tA2, 1) * np.cos(ga) - _x(tA1, 1) * np.sin(ga)
+        tb = _x(tB2, 1) * np.cos(gb) - _x(tB1, 1) * np.sin(gb)
+        uu, ok = _normalised(_cross(ta, tb))
+        vals2 = np.where(ok, _overlap(A, B, uu), np.inf)
+        order = np.argsort(vals2, axis=1)
+        starts = [u_best]
+        for c in range(_RIM_STARTS):
+            k = order[:, c]
+            u0 = _directed(A, B, uu[:, rows, k])
+            consider(vals2[rows, k], u0)
+            starts.append(u0)
+        for start in starts:
+            u2 = _rim_rim(A, B, _directed(A, B, start))
+            ok2 = _dot(u2, u2) > 0.5
+            consider(np.where(ok2, _overlap(A, B, np.where(ok2, u2, u_best)), np.inf), u2)
     return best, u_best
 
 
@@ -910,15 +974,46 @@ def _solve(
                 Ac, Bc = At.take(ii), Bt.take(ii)
                 depth, u = depth_fn(Ac, Bc)
                 u = _directed(Ac, Bc, u)
-                shift = depth + lift
-                _, qa, qb = sep(Ac, Bc.moved(u * shift))
+                qa, ok = _touch_points(Ac, Bc, u, depth)
+                redo = np.flatnonzero(~ok)
+                if redo.size:  # both deepest features flat (face on face): the touching points
+                    Ar, Br, ur = Ac.take(redo), Bc.take(redo), u[:, redo]
+                    shift = depth[redo] + lift
+                    _, qa[:, redo], qb = sep(Ar, Br.moved(ur * shift))
+                    qa[:, redo] = qb - ur * lift
                 dd[sl] = -depth
                 uu[:, sl] = u
                 pa[:, touch[sl]] = qa
-                pb[:, touch[sl]] = qb - u * shift
+                pb[:, touch[sl]] = qa - u * depth
             d[touch] = dd
             n[:, touch] = uu
     return d, pa, pb, n
+
+
+def _sharpness(k: _Core, u: Array) -> Array:
+    """How sharp the core's support along unit ``u`` (3, N) is: 0 where it is a face or an edge
+    (several points), otherwise the least sine of the angle between ``u`` and a flat feature."""
+    if k.kind == "point":
+        return np.ones(u.shape[1:])
+    if k.kind == "box":
+        return np.minimum(
+            np.minimum(np.abs(_dot(k.R[:, 0], u)), np.abs(_dot(k.R[:, 1], u))), np.abs(_dot(k.R[:, 2], u))
+        )
+    au = np.abs(_dot(k.R[:, 2], u))
+    if k.kind == "segment":
+        return au
+    return np.minimum(au, np.sqrt(np.maximum(1.0 - au * au, 0.0)))
+
+
+def _touch_points(A: _Core, B: _Core, u: Array, depth: Array) -> tuple[Array, Mask]:
+    """A's deepest point inside B for overlapping cores, along the unit axis ``u`` (3, N) A -> B of
+    least overlap ``depth``: A's support point along ``u`` where it is a single point (a vertex, a
+    rim point), else B's support point against ``u`` moved out by the depth. Returns the point and
+    where it is sure (False: both supports flat, e.g. a face on a face)."""
+    sa, sb = _sharpness(A, u), _sharpness(B, u)
+    use_a = sa >= sb
+    pa = np.where(use_a, _support(A, u), _support(B, -u) + u * depth)
+    return pa, np.maximum(sa, sb) > 1e-6
 
 
 def _swap(a: _Core, b: _Core, sw: Mask) -> tuple[_Core, _Core]:
