@@ -35,7 +35,6 @@ operation is plain arithmetic on contiguous arrays.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -721,6 +720,74 @@ def _gjk(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     return d, out_pa, np.where(out_hit, out_pa, out_pb)
 
 
+def _certified(A: _Core, B: _Core, d: Array, pa: Array, pb: Array) -> Mask:
+    """Where the closest points ``pa, pb`` (3, N) found ``d`` (N,) apart are sure: the cores'
+    separation along ``pb - pa`` (a lower bound of their distance) is ``d`` to :data:`_GJK_TOL`, or
+    the cores touch (``d <= _TOUCH``, then they do)."""
+    pos = d > _TOUCH
+    u = (pb - pa) / np.where(pos, d, 1.0)
+    sep = _dot(u, B.c - A.c) - _extent(A, u) - _extent(B, u)
+    out: Mask = ~pos | (sep >= d - _GJK_TOL)
+    return out
+
+
+def _sep_box_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """A box, B a cylinder, separated: the nearest of the box's 12 edges against the solid cylinder
+    (:func:`_seg_cyl`) and the cylinder's support point against each of the 3 box faces towards it
+    (where it lies over the face). The closest point of the box is on an edge (or a vertex) or inside
+    a face, and then the cylinder's is its support point against that face: so one of these is the
+    distance. Checked by :func:`_certified`; GJK where not (overlapping cores)."""
+    N = A.c.shape[1]
+    n = np.arange(N)
+    r, hl = B.h[0], B.h[2]
+    # the box's edges in the cylinder's frame
+    cA = _rot_t(B.R, A.c - B.c)
+    ax = [_rot_t(B.R, A.R[:, m]) * A.h[m] for m in range(3)]
+    p0 = cA[:, :, None] + ax[0][:, :, None] * _EDGE_START[:, 0]
+    de = ax[0][:, :, None] * _EDGE_DIR[:, 0]
+    for m in (1, 2):
+        p0 = p0 + ax[m][:, :, None] * _EDGE_START[:, m]
+        de = de + ax[m][:, :, None] * _EDGE_DIR[:, m]
+    pe, qe, d2e = _seg_cyl(p0, de, r[:, None], hl[:, None])  # (3, N, 12)
+    ie = np.argmin(d2e, axis=1)
+    best = d2e[n, ie]
+    pa = B.c + _rot(B.R, pe[:, n, ie])
+    pb = B.c + _rot(B.R, qe[:, n, ie])
+    # the cylinder's support points against the box's faces towards its centre, in the box's frame
+    cB = _rot_t(A.R, B.c - A.c)
+    aB = _rot_t(A.R, B.R[:, 2])
+    s = _sgn(cB)
+    for j in range(3):
+        av = -s[j] * aB[j]  # aB . v for v = -s_j e_j
+        w = -av * aB
+        w[j] -= s[j]
+        w = w - _dot(aB, w) * aB
+        wn = _norm(w)
+        ok = wn > 1e-9
+        q = cB + (hl * np.sign(av)) * aB + w * (r * np.where(ok, 1.0, 0.0) / np.where(ok, wn, 1.0))
+        gap = s[j] * q[j] - A.h[j]
+        k1, k2 = (j + 1) % 3, (j + 2) % 3
+        inside = (gap > 0.0) & (np.abs(q[k1]) <= A.h[k1]) & (np.abs(q[k2]) <= A.h[k2])
+        better = inside & (gap * gap < best)
+        if better.any():
+            bq = q.copy()
+            bq[j] = s[j] * A.h[j]
+            best = np.where(better, gap * gap, best)
+            pa = np.where(better, A.c + _rot(A.R, bq), pa)
+            pb = np.where(better, A.c + _rot(A.R, q), pb)
+    # overlap the features miss: the cylinder's axis through the box (then the cores overlap)
+    _, _, d2x = _seg_box(cB - hl * aB, (2.0 * hl) * aB, A.h)
+    best = np.where(d2x <= 0.0, 0.0, best)
+    return np.sqrt(best), pa, pb
+
+
+def _sep_box_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """:func:`_sep_box_cyl`, with 0 (touching: the penetration path then decides) where the result
+    is not :func:`_certified` (the cores overlap, or some feature pair was missed)."""
+    d, pa, pb = _sep_box_cyl(A, B)
+    return np.where(_certified(A, B, d, pa, pb), d, 0.0), pa, pb
+
+
 # ---------------------------------------------------------------------------------- penetration
 def _overlap(A: _Core, B: _Core, u: Array) -> Array:
     """How far B must move along unit ``u`` (3, N, ...) or against it to clear A (cores only)."""
@@ -795,12 +862,45 @@ def _cyl_families(A: _Core, B: _Core) -> tuple[Array, Array]:
     return np.stack(Ps, axis=2), np.stack(Qs, axis=2)
 
 
-def _family_value(A: _Core, B: _Core, P: Array, Q: Array, th: Array) -> Array:
-    """The overlap of the cores along the family axes ``P cos(th) + Q sin(th)``, th (N, F, ...)."""
-    nd = th.ndim - 2
-    u, ok = _normalised(_x(P, nd) * np.cos(th) + _x(Q, nd) * np.sin(th))
-    out: Array = np.where(ok, _overlap(A, B, u), np.inf)
-    return out
+def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array], Array]:
+    """The overlap of the cores along the family axes ``u = P cos(th) + Q sin(th)`` (P, Q (3, N, F)),
+    as a function of ``th`` (N, F, ...).
+
+    Every dot product of ``u`` with a fixed vector is ``alpha cos + beta sin``, and the overlap
+    is homogeneous in ``u``: so the coefficients are taken once here, and each evaluation is a few
+    scalar operations per axis (no vectors, no normalising of ``u``)."""
+    terms: list[tuple[Array, Array]] = []  # |alpha cos + beta sin|: box faces, segment/cylinder lengths
+    sides: list[tuple[Array, Array, Array]] = []  # r sqrt(|u|^2 - (a . u)^2): cylinder sides
+    for k in (A, B):
+        if k.kind == "box":
+            for j in range(3):
+                v = k.R[:, j][:, :, None]
+                terms.append((k.h[j][:, None] * _dot(v, P), k.h[j][:, None] * _dot(v, Q)))
+        elif k.kind in ("segment", "cylinder"):
+            v = k.R[:, 2][:, :, None]
+            ap, aq = _dot(v, P), _dot(v, Q)
+            terms.append((k.h[2][:, None] * ap, k.h[2][:, None] * aq))
+            if k.kind == "cylinder":
+                sides.append((k.h[0][:, None], ap, aq))
+    delta = (B.c - A.c)[:, :, None]
+    dp, dq = _dot(delta, P), _dot(delta, Q)
+    pp, pq2, qq = _dot(P, P), 2.0 * _dot(P, Q), _dot(Q, Q)
+
+    def value(th: Array) -> Array:
+        nd = th.ndim - 2
+        c, s = np.cos(th), np.sin(th)
+        uu = c * (_x(pp, nd) * c + _x(pq2, nd) * s) + _x(qq, nd) * (s * s)
+        tot = -np.abs(_x(dp, nd) * c + _x(dq, nd) * s)
+        for a, b in terms:
+            tot = tot + np.abs(_x(a, nd) * c + _x(b, nd) * s)
+        for r, a, b in sides:
+            ax = _x(a, nd) * c + _x(b, nd) * s
+            tot = tot + _x(r, nd) * np.sqrt(np.maximum(uu - ax * ax, 0.0))
+        ok = uu > 1e-24
+        out: Array = np.where(ok, tot / np.sqrt(np.where(ok, uu, 1.0)), np.inf)
+        return out
+
+    return value
 
 
 def _golden_min(f: Callable[[Array], Array], lo: Array, hi: Array, iters: int) -> tuple[Array, Array]:
@@ -899,9 +999,10 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
     grid = np.arange(_SAMPLES) * step  # (S,)
     P, Q = _cyl_families(A, B)
     F = P.shape[2]
-    vals = _family_value(A, B, P, Q, np.broadcast_to(grid, (n, F, _SAMPLES)))  # (N, F, S)
+    value = _family_fn(A, B, P, Q)
+    vals = value(np.broadcast_to(grid, (n, F, _SAMPLES)))  # (N, F, S)
     t0 = grid[np.argmin(vals, axis=2)]  # (N, F)
-    th, v = _golden_min(partial(_family_value, A, B, P, Q), t0 - step, t0 + step, _GOLDEN_ITERS)
+    th, v = _golden_min(value, t0 - step, t0 + step, _GOLDEN_ITERS)
     j = np.argmin(v, axis=1)
     rows = np.arange(n)
     tj = th[rows, j]
@@ -920,9 +1021,9 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
         order = np.argsort(vals2, axis=1)
         starts = [u_best]
         for c in range(_RIM_STARTS):
-            k = order[:, c]
-            u0 = _directed(A, B, uu[:, rows, k])
-            consider(vals2[rows, k], u0)
+            kc = order[:, c]
+            u0 = _directed(A, B, uu[:, rows, kc])
+            consider(vals2[rows, kc], u0)
             starts.append(u0)
         for start in starts:
             u2 = _rim_rim(A, B, _directed(A, B, start))
@@ -936,13 +1037,20 @@ SepFn = Callable[[_Core, _Core], tuple[Array, Array, Array]]
 
 
 def _solve(
-    A: _Core, B: _Core, sep: SepFn, depth_fn: Callable[[_Core, _Core], tuple[Array, Array]] | None, lift: float = 0.0
+    A: _Core,
+    B: _Core,
+    sep: SepFn,
+    depth_fn: Callable[[_Core, _Core], tuple[Array, Array]] | None,
+    lift: float = 0.0,
+    resep: SepFn | None = None,
 ) -> tuple[Array, Array, Array, Array]:
     """Signed core distance with points and the unit direction A -> B: ``(d, pa, pb, n)``.
 
     ``sep`` computes separated cores; where the cores touch or overlap, ``depth_fn`` gives the depth
     and axis (None: the cores are flat, depth 0), and ``sep`` runs again with B moved out along the
-    axis by the depth (plus ``lift``) to find the touching points.
+    axis by the depth (plus ``lift``) to find the touching points (with ``resep`` if given). Where
+    ``sep`` reports touching cores that the separating axes find apart after all (a negative depth),
+    GJK gives the distance.
     """
     N = A.c.shape[1]
     d = np.empty(N)
@@ -979,7 +1087,7 @@ def _solve(
                 if redo.size:  # both deepest features flat (face on face): the touching points
                     Ar, Br, ur = Ac.take(redo), Bc.take(redo), u[:, redo]
                     shift = depth[redo] + lift
-                    _, qa[:, redo], qb = sep(Ar, Br.moved(ur * shift))
+                    _, qa[:, redo], qb = (resep or sep)(Ar, Br.moved(ur * shift))
                     qa[:, redo] = qb - ur * lift
                 dd[sl] = -depth
                 uu[:, sl] = u
@@ -987,6 +1095,11 @@ def _solve(
                 pb[:, touch[sl]] = qa - u * depth
             d[touch] = dd
             n[:, touch] = uu
+            apart = touch[dd > 0.0]
+            if apart.size:
+                Aa, Ba = A.take(apart), B.take(apart)
+                d[apart], pa[:, apart], pb[:, apart] = _gjk(Aa, Ba)
+                n[:, apart] = _unit(pb[:, apart] - pa[:, apart], _directed(Aa, Ba, uu[:, dd > 0.0]))
     return d, pa, pb, n
 
 
@@ -1080,6 +1193,8 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
         return _cyl_point(A, B)
     if kb == "segment":
         return _solve(A, B, _sep_cyl_seg, _cyl_depth, lift=1e-9)
+    if ka == "box":
+        return _solve(A, B, _sep_box_cyl_checked, _cyl_depth, lift=1e-7, resep=_sep_box_cyl)
     return _solve(A, B, _gjk, _cyl_depth, lift=1e-8)
 
 
