@@ -49,6 +49,15 @@ NOT_RUN = {
 INPUTS = {
     # a triangle of (u, v) points for `robokin draw polyline pts.txt`
     "pts.txt": "0 0\n1 0\n0.5 0.8\n0 0\n",
+    # the README's scene file, as shipped
+    "examples/desk.toml": (ROOT / "examples" / "desk.toml").read_text(encoding="utf-8"),
+}
+#: commands the README shows being refused: the exit code and words of their one-line error
+REFUSED = {
+    "robokin move 0.2 0 -0.05 90 --deg": (9, "finger_left 70.7 mm into the table"),
+    "robokin --no-table joints 0 1.5 1.4 1.9": (9, "mm into gripper_"),  # which parts depends on where the arm was
+    "robokin move 0.25 0 0 90 --deg --line": (9, "finger_left would go 20.7 mm into the table"),
+    "robokin --scene examples/desk.toml ik 0.1 0.2 0.05 90 --deg --all": (9, "mm into mug"),
 }
 
 
@@ -115,8 +124,8 @@ def test_every_block_has_a_language_this_test_knows():
 
 def test_every_command_not_run_is_in_the_readme_and_every_other_program_is_robokin():
     listed = {key(c) for c in every_command()}
-    stale = sorted(set(NOT_RUN) - listed)
-    assert not stale, f"NOT_RUN names commands the README no longer shows: {stale}"
+    stale = sorted((set(NOT_RUN) | set(REFUSED)) - listed)
+    assert not stale, f"NOT_RUN or REFUSED names commands the README no longer shows: {stale}"
     others = sorted(k for c in every_command() if c[0] != "robokin" and (k := key(c)) not in NOT_RUN)
     assert not others, f"README commands that are neither robokin nor in NOT_RUN: {others}"
 
@@ -146,6 +155,7 @@ def test_python_block_runs(number, tmp_path):
 def test_shell_blocks_run_in_order(tmp_path):
     env = environment(tmp_path)
     for name, text in INPUTS.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(text, encoding="utf-8")
     # `robokin replay moves.yaml`: the teach file of docs/teach-files.md's example
     teach = [code for lang, code in fenced(ROOT / "docs" / "teach-files.md") if lang == "yaml"]
@@ -159,7 +169,9 @@ def test_shell_blocks_run_in_order(tmp_path):
         r = subprocess.run(
             [str(ROBOKIN), *words[1:]], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180
         )
-        assert r.returncode == 0, f"{key(words)!r} exited {r.returncode}:\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
+        code, says = REFUSED.get(key(words), (0, ""))
+        assert r.returncode == code, f"{key(words)!r} exited {r.returncode}:\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
+        assert says in r.stderr, (key(words), r.stderr)
         ran += 1
     assert ran >= 25
     for picture in ("move.gif", "joints.png", "circle.png", "pose.png", "ws.png"):

@@ -47,7 +47,8 @@ class Contact(NamedTuple):
     """The worst moment of the first pair that comes too close along a motion.
 
     ``distance`` is the signed distance (m; negative = depth) at ``time`` (s), where the tool was
-    at ``tool`` (world, m); ``first`` is when the pair first came within the margin.
+    at ``tool`` (world, m); ``first`` is when the pair first came within the margin, with the
+    tool at ``first_tool``.
     """
 
     a: str
@@ -58,6 +59,7 @@ class Contact(NamedTuple):
     tool: tuple[float, float, float]
     point: tuple[float, float, float]
     margin: float
+    first_tool: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def densify(robot: Robot, t: Array, q: Array, s: float) -> tuple[Array, Array]:
@@ -207,7 +209,8 @@ def first_contact(
         if len(out):
             break
     w = m.witness(np.array([k]), np.array([p]))
-    tool = m.tool[k, :3, 3]
+    m.ensure(np.array([first]))
+    tool, start = m.tool[k, :3, 3], m.tool[first, :3, 3]
     a, b = pairs.names[p]
     return Contact(
         a,
@@ -218,6 +221,7 @@ def first_contact(
         (float(tool[0]), float(tool[1]), float(tool[2])),
         (float(w.point_a[0, 0]), float(w.point_a[0, 1]), float(w.point_a[0, 2])),
         world.margin,
+        (float(start[0]), float(start[1]), float(start[2])),
     )
 
 
@@ -240,20 +244,22 @@ def contact_text(c: Contact, duration: float | None = None) -> str:
 
 
 def blocked_line_error(c: Contact) -> CollisionError:
-    """For a Cartesian line whose dense path (``time`` = the fraction along it) comes too close."""
+    """For a Cartesian line whose dense path (``time`` = the fraction along it) comes too close:
+    where along the line it is first blocked, and how deep it would go."""
     mm = 1000.0
-    where = f"({c.tool[0] * mm:.1f}, {c.tool[1] * mm:.1f}, {c.tool[2] * mm:.1f}) mm"
+    at = f"({c.first_tool[0] * mm:.1f}, {c.first_tool[1] * mm:.1f}, {c.first_tool[2] * mm:.1f}) mm"
     other = "the table" if c.b == TABLE else c.b
     if c.distance < 0.0:
         what = f"{c.a} would go {-c.distance * mm:.1f} mm into {other}"
     else:
         what = f"{c.a} would pass {c.distance * mm:.1f} mm from {other} (clearance margin {c.margin * mm:g} mm)"
+    deepest = "" if c.time - c.first < 0.005 else f" by {c.time * 100:.0f}% along it"
     return CollisionError(
-        f"the line is blocked {c.first * 100:.0f}% along it: {what} with the tool at {where}",
+        f"the line is blocked {c.first * 100:.0f}% along it, with the tool at {at}: {what}{deepest}",
         a=c.a,
         b=c.b,
         time=math.nan,
-        tool=c.tool,
+        tool=c.first_tool,
         distance=c.distance,
         margin=c.margin,
     )

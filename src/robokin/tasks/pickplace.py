@@ -33,7 +33,7 @@ import numpy as np
 from robokin import extras, validate
 from robokin import gripper as gripper_
 from robokin.backends.base import Backend, Progress
-from robokin.errors import BackendError, InputError, JointLimitError, UnreachableError
+from robokin.errors import BackendError, CollisionError, InputError, JointLimitError, UnreachableError
 from robokin.geometry import Array, invert_transform, transform_from
 from robokin.model import Robot
 from robokin.motion.plan import plan_joints, plan_pose_move
@@ -189,8 +189,9 @@ def pick_and_place(
     simulator in the pick-place scene); see the module. ``progress`` and ``cancel`` are given to
     every move (:meth:`robokin.backends.base.Backend.execute`).
 
-    The cube is first put at ``source``. Every Cartesian point of the task (above, at and below
-    both places) is checked reachable before anything moves. Raises
+    Every Cartesian point of the task (above, at and below both places) is checked reachable
+    before anything moves; then the arm goes home (if it is elsewhere) and the cube is put at
+    ``source``. Raises
     :class:`~robokin.UnreachableError` / :class:`~robokin.JointLimitError` for a place the arm
     cannot reach, and :class:`~robokin.RobokinError` when the cube slips.
     """
@@ -199,7 +200,15 @@ def pick_and_place(
     grasp = grasp_height(robot)
 
     def move(xyz: list[float], *, line: bool = False) -> None:
-        plan = plan_pose_move(robot, backend.read_joints(), xyz, PITCH, line=line)
+        try:
+            plan = plan_pose_move(backend.robot, backend.read_joints(), xyz, PITCH, line=line)
+        except CollisionError:
+            if line:
+                raise
+            # the straight joint move would sweep through something (the cube): go by home, above it all
+            home = plan_joints(backend.robot, backend.read_joints(), robot.pose("home"))
+            backend.execute(home.trajectory, progress=progress, cancel=cancel)
+            plan = plan_pose_move(backend.robot, backend.read_joints(), xyz, PITCH, line=line)
         backend.execute(plan.trajectory, progress=progress, cancel=cancel)
 
     def grip(value: str) -> float:  # the joint value (m of finger travel), not the width
@@ -211,8 +220,13 @@ def pick_and_place(
                 robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
             except (UnreachableError, JointLimitError) as e:
                 raise type(e)(f"the cube cannot be reached at {where} ({_m(x)}, {_m(y)}) m: {e}") from None
-    start = place_cube(backend, a)
     world = robot.world.without(CUBE)
+    if float(np.abs(backend.read_joints() - robot.pose("home")).max()) > 1e-3:
+        # start from home, above where the cube will be (it appears at its place, not in the arm's way)
+        with backend.world(world):
+            plan = plan_joints(backend.robot, backend.read_joints(), robot.pose("home"))
+            backend.execute(plan.trajectory, progress=progress, cancel=cancel)
+    start = place_cube(backend, a)
     with backend.world(world.with_obstacles(_cube_at(backend))):
         grip("open")
         move([a[0], a[1], HOVER])
@@ -234,7 +248,7 @@ def pick_and_place(
         grip("open")
         move([b[0], b[1], HOVER], line=True)
         if home:
-            plan = plan_joints(robot, backend.read_joints(), robot.pose("home"))
+            plan = plan_joints(backend.robot, backend.read_joints(), robot.pose("home"))
             backend.execute(plan.trajectory, progress=progress, cancel=cancel)
     end = cube_position(backend)
     goal = np.array([b[0], b[1], CUBE_HALF])
