@@ -788,6 +788,135 @@ def _sep_box_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     return np.where(_certified(A, B, d, pa, pb), d, 0.0), pa, pb
 
 
+def _rim(k: _Core, sign: Array) -> tuple[Array, Array, Array, Array]:
+    """The rim circle of cylinder ``k`` on the cap of ``sign`` (N,): centre, in-plane axes, radius."""
+    return k.c + (sign * k.h[2]) * k.R[:, 2], k.R[:, 0], k.R[:, 1], k.h[0]
+
+
+def _angle_towards(v: Array, e1: Array, e2: Array) -> Array:
+    out: Array = np.arctan2(_dot(v, e2), _dot(v, e1))
+    return out
+
+
+def _rim_vs_line(
+    C: Array, e1: Array, e2: Array, r: Array, p: Array, b: Array, iters: int = _NEWTON_ITERS // 2
+) -> Array:
+    """The point of the circle ``C + r (e1 cos + e2 sin)`` nearest the line ``p + s b`` (b unit): a
+    local minimum of the squared distance by Newton's method from the circle's point towards the
+    line's foot of ``C``."""
+    foot = p + _dot(C - p, b) * b
+    al = _angle_towards(foot - C, e1, e2)
+    for _ in range(iters):
+        cs, sn = np.cos(al), np.sin(al)
+        ra = e1 * cs + e2 * sn
+        ta = e2 * cs - e1 * sn
+        w = C + r * ra - p
+        wp = w - _dot(w, b) * b
+        tb = _dot(ta, b)
+        g = r * _dot(wp, ta)
+        h = r * r * (1.0 - tb * tb) - r * _dot(wp, ra)
+        al = al - np.clip(g / np.where(h > 1e-30, h, np.abs(h) + r * r + 1e-300), -0.5, 0.5)
+    out: Array = C + r * (e1 * np.cos(al) + e2 * np.sin(al))
+    return out
+
+
+def _rim_vs_rim(
+    CA: Array, e1: Array, e2: Array, rA: Array, CB: Array, f1: Array, f2: Array, rB: Array, iters: int
+) -> tuple[Array, Array]:
+    """Nearest points of two circles: a local minimum of the squared distance by Newton's method in
+    the two angles (gradient steps where the Hessian is not positive), from the points facing."""
+    al = _angle_towards(CB - CA, e1, e2)
+    be = _angle_towards(CA - CB, f1, f2)
+    for _ in range(iters):
+        ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+        ra = e1 * ca + e2 * sa
+        rb = f1 * cb + f2 * sb
+        ta = e2 * ca - e1 * sa
+        tb = f2 * cb - f1 * sb
+        w = CA + rA * ra - CB - rB * rb
+        ga = rA * _dot(w, ta)
+        gb = -rB * _dot(w, tb)
+        haa = rA * rA - rA * _dot(w, ra)
+        hbb = rB * rB + rB * _dot(w, rb)
+        hab = -rA * rB * _dot(ta, tb)
+        det = haa * hbb - hab * hab
+        pd = (det > 1e-30) & (haa > 0.0)
+        dets = np.where(pd, det, 1.0)
+        da = np.where(pd, (hbb * ga - hab * gb) / dets, ga / (np.abs(haa) + rA * rA))
+        db = np.where(pd, (haa * gb - hab * ga) / dets, gb / (np.abs(hbb) + rB * rB))
+        al = al - np.clip(da, -0.5, 0.5)
+        be = be - np.clip(db, -0.5, 0.5)
+    pa = CA + rA * (e1 * np.cos(al) + e2 * np.sin(al))
+    pb = CB + rB * (f1 * np.cos(be) + f2 * np.sin(be))
+    return pa, pb
+
+
+def _side_point(k: _Core, x: Array) -> Array:
+    """The point of cylinder ``k``'s side nearest ``x`` (3, N) radially: its axis point (clipped to
+    the length) plus the radius towards ``x``."""
+    a = k.R[:, 2]
+    z = np.clip(_dot(x - k.c, a), -k.h[2], k.h[2])
+    foot = k.c + z * a
+    v = x - foot
+    v = v - _dot(v, a) * a
+    out: Array = foot + k.h[0] * _unit(v, _perp(a))
+    return out
+
+
+def _sep_cyl_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """Two cylinders, separated: the nearest of the pairs of features that can hold the closest
+    points: side against side (the axes' closest points), a cap against the other's support point
+    (where it lies over the cap), each facing rim against the other's side line and the facing rims
+    against each other (local minima by Newton's method). Checked by :func:`_certified` (its
+    caller); a pair missed (a rim's other local minimum) is not certified and goes to the penetration
+    path and GJK."""
+    aA, aB = A.R[:, 2], B.R[:, 2]
+    cand: list[tuple[Array, Array]] = []
+    # side - side
+    p1, d1 = A.c - A.h[2] * aA, (2.0 * A.h[2]) * aA
+    p2, d2 = B.c - B.h[2] * aB, (2.0 * B.h[2]) * aB
+    s, t = _seg_seg(p1, d1, p2, d2)
+    qa, qb = p1 + s * d1, p2 + t * d2
+    cand.append((_side_point(A, qb), _side_point(B, qa)))
+    # a cap against the other's support point
+    big = 1e100
+    sA = _sgn(_dot(aA, B.c - A.c))
+    sB = _sgn(_dot(aB, A.c - B.c))
+    for X, Y, sY, x_is_a in ((A, B, sB, True), (B, A, sA, False)):
+        aY = Y.R[:, 2]
+        q = _support(X, -sY * aY)
+        z = _dot(q - Y.c, aY)
+        rad = q - Y.c - z * aY
+        ok = (sY * z > Y.h[2]) & (_dot(rad, rad) <= Y.h[0] * Y.h[0])
+        y = q - (z - sY * Y.h[2]) * aY
+        far = np.where(ok, 0.0, big)
+        cand.append((q, y + far) if x_is_a else (y + far, q))
+    # the facing rims against the other's side line, and against each other
+    CA, e1, e2, rA = _rim(A, sA)
+    CB, f1, f2, rB = _rim(B, sB)
+    pa = _rim_vs_line(CA, e1, e2, rA, B.c, aB)
+    cand.append((pa, _side_point(B, pa)))
+    pb = _rim_vs_line(CB, f1, f2, rB, A.c, aA)
+    cand.append((_side_point(A, pb), pb))
+    cand.append(_rim_vs_rim(CA, e1, e2, rA, CB, f1, f2, rB, _NEWTON_ITERS // 2))
+    best = np.full(A.c.shape[1], np.inf)
+    out_a, out_b = cand[0]
+    for xa, xb in cand:
+        dv = xb - xa
+        d2_ = _dot(dv, dv)
+        better = d2_ < best
+        best = np.where(better, d2_, best)
+        out_a = np.where(better, xa, out_a)
+        out_b = np.where(better, xb, out_b)
+    return np.sqrt(best), out_a, out_b
+
+
+def _sep_cyl_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """:func:`_sep_cyl_cyl`, 0 (touching: the penetration path decides) where not certified."""
+    d, pa, pb = _sep_cyl_cyl(A, B)
+    return np.where(_certified(A, B, d, pa, pb), d, 0.0), pa, pb
+
+
 # ---------------------------------------------------------------------------------- penetration
 def _overlap(A: _Core, B: _Core, u: Array) -> Array:
     """How far B must move along unit ``u`` (3, N, ...) or against it to clear A (cores only)."""
@@ -1118,6 +1247,33 @@ def _sharpness(k: _Core, u: Array) -> Array:
     return np.minimum(au, np.sqrt(np.maximum(1.0 - au * au, 0.0)))
 
 
+def _support_edge(k: _Core, u: Array, tol: float = 1e-6) -> tuple[Array, Array, Mask]:
+    """The core's support feature along unit ``u`` (3, N) where it is an edge (a straight segment):
+    ``(start, direction, is_edge)``: a box edge (u perpendicular to one box axis only), a whole
+    segment core (u perpendicular to it), a cylinder's side line (u perpendicular to its axis)."""
+    N = u.shape[1]
+    if k.kind == "point":
+        return k.c, np.zeros((3, N)), np.zeros(N, dtype=bool)
+    if k.kind == "box":
+        au = np.stack([_dot(k.R[:, j], u) for j in range(3)])  # (3, N)
+        flat = np.abs(au) <= tol
+        j = np.argmin(np.abs(au), axis=0)
+        n = np.arange(N)
+        start = k.c.copy()
+        for m in range(3):
+            am = k.R[:, m]
+            start = start + np.where(j == m, -k.h[m], k.h[m] * np.sign(au[m])) * am
+        direction = 2.0 * k.h[j, n] * k.R[:, j, n]
+        return start, direction, flat.sum(axis=0) == 1
+    a = k.R[:, 2]
+    au = _dot(a, u)
+    w = u - au * a
+    wn = _norm(w)
+    ok = wn > tol
+    side = k.c + w * (k.h[0] * np.where(ok, 1.0, 0.0) / np.where(ok, wn, 1.0))
+    return side - k.h[2] * a, (2.0 * k.h[2]) * a, (np.abs(au) <= tol) & (ok | (k.kind == "segment"))
+
+
 def _touch_points(A: _Core, B: _Core, u: Array, depth: Array) -> tuple[Array, Mask]:
     """A's deepest point inside B for overlapping cores, along the unit axis ``u`` (3, N) A -> B of
     least overlap ``depth``: A's support point along ``u`` where it is a single point (a vertex, a
@@ -1126,7 +1282,16 @@ def _touch_points(A: _Core, B: _Core, u: Array, depth: Array) -> tuple[Array, Ma
     sa, sb = _sharpness(A, u), _sharpness(B, u)
     use_a = sa >= sb
     pa = np.where(use_a, _support(A, u), _support(B, -u) + u * depth)
-    return pa, np.maximum(sa, sb) > 1e-6
+    ok = np.maximum(sa, sb) > 1e-6
+    if not ok.all():  # an edge against an edge: their closest points
+        sa0, da, ea = _support_edge(A, u)
+        sb0, db, eb = _support_edge(B, -u)
+        both = ~ok & ea & eb
+        if both.any():
+            s, _t = _seg_seg(sa0, da, sb0 + u * depth, db)
+            pa = np.where(both, sa0 + s * da, pa)
+            ok = ok | both
+    return pa, ok
 
 
 def _swap(a: _Core, b: _Core, sw: Mask) -> tuple[_Core, _Core]:
@@ -1195,7 +1360,7 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
         return _solve(A, B, _sep_cyl_seg, _cyl_depth, lift=1e-9)
     if ka == "box":
         return _solve(A, B, _sep_box_cyl_checked, _cyl_depth, lift=1e-7, resep=_sep_box_cyl)
-    return _solve(A, B, _gjk, _cyl_depth, lift=1e-8)
+    return _solve(A, B, _sep_cyl_cyl_checked, _cyl_depth, lift=1e-7, resep=_sep_cyl_cyl)
 
 
 _RANK = {"box": 0, "cylinder": 1, "capsule": 2, "sphere": 3}
