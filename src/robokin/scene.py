@@ -212,7 +212,7 @@ def shape_from_table(r: _Reader, t: dict[str, Any], where: str, link: str) -> Sh
     xyz = r.vector(t.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", -MAX_OFFSET, MAX_OFFSET, "m")
     rpy = r.vector(t.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", -4 * math.pi, 4 * math.pi, "rad")
     pose = transform_from(matrix_from_rpy(np.array(rpy)), np.array(xyz))
-    k: ShapeKind = kind  # type: ignore[assignment]
+    k: ShapeKind = kind
     if k == "box":
         size = r.vector(t["size"], f"{where}.size", MIN_SIZE, MAX_SIZE, "m")
         half: Array = np.array(size) / 2.0

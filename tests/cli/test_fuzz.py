@@ -31,7 +31,7 @@ from tests import _reliability
 
 pytestmark = pytest.mark.slow
 
-DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 7, 8, 130}
+DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z]+)*: error: [^\n]+\n\Z")
 #: commands that never move the arm, whatever they print
 STILL = {"fk", "ik", "explain", "models", "state", "plot", "workspace", "sim mjcf", "view", "ros kinematics"}

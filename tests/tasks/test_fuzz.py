@@ -48,7 +48,7 @@ from tests import _reliability
 
 pytestmark = pytest.mark.slow
 
-DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 7, 8, 130}
+DOCUMENTED = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 130}
 ERROR_LINE = re.compile(r"\Arobokin( [a-z][a-z-]*)*: error: [^\n]+\n\Z")
 #: where the simulated arms stand before every case
 START = {"omx": (0.1, -0.9, 0.8, 0.2), "ur5e": (0.0,) * 6}

@@ -18,9 +18,10 @@ import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robokin.collision.model import Clearances, clearances, witness
-from robokin.collision.pairs import TABLE_PAIR, Measure
+from robokin.collision.pairs import TABLE_PAIR, Indices, Measure
 from robokin.errors import CollisionError
 from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
@@ -123,7 +124,7 @@ def first_contact(
     tier = np.zeros((M, P), dtype=np.int8)  # what D holds: 0 nothing, 1 spheres, 2 boxes, 3 exact
     table = pairs.type == TABLE_PAIR
 
-    def measure(k: Array, p: Array, level: int) -> None:
+    def measure(k: Indices, p: Indices, level: int) -> None:
         """Bring entries (k, p) up to ``level``: 1 bounding spheres, 2 bounding boxes, 3 exact."""
         low = tier[k, p] < level
         k, p = k[low], p[low]
@@ -152,8 +153,8 @@ def first_contact(
     if M > 1:
         inside = D[0] < world.margin
         limit[inside] = np.minimum(world.margin, D[0, inside] - s)
-    bad_k: list[Array] = []
-    bad_p: list[Array] = []
+    bad_k: list[Indices] = []
+    bad_p: list[Indices] = []
     if M == 1:
         hit = D[0] < limit
         bad_k.append(np.zeros(int(hit.sum()), dtype=int))
@@ -337,7 +338,9 @@ def check_opening(robot: Robot, q: object, now: float, new: float, *, scene: Sce
             )
 
 
-def in_collision(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> Array:
+def in_collision(
+    robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None
+) -> NDArray[np.bool_]:
     """``(...)`` bool: whether each configuration ``q`` ``(..., n)`` is within the margin of something."""
     qq = np.asarray(q, dtype=float)
     flat = qq.reshape(-1, robot.dof)
@@ -345,7 +348,7 @@ def in_collision(robot: Robot, q: object, *, opening: float | None = None, scene
     if robot.collision.pairs(world).count == 0:
         return np.zeros(qq.shape[:-1], dtype=bool)
     d = measure(robot, flat, opening=opening, scene=world).distance
-    out: Array = (d < world.margin).any(axis=-1).reshape(qq.shape[:-1])
+    out: NDArray[np.bool_] = np.asarray((d < world.margin).any(axis=-1)).reshape(qq.shape[:-1])
     return out
 
 

@@ -193,7 +193,7 @@ def _extent(k: _Core, u: Array) -> Array:
     if k.kind == "segment":
         res: Array = _x(k.h[2], nd) * np.abs(au)
         return res
-    side = np.sqrt(np.maximum(_dot(u, u) - au * au, 0.0))
+    side = _norm(_cross(_x(k.R[:, 2], nd), u))  # not sqrt(u.u - au^2): exact near the axis
     res = _x(k.h[2], nd) * np.abs(au) + _x(k.h[0], nd) * side
     return res
 
@@ -854,13 +854,22 @@ def _rim_vs_rim(
 def _side_point(k: _Core, x: Array) -> Array:
     """The point of cylinder ``k``'s side nearest ``x`` (3, N) radially: its axis point (clipped to
     the length) plus the radius towards ``x``."""
-    a = k.R[:, 2]
-    z = np.clip(_dot(x - k.c, a), -k.h[2], k.h[2])
-    foot = k.c + z * a
+    nd = x.ndim - 2
+    a, c = _x(k.R[:, 2], nd), _x(k.c, nd)
+    z = np.clip(_dot(x - c, a), -_x(k.h[2], nd), _x(k.h[2], nd))
+    foot = c + z * a
     v = x - foot
     v = v - _dot(v, a) * a
-    out: Array = foot + k.h[0] * _unit(v, _perp(a))
+    out: Array = foot + _x(k.h[0], nd) * _unit(v, np.broadcast_to(_x(_perp(k.R[:, 2]), nd), v.shape))
     return out
+
+
+def _pick(xa: Array, xb: Array) -> list[tuple[Array, Array]]:
+    """The nearest of candidate point pairs ``xa, xb`` (3, N, K), as a one-pair list."""
+    dv = xb - xa
+    k = np.argmin(_dot(dv, dv), axis=1)
+    n = np.arange(xa.shape[1])
+    return [(xa[:, n, k], xb[:, n, k])]
 
 
 def _sep_cyl_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
@@ -894,11 +903,16 @@ def _sep_cyl_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     # the facing rims against the other's side line, and against each other
     CA, e1, e2, rA = _rim(A, sA)
     CB, f1, f2, rB = _rim(B, sB)
-    pa = _rim_vs_line(CA, e1, e2, rA, B.c, aB)
-    cand.append((pa, _side_point(B, pa)))
-    pb = _rim_vs_line(CB, f1, f2, rB, A.c, aA)
-    cand.append((_side_point(A, pb), pb))
-    cand.append(_rim_vs_rim(CA, e1, e2, rA, CB, f1, f2, rB, _NEWTON_ITERS // 2))
+    CA2 = np.stack((CA, A.c - sA * A.h[2] * aA), axis=2)  # both rims (3, N, 2): facing first
+    CB2 = np.stack((CB, B.c - sB * B.h[2] * aB), axis=2)
+    ex = [v[:, :, None] for v in (e1, e2, f1, f2, A.c, aA, B.c, aB)]
+    pa2 = _rim_vs_line(CA2, ex[0], ex[1], rA[:, None], ex[6], ex[7])
+    cand.extend(_pick(pa2, _side_point(B, pa2)))
+    pb2 = _rim_vs_line(CB2, ex[2], ex[3], rB[:, None], ex[4], ex[5])
+    cand.extend(_pick(_side_point(A, pb2), pb2))
+    ia, ib = np.meshgrid([0, 1], [0, 1], indexing="ij")
+    ia, ib = ia.ravel(), ib.ravel()
+    cand.extend(_pick(*_rim_vs_rim(CA2[:, :, ia], ex[0], ex[1], rA[:, None], CB2[:, :, ib], ex[2], ex[3], rB[:, None], _NEWTON_ITERS // 2)))
     best = np.full(A.c.shape[1], np.inf)
     out_a, out_b = cand[0]
     for xa, xb in cand:

@@ -14,9 +14,10 @@ configuration only when one of its entries is first measured.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
@@ -27,6 +28,8 @@ if TYPE_CHECKING:
     from robokin.model import Robot
 
 SELF, FIXED, TABLE_PAIR = 0, 1, 2
+#: an array of indices (configurations or pairs)
+Indices = NDArray[np.integer[Any]]
 #: entries measured at once by :meth:`Measure.grid`
 GRID_ENTRIES = 20_000
 
@@ -133,9 +136,12 @@ class Measure:
         n = model.robot.dof
         #: the robot's frames (K, n + 2, 4, 4) when given instead of the joints
         self.frames = None if frames is None else np.asarray(frames, dtype=float).reshape(-1, n + 2, 4, 4)
-        if q is None and self.frames is None:
+        if q is not None:
+            self.q = np.asarray(q, dtype=float).reshape(-1, n)
+        elif self.frames is not None:
+            self.q = np.zeros((len(self.frames), n))
+        else:
             raise ValueError("Measure needs the joints q or their frames")
-        self.q = np.zeros((len(self.frames), n)) if q is None else np.asarray(q, dtype=float).reshape(-1, n)
         carried = scene.carried
         self._carried = np.array([s.pose for s in carried]).reshape(-1, 4, 4)
         self.halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
@@ -151,7 +157,7 @@ class Measure:
         self.tool = np.empty((K, 4, 4))
         self._have = np.zeros(K, dtype=bool)
 
-    def ensure(self, k: Array) -> None:
+    def ensure(self, k: Indices) -> None:
         """Compute the shape poses of configurations ``k`` not yet computed."""
         need = np.unique(k[~self._have[k]])
         if len(need) == 0:
@@ -165,7 +171,7 @@ class Measure:
         self.tool[need] = tool
         self._have[need] = True
 
-    def lower(self, k: Array, p: Array) -> Array:
+    def lower(self, k: Indices, p: Indices) -> Array:
         """Lower bounds of the signed distances of entries ``(k, p)``: the larger of
         :meth:`spheres` and :meth:`boxes`; for the table, the exact distance (a closed form, as
         cheap as a bound)."""
@@ -178,7 +184,7 @@ class Measure:
             out[m] = np.maximum(out[m], self.boxes(k[m], p[m]))
         return out
 
-    def spheres(self, k: Array, p: Array) -> Array:
+    def spheres(self, k: Indices, p: Indices) -> Array:
         """The gap between the entries' bounding spheres (for the table: the lowest point of the
         bounding sphere's height above it): at most their distance."""
         self.ensure(k)
@@ -194,7 +200,7 @@ class Measure:
         out[m] = ca[m, 2] - self.scene.table_z - self.radii[a[m]]
         return out
 
-    def boxes(self, k: Array, p: Array) -> Array:
+    def boxes(self, k: Indices, p: Indices) -> Array:
         """The separating-axis gap of the entries' bounding boxes (:func:`box_gap`): at most their
         distance. Not for table pairs."""
         self.ensure(k)
@@ -209,11 +215,11 @@ class Measure:
             out[m] = box_gap(self.poses[k[m], a[m]], self.boxes_[a[m]], self.fixed_T[b[m]], self.fixed_box[b[m]])
         return out
 
-    def exact(self, k: Array, p: Array) -> Array:
+    def exact(self, k: Indices, p: Indices) -> Array:
         """The exact signed distances (m) of entries ``(k, p)``."""
         return self.witness(k, p).distance
 
-    def witness(self, k: Array, p: Array) -> Distance:
+    def witness(self, k: Indices, p: Indices) -> Distance:
         """The exact signed distances and nearest points of entries ``(k, p)``."""
         from robokin.collision.distance import Distance, halfspace_distance, pair_distance
 
