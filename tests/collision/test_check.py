@@ -210,7 +210,7 @@ def test_a_box_on_a_straight_line_blocks_the_line_while_a_joint_move_goes_round_
     robot = OMX.with_scene(Scene((box((0.03, 0.03, 0.03), _at(0.15, 0.0, 0.1), name="block"),)))
     a = robot.ik([0.15, -0.1, 0.1], DOWN, near=HOME).best
     assert a is not None
-    with pytest.raises(CollisionError, match=r"the line is blocked \d+% along it: .* block"):
+    with pytest.raises(CollisionError, match=r"the line is blocked \d+% along it, with the tool at .*: .* block"):
         plan_pose_move(robot, a, [0.15, 0.1, 0.1], DOWN, line=True)
     plan = plan_pose_move(robot, a, [0.15, 0.1, 0.1], DOWN)
     assert plan.kind == "joint"
