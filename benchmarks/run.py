@@ -714,6 +714,24 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join([line(head), sep, *(line(b) for b in body)])
 
 
+def _collision_rows(quick: bool) -> list[dict[str, Any]]:
+    """benchmarks/bench_collision.py's rows: distances per kind pair against coal and MuJoCo."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_collision
+
+    return [
+        {k: r[k] for k in ("metric", "robokin", "peer", "ratio", "target", "met")} for r in bench_collision.run(quick)
+    ]
+
+
+def _check_rows(quick: bool) -> list[dict[str, Any]]:
+    """benchmarks/bench_check.py's row: checking a planned move against coal on the same shapes."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_check
+
+    return bench_check.run(quick)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (about a minute at most)")
@@ -730,6 +748,8 @@ def main(argv: list[str] | None = None) -> int:
         ("single-target IK vs RTB and ikpy", suite.single_ik),
         ("batched IK and round trip", suite.batch_ik),
         ("whole-process times", suite.process),
+        ("collision distances vs coal and MuJoCo", lambda: suite.rows.extend(_collision_rows(args.quick))),
+        ("collision check of planned moves vs coal", lambda: suite.rows.extend(_check_rows(args.quick))),
     ):
         suite.log(f"{name} ...")
         t0 = perf_counter()
