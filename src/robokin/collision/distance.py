@@ -910,9 +910,14 @@ def _sep_cyl_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     cand.extend(_pick(pa2, _side_point(B, pa2)))
     pb2 = _rim_vs_line(CB2, ex[2], ex[3], rB[:, None], ex[4], ex[5])
     cand.extend(_pick(_side_point(A, pb2), pb2))
-    ia, ib = np.meshgrid([0, 1], [0, 1], indexing="ij")
-    ia, ib = ia.ravel(), ib.ravel()
-    cand.extend(_pick(*_rim_vs_rim(CA2[:, :, ia], ex[0], ex[1], rA[:, None], CB2[:, :, ib], ex[2], ex[3], rB[:, None], _NEWTON_ITERS // 2)))
+    ia, ib = np.array([0, 0, 1, 1]), np.array([0, 1, 0, 1])
+    cand.extend(
+        _pick(
+            *_rim_vs_rim(
+                CA2[:, :, ia], ex[0], ex[1], rA[:, None], CB2[:, :, ib], ex[2], ex[3], rB[:, None], _NEWTON_ITERS // 2
+            )
+        )
+    )
     best = np.full(A.c.shape[1], np.inf)
     out_a, out_b = cand[0]
     for xa, xb in cand:
