@@ -487,3 +487,101 @@ def test_boxes_turned_about_a_common_axis_like_parallel_joints_agree_with_coal()
     assert np.abs(np.linalg.norm(got.point_a - got.point_b, axis=1) - np.abs(got.distance)).max() <= 1e-9
     assert np.abs(sdf("box", ha, Ta, got.point_a)).max() <= 1e-9
     assert np.abs(sdf("box", hb, Tb, got.point_b)).max() <= 1e-9
+
+
+# ---------------------------------------------------------------------------------- cylinders, closely
+def _random_turn(rng: np.random.Generator, n: int, angle: float) -> np.ndarray:
+    """Rotations by ``angle`` (rad) about random axes."""
+    k = rng.normal(size=(n, 3))
+    k /= np.linalg.norm(k, axis=1, keepdims=True)
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K -= K.transpose(0, 2, 1)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+CYLINDER_PAIRS = [("cylinder", "capsule"), ("cylinder", "box"), ("cylinder", "cylinder")]
+
+
+def separation(kind_a, ha, Ta, kind_b, hb, Tb, u) -> np.ndarray:
+    """The gap between the shapes along unit ``u`` (n, 3) A -> B: a lower bound of their distance."""
+
+    def extent(kind, h, T):
+        a = np.einsum("nji,nj->ni", T[:, :3, :3], u)  # u in the shape's frame
+        if kind == "box":
+            return (np.abs(a) * h).sum(1)
+        side = np.hypot(a[:, 0], a[:, 1])
+        if kind == "cylinder":
+            return h[:, 1] * np.abs(a[:, 2]) + h[:, 0] * side
+        return h[:, 1] * np.abs(a[:, 2]) + h[:, 0]  # capsule
+
+    return np.einsum("ni,ni->n", u, Tb[:, :3, 3] - Ta[:, :3, 3]) - extent(kind_a, ha, Ta) - extent(kind_b, hb, Tb)
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), CYLINDER_PAIRS, ids=[f"{a}-{b}" for a, b in CYLINDER_PAIRS])
+def test_cylinder_pairs_brought_nearly_into_contact_agree_with_coal_to_a_nanometre(kind_a, kind_b):
+    """Separated pairs moved along their closest direction until 10 nm to 1 mm apart (near-tangent),
+    so that a closest-feature search or an early stop would show."""
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=1500, seed=12)
+    r = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    sep = np.flatnonzero(r.distance > 1e-4)
+    gap = 10.0 ** np.random.default_rng(13).uniform(-8, -3, sep.size)
+    u = (r.point_b - r.point_a)[sep] / r.distance[sep, None]
+    Tb2 = Tb[sep].copy()
+    Tb2[:, :3, 3] -= u * (r.distance[sep] - gap)[:, None]
+    got = pair_distance(kind_a, ha[sep], Ta[sep], kind_b, hb[sep], Tb2)
+    ref = coal_distances(kind_a, ha[sep], Ta[sep], kind_b, hb[sep], Tb2)
+    # the points are gap apart (so the distance is at most that), and the shapes are as far apart
+    # along the points' direction (so at least that): exact. A pair the features cannot certify (1 in
+    # ~900 here, within 1e-7 m of contact) falls back to GJK, which is then within 3e-8 m, as coal.
+    u2 = (got.point_b - got.point_a) / got.distance[:, None]
+    err = got.distance - gap
+    assert np.all(got.distance > 0) and err.max() <= 1e-7 and np.mean(err <= 1e-9) >= 0.995
+    exact = separation(kind_a, ha[sep], Ta[sep], kind_b, hb[sep], Tb2, u2) >= got.distance - 1e-9
+    assert np.mean(exact) >= 0.99
+    assert np.all(got.distance <= ref + 1e-9)
+    assert np.abs(sdf(kind_a, ha[sep], Ta[sep], got.point_a)).max() <= 1e-9
+    assert np.abs(sdf(kind_b, hb[sep], Tb2, got.point_b)).max() <= 1e-9
+
+
+def test_parallel_coaxial_and_nearly_parallel_cylinders_give_the_exact_gap():
+    rng = np.random.default_rng(14)
+    n = 400
+    ha, hb = halves(rng, "cylinder", n), halves(rng, "cylinder", n)
+    gap = 10.0 ** rng.uniform(-8, -2, n)
+    Ta = np.tile(np.eye(4), (n, 1, 1))
+    Ta[:, :3, :3] = rotations(rng, n)
+    Tb = Ta.copy()
+    x, z = Ta[:, :3, 0], Ta[:, :3, 2]
+    side = np.arange(n) % 2 == 0
+    # side by side (axes parallel, lengths overlapping) or end to end (coaxial)
+    along = rng.uniform(-1, 1, n) * np.minimum(ha[:, 1], hb[:, 1])
+    off = np.where(side, ha[:, 0] + hb[:, 0] + gap, 0.0)
+    off_z = np.where(side, along, ha[:, 1] + hb[:, 1] + gap)
+    Tb[:, :3, 3] = Ta[:, :3, 3] + x * off[:, None] + z * off_z[:, None]
+    got = pair_distance("cylinder", ha, Ta, "cylinder", hb, Tb).distance
+    assert np.abs(got - gap).max() <= 1e-12
+    # B tilted by 1e-6 rad about a random axis through its centre: the gap changes by < 1e-6 r
+    Tb2 = Tb.copy()
+    Tb2[:, :3, :3] = _random_turn(rng, n, 1e-6) @ Tb[:, :3, :3]
+    r2 = pair_distance("cylinder", ha, Ta, "cylinder", hb, Tb2)
+    got2 = r2.distance
+    ref2 = coal_distances("cylinder", ha, Ta, "cylinder", hb, Tb2)
+    assert np.all(got2 <= ref2 + 1e-9)  # coal's GJK stops up to ~3e-8 high on these near-flat contacts
+    pos = got2 > 1e-9
+    u2 = (r2.point_b - r2.point_a)[pos] / got2[pos, None]
+    assert np.all(separation("cylinder", ha[pos], Ta[pos], "cylinder", hb[pos], Tb2[pos], u2) >= got2[pos] - 1e-9)
+    assert np.abs(got2 - gap).max() <= 1e-6 * 0.03
+    # capsules along the side, boxes on the caps
+    hc = halves(rng, "capsule", n)
+    Tc = Ta.copy()
+    Tc[:, :3, 3] = Ta[:, :3, 3] + x * (ha[:, 0] + hc[:, 0] + gap)[:, None] + z * along[:, None] * 0.5
+    got3 = pair_distance("cylinder", ha, Ta, "capsule", hc, Tc).distance
+    assert np.abs(got3 - gap).max() <= 1e-12
+    hx = halves(rng, "box", n)
+    Tx = Ta.copy()
+    Tx[:, :3, 3] = (
+        Ta[:, :3, 3] + z * (ha[:, 1] + hx[:, 2] + gap)[:, None] + x * rng.uniform(-0.5, 0.5, (n, 1)) * ha[:, :1]
+    )
+    got4 = pair_distance("cylinder", ha, Ta, "box", hx, Tx).distance
+    assert np.abs(got4 - gap).max() <= 1e-12

@@ -50,6 +50,8 @@ KINDS = ("sphere", "capsule", "cylinder", "box")
 
 #: below this core distance (m) the cores count as touching and the penetration path runs
 _TOUCH = 1e-10
+#: overlaps found by separating axes below this (m) are confirmed by GJK (see _solve)
+_UNSURE = 1e-5
 #: the GJK stopping gap (m): the distance is within this of the truth
 _GJK_TOL = 1e-10
 _GJK_ITERS = 64
@@ -57,7 +59,9 @@ _GJK_ITERS = 64
 _CHUNK = 8192
 #: angles sampled on each curved family of normals (over half a turn), then refined
 _SAMPLES = 8
-_GOLDEN_ITERS = 30
+#: the curved families' minima: points scored per round and the final bracket (rad)
+_ZOOM_POINTS = 9
+_ZOOM_TOL = 5e-7
 #: Newton steps of the segment - cylinder minimisation
 _NEWTON_ITERS = 14
 #: rim-rim axes refined by Newton's method from the best sampled ones
@@ -556,6 +560,7 @@ def _seg_cyl(p0: Array, d: Array, r: Array, hl: Array, iters: int = _NEWTON_ITER
     bb = d[0] * d[0] + d[1] * d[1]
     dz = d[2]
     dz2 = dz * dz
+    dd = bb + dz2
 
     def g_dg(t: Array) -> tuple[Array, Array]:
         x = p0[0] + t * d[0]
@@ -582,7 +587,10 @@ def _seg_cyl(p0: Array, d: Array, r: Array, hl: Array, iters: int = _NEWTON_ITER
         lo = np.where(neg, t, lo)
         hi = np.where(neg, hi, t)
         tn = t - g / np.where(dg > 0.0, dg, np.inf)
-        t = np.where((tn >= lo) & (tn <= hi), tn, 0.5 * (lo + hi))
+        # |g| at rounding level: converged (on a flat stretch of the distance, e.g. a segment
+        # parallel to the side, g is only rounding and its Newton steps would be noise)
+        done = np.abs(g) <= 1e-15 * dd
+        t = np.where(done | ((tn >= lo) & (tn <= hi)), np.where(done, t, tn), 0.5 * (lo + hi))
     t = np.where(g0 >= 0.0, 0.0, np.where(g1 <= 0.0, 1.0, t))
     p = p0 + t * d
     rho = np.hypot(p[0], p[1])
@@ -1010,9 +1018,9 @@ def _cyl_families(A: _Core, B: _Core) -> tuple[Array, Array]:
     return np.stack(Ps, axis=2), np.stack(Qs, axis=2)
 
 
-def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array], Array]:
+def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array, Array], Array]:
     """The overlap of the cores along the family axes ``u = P cos(th) + Q sin(th)`` (P, Q (3, N, F)),
-    as a function of ``th`` (N, F, ...).
+    as a function of ``cos(th), sin(th)`` (N, F, ...).
 
     Every dot product of ``u`` with a fixed vector is ``alpha cos + beta sin``, and the overlap
     is homogeneous in ``u``: so the coefficients are taken once here, and each evaluation is a few
@@ -1034,9 +1042,8 @@ def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array], Arra
     dp, dq = _dot(delta, P), _dot(delta, Q)
     pp, pq2, qq = _dot(P, P), 2.0 * _dot(P, Q), _dot(Q, Q)
 
-    def value(th: Array) -> Array:
-        nd = th.ndim - 2
-        c, s = np.cos(th), np.sin(th)
+    def value(c: Array, s: Array) -> Array:
+        nd = c.ndim - 2
         uu = c * (_x(pp, nd) * c + _x(pq2, nd) * s) + _x(qq, nd) * (s * s)
         tot = -np.abs(_x(dp, nd) * c + _x(dq, nd) * s)
         for a, b in terms:
@@ -1051,23 +1058,29 @@ def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array], Arra
     return value
 
 
-def _golden_min(f: Callable[[Array], Array], lo: Array, hi: Array, iters: int) -> tuple[Array, Array]:
-    """Golden-section minimum of ``f`` (elementwise, unimodal) on ``[lo, hi]``: ``(x, f(x))``."""
-    g = (np.sqrt(5.0) - 1.0) / 2.0
-    x1 = hi - g * (hi - lo)
-    x2 = lo + g * (hi - lo)
-    f1, f2 = f(x1), f(x2)
-    for _ in range(iters):
-        left = f1 < f2
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        x2n = np.where(left, x1, lo + g * (hi - lo))
-        x1n = np.where(left, hi - g * (hi - lo), x2)
-        fnew = f(np.where(left, x1n, x2n))
-        f1, f2 = np.where(left, fnew, f2), np.where(left, f1, fnew)
-        x1, x2 = x1n, x2n
-    best = f1 < f2
-    return np.where(best, x1, x2), np.where(best, f1, f2)
+def _zoom_min(f: Callable[[Array, Array], Array], c: Array, s: Array, width: float) -> tuple[Array, Array, Array]:
+    """Minimum of ``f(cos th, sin th)`` (elementwise, unimodal) on ``th0 +- width`` from the cosine and
+    sine of ``th0``: each round scores :data:`_ZOOM_POINTS` angles across the bracket at once (one
+    call on K times the elements costs little more than one on the elements) and keeps the best one
+    +- the spacing, a quarter of the width for 9 points; the angles are turned by the angle-sum
+    rules, without trigonometric calls. Returns ``(cos, sin, f)`` at the best angle found, within
+    ``width / 4**rounds`` of the minimum."""
+    K = _ZOOM_POINTS
+    v = f(c, s)
+    while width > _ZOOM_TOL:
+        off = np.linspace(-width, width, K)
+        co, so = np.cos(off), np.sin(off)
+        ck = c[..., None] * co - s[..., None] * so
+        sk = s[..., None] * co + c[..., None] * so
+        vk = f(ck, sk)
+        j = np.argmin(vk, axis=-1)[..., None]
+        vj = np.take_along_axis(vk, j, axis=-1)[..., 0]
+        better = vj < v
+        c = np.where(better, np.take_along_axis(ck, j, axis=-1)[..., 0], c)
+        s = np.where(better, np.take_along_axis(sk, j, axis=-1)[..., 0], s)
+        v = np.where(better, vj, v)
+        width = 2.0 * width / (K - 1)
+    return c, s, v
 
 
 def _rim_rim(A: _Core, B: _Core, u: Array, iters: int = 8) -> Array:
@@ -1115,8 +1128,8 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
     """Penetration depth and axis of overlapping cores, at least one a cylinder: ``(depth, u)``.
 
     The least overlap over the fixed axes (the cylinders' axes, box faces, crosses of straight
-    edges) and over the curved families, all sampled at once then refined together by golden
-    section; for two cylinders also the rim-rim axis near the best sampled one (:func:`_rim_rim`).
+    edges) and over the curved families, all sampled at once then refined together by
+    :func:`_zoom_min`; for two cylinders also rim-rim axes near the best sampled ones (:func:`_rim_rim`).
     Every candidate axis is scored by the exact overlap along it, so the depth is never below the
     truth.
     """
@@ -1148,13 +1161,13 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
     P, Q = _cyl_families(A, B)
     F = P.shape[2]
     value = _family_fn(A, B, P, Q)
-    vals = value(np.broadcast_to(grid, (n, F, _SAMPLES)))  # (N, F, S)
+    full = (n, F, _SAMPLES)
+    vals = value(np.broadcast_to(np.cos(grid), full), np.broadcast_to(np.sin(grid), full))  # (N, F, S)
     t0 = grid[np.argmin(vals, axis=2)]  # (N, F)
-    th, v = _golden_min(value, t0 - step, t0 + step, _GOLDEN_ITERS)
+    c, s, v = _zoom_min(value, np.cos(t0), np.sin(t0), step)
     j = np.argmin(v, axis=1)
     rows = np.arange(n)
-    tj = th[rows, j]
-    u1, _ = _normalised(P[:, rows, j] * np.cos(tj) + Q[:, rows, j] * np.sin(tj))
+    u1, _ = _normalised(P[:, rows, j] * c[rows, j] + Q[:, rows, j] * s[rows, j])
     consider(v[rows, j], u1)
 
     if A.kind == "cylinder" and B.kind == "cylinder":
@@ -1168,15 +1181,19 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
         vals2 = np.where(ok, _overlap(A, B, uu), np.inf)
         order = np.argsort(vals2, axis=1)
         starts = [u_best]
-        for c in range(_RIM_STARTS):
-            kc = order[:, c]
+        for ci in range(_RIM_STARTS):
+            kc = order[:, ci]
             u0 = _directed(A, B, uu[:, rows, kc])
             consider(vals2[rows, kc], u0)
             starts.append(u0)
-        for start in starts:
-            u2 = _rim_rim(A, B, _directed(A, B, start))
-            ok2 = _dot(u2, u2) > 0.5
-            consider(np.where(ok2, _overlap(A, B, np.where(ok2, u2, u_best)), np.inf), u2)
+        K = len(starts)  # all starts at once: the cores repeated K times
+        rep = np.tile(rows, K)
+        Ak, Bk = A.take(rep), B.take(rep)
+        u2 = _rim_rim(Ak, Bk, _directed(Ak, Bk, np.concatenate(starts, axis=1)))
+        ok2 = _dot(u2, u2) > 0.5
+        v2 = np.where(ok2, _overlap(Ak, Bk, np.where(ok2, u2, 1.0)), np.inf).reshape(K, n)
+        k2 = np.argmin(v2, axis=0)
+        consider(v2[k2, rows], u2.reshape(3, K, n)[:, k2, rows])
     return best, u_best
 
 
@@ -1243,11 +1260,17 @@ def _solve(
                 pb[:, touch[sl]] = qa - u * depth
             d[touch] = dd
             n[:, touch] = uu
-            apart = touch[dd > 0.0]
-            if apart.size:
-                Aa, Ba = A.take(apart), B.take(apart)
-                d[apart], pa[:, apart], pb[:, apart] = _gjk(Aa, Ba)
-                n[:, apart] = _unit(pb[:, apart] - pa[:, apart], _directed(Aa, Ba, uu[:, dd > 0.0]))
+            # the separating axes searched are not all axes: where they find the cores apart, or
+            # overlapping by less than _UNSURE (a separating axis may have been missed), GJK decides
+            unsure = dd > (-_UNSURE if resep is not None else 0.0)
+            check = touch[unsure]
+            if check.size:
+                Aa, Ba = A.take(check), B.take(check)
+                dg, ga, gb = _gjk(Aa, Ba)
+                apart = dg > _TOUCH
+                sel = check[apart]
+                d[sel], pa[:, sel], pb[:, sel] = dg[apart], ga[:, apart], gb[:, apart]
+                n[:, sel] = (gb - ga)[:, apart] / dg[apart]
     return d, pa, pb, n
 
 
