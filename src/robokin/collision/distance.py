@@ -19,9 +19,13 @@ box - point/segment    the segment's distance to the box: a convex,      separat
 box - box              the 12 edges of one box against the other box     15 separating axes (exact)
                        and the 8 vertices of the other against the first
 cylinder - point       closed form                                       closed form
-cylinder - others      GJK on the support functions (to 1e-10 m)         separating axes, plus the cylinders'
-                                                                         curved families of normals searched
-                                                                         to convergence (about 1e-9 m)
+cylinder - segment     Newton's method on the convex distance along      separating axes, plus the cylinders'
+                       the segment (bracketed)                           curved families of normals sampled
+cylinder - box         box edges against the cylinder (as above), the    and refined together (about 1e-9 m);
+                       cylinder's support against the box faces          rim-rim axes of two cylinders by
+cylinder - cylinder    side-side, cap-support, rim-side line, rim-rim    Newton's method on the rims'
+                       pairs (Newton); each certified by the separation  stationary points; overlaps under
+                       along the found direction, else GJK (1e-10 m)     1e-5 m confirmed by GJK
 =====================  ================================================  =====================================
 
 When the cores overlap, the witness points come from the separated algorithm run once more with
@@ -748,23 +752,39 @@ def _sep_box_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     N = A.c.shape[1]
     n = np.arange(N)
     r, hl = B.h[0], B.h[2]
-    # the box's edges in the cylinder's frame
-    cA = _rot_t(B.R, A.c - B.c)
-    ax = [_rot_t(B.R, A.R[:, m]) * A.h[m] for m in range(3)]
-    p0 = cA[:, :, None] + ax[0][:, :, None] * _EDGE_START[:, 0]
-    de = ax[0][:, :, None] * _EDGE_DIR[:, 0]
-    for m in (1, 2):
-        p0 = p0 + ax[m][:, :, None] * _EDGE_START[:, m]
-        de = de + ax[m][:, :, None] * _EDGE_DIR[:, m]
-    pe, qe, d2e = _seg_cyl(p0, de, r[:, None], hl[:, None])  # (3, N, 12)
-    ie = np.argmin(d2e, axis=1)
-    best = d2e[n, ie]
-    pa = B.c + _rot(B.R, pe[:, n, ie])
-    pb = B.c + _rot(B.R, qe[:, n, ie])
-    # the cylinder's support points against the box's faces towards its centre, in the box's frame
+    # the box's edges in the cylinder's frame. The closest point of the box on an edge along axis k
+    # with signs s_i, s_j on the others has the cylinder's beyond both those faces; where the
+    # cylinder reaches beyond no face opposite its centre's side, that is the edge on the centre's
+    # side (3 edges); elsewhere all 12 are tried.
     cB = _rot_t(A.R, B.c - A.c)
     aB = _rot_t(A.R, B.R[:, 2])
     s = _sgn(cB)
+    reach = hl * np.abs(aB) + r * np.sqrt(np.maximum(1.0 - aB * aB, 0.0))  # the cylinder's half widths
+    wide = np.flatnonzero((reach - np.abs(cB) >= A.h - 1e-9 * (A.h + reach)).any(axis=0))
+    cA = _rot_t(B.R, A.c - B.c)
+    ax = [_rot_t(B.R, A.R[:, m]) * A.h[m] for m in range(3)]
+    side = [s[m] * ax[m] for m in range(3)]
+    p0 = np.stack([cA - ax[k] + side[(k + 1) % 3] + side[(k + 2) % 3] for k in range(3)], axis=2)
+    de = np.stack([2.0 * ax[k] for k in range(3)], axis=2)
+    pe, qe, d2e = _seg_cyl(p0, de, r[:, None], hl[:, None])  # (3, N, 3)
+    ie = np.argmin(d2e, axis=1)
+    best = d2e[n, ie]
+    pe_b, qe_b = pe[:, n, ie], qe[:, n, ie]
+    if wide.size:
+        axw = [a[:, wide, None] for a in ax]
+        p0 = cA[:, wide, None] + axw[0] * _EDGE_START[:, 0]
+        dw = axw[0] * _EDGE_DIR[:, 0]
+        for m in (1, 2):
+            p0 = p0 + axw[m] * _EDGE_START[:, m]
+            dw = dw + axw[m] * _EDGE_DIR[:, m]
+        pw, qw, d2w = _seg_cyl(p0, dw, r[wide, None], hl[wide, None])  # (3, W, 12)
+        iw = np.argmin(d2w, axis=1)
+        mw = np.arange(wide.size)
+        best[wide] = d2w[mw, iw]
+        pe_b[:, wide], qe_b[:, wide] = pw[:, mw, iw], qw[:, mw, iw]
+    pa = B.c + _rot(B.R, pe_b)
+    pb = B.c + _rot(B.R, qe_b)
+    # the cylinder's support points against the box's faces towards its centre, in the box's frame
     for j in range(3):
         av = -s[j] * aB[j]  # aB . v for v = -s_j e_j
         w = -av * aB
