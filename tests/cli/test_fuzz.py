@@ -224,7 +224,7 @@ def test_fuzz_fk_answers_match_the_library(state_dir: Path, q: list[float], deg:
 def test_fuzz_ik_answers_reach_the_target_or_say_why(state_dir: Path, xyz: list[float], pitch: float) -> None:
     code, out, err = check("ik (answers)", ["ik", *(repr(v) for v in xyz), repr(pitch), "--mm", "--deg", "--json"],
                            state_dir)  # fmt: skip
-    assert code in (0, 3, 4), err
+    assert code in (0, 3, 4, 9), err
     data = json.loads(out)
     if code == 0:
         T = robokin.load("omx").fk(data["best"])
@@ -250,7 +250,7 @@ def test_a_huge_pitch_is_reduced_exactly_or_refused_never_a_wrong_answer(state_d
     `move` went somewhere else, exit 0. Now the pitch is reduced exactly first."""
     for pitch in ("1e16", "-1e300", "1e308", str(2**60)):
         code, out, err = check("ik (answers)", ["ik", "0.1", "0", "0.1", pitch, "--json"], state_dir)
-        assert code in (0, 3, 4), (pitch, err)
+        assert code in (0, 3, 4, 9), (pitch, err)
         best = json.loads(out)["best"]
         if code == 0:
             np.testing.assert_allclose(robokin.load("omx").fk(best)[:3, 3], [0.1, 0, 0.1], atol=1e-9)

@@ -318,7 +318,8 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
         assert not moved, (action, "the arm moved without a send")
         assert not unsafe, (action, "a trajectory outside the limits reached the simulator", arm_after)
         for q in send.asked[asked:]:
-            if _limits_ok(q):  # an allowed send goes there; a refused one leaves the arm and says why
+            # an allowed send goes there; a refused one (a limit, a collision) leaves the arm and says why
+            if _limits_ok(q) and "collision" not in v.status.content:
                 assert runs, (action, q, v.status.content)
                 np.testing.assert_allclose(arm_after, q, atol=2e-3)
             else:

@@ -978,7 +978,7 @@ def test_a_2_mb_recording_plans_in_linear_time(state_dir: Path, tmp_path: Path) 
     and 1000 waypoints took 4 s. Now a 2 MB file plans (dry run) in a few seconds."""
     rng = np.random.default_rng(3)
     walk = np.cumsum(rng.normal(0.0, 0.3, (24_000, 4)), axis=0)
-    q = 40.0 * np.sin(walk / 40.0) + [0, -20, 30, 0]  # a random walk kept within +-40 degrees
+    q = 25.0 * np.sin(walk / 40.0) + [0, -45, 45, 0]  # a random walk kept within +-25 degrees of up in the air
     body = "".join(
         f"  - q: [{a:.3f}, {b:.3f}, {c:.3f}, {e:.3f}]\n    t: {i * 0.01:.2f}\n    name: recorded waypoint {i}\n"
         for i, (a, b, c, e) in enumerate(q)

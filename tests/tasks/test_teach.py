@@ -103,7 +103,8 @@ def test_a_file_without_waypoints_or_keys_is_refused(omx, tmp_path):
 
 
 def test_a_replay_of_50_waypoints_is_smooth_and_within_every_limit(omx):
-    qs = omx.random_configurations(50, np.random.default_rng(4)) * 0.6
+    # 50 random waypoints around home (the arm up in the air: clear of the table and of itself)
+    qs = omx.pose("home") + np.random.default_rng(4).uniform(-0.3, 0.3, (50, 4)) * [3.0, 1.0, 0.7, 1.0]
     tf = TeachFile("omx", omx.joint_names, [Waypoint(q) for q in qs])
     plan = plan_replay(omx, omx.pose("home"), tf)
     assert plan.smooth and len(plan.steps) == 1
@@ -253,12 +254,12 @@ def test_replay_of_a_bad_file_names_the_line_and_nothing_moves(run, tmp_path):
 def test_waypoints_near_a_limit_replay_without_overshooting_it(omx):
     from robokin.tasks.replay import _knot_velocities, _spline
 
-    hi = omx.upper[1]
-    qs = [np.array(q) for q in ([0.1, hi, 0.0, 0.0], [0.2, hi - 0.05, 0.2, 0.0], [0.8, hi - 0.6, 0.0, 0.0])]
-    start = np.array([0.0, hi - 0.3, 0.0, 0.0])
+    lo = omx.lower[1]  # joint2 leant back: its upper limit would put the tool into the table
+    qs = [np.array(q) for q in ([0.1, lo, 0.0, 0.0], [0.2, lo + 0.05, 0.2, 0.0], [0.8, lo + 0.6, 0.0, 0.0])]
+    start = np.array([0.0, lo + 0.3, 0.0, 0.0])
     assert _spline(omx, [start, *qs], _knot_velocities, 100.0) is None  # the C2 spline would pass the limit
     plan = plan_replay(omx, start, TeachFile("omx", omx.joint_names, [Waypoint(q) for q in qs]))
     assert plan.smooth and len(plan.steps) == 1  # the shape-preserving one does not
     traj = plan.steps[0].plan.trajectory
-    assert traj.q[:, 1].max() <= hi
+    assert traj.q[:, 1].min() >= lo
     assert np.all(np.abs(traj.qd) <= omx.velocity_limits)

@@ -259,6 +259,7 @@ def _main(args_in: list[str]) -> int:
     argv = protect_negative_numbers(args_in)
     parser = build_parser(argv)
     args: argparse.Namespace | None = None
+    output.emitted = False
     try:
         args = parse_command_line(parser, argv)
         code: int = args.run(args)
@@ -269,7 +270,7 @@ def _main(args_in: list[str]) -> int:
     except RobokinError as e:
         sys.stderr.write(f"robokin: error: {e}\n")
         fields = getattr(e, "fields", None)
-        if args is not None and getattr(args, "json", False) and callable(fields):
+        if args is not None and getattr(args, "json", False) and callable(fields) and not output.emitted:
             # a refusal with details (a collision): the same fields for a program, on stdout
             output.emit_json({"error": str(e), "exit_code": e.exit_code} | fields())
         return e.exit_code

@@ -10,8 +10,13 @@ from typing import Any
 
 import numpy as np
 
+#: whether this process has printed a JSON answer (a refusal then adds none of its own)
+emitted = False
+
 
 def emit_json(data: dict[str, Any]) -> None:
+    global emitted
+    emitted = True
     sys.stdout.write(json.dumps(data, indent=2) + "\n")
 
 

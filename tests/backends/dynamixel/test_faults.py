@@ -64,7 +64,7 @@ pytestmark = pytest.mark.slow
 
 JOINT_IDS = (11, 12, 13, 14)
 ALL_IDS = (11, 12, 13, 14, 15)
-FAR = [1.2, 0.9, -0.9, 1.2]
+FAR = [1.2, 0.6, -0.9, 1.2]  # a long move, clear of the table
 EXE = [sys.executable, "-m", "robokin"]
 #: where the moves of the real-process tests go (tool pointing down)
 TARGET = (0.2, 0.05, 0.1)
