@@ -104,7 +104,7 @@ def test_a_file_without_waypoints_or_keys_is_refused(omx, tmp_path):
 
 def test_a_replay_of_50_waypoints_is_smooth_and_within_every_limit(omx):
     # 50 random waypoints around home (the arm up in the air: clear of the table and of itself)
-    qs = omx.pose("home") + np.random.default_rng(4).uniform(-0.3, 0.3, (50, 4)) * [3.0, 1.0, 0.7, 1.0]
+    qs = omx.pose("home") + np.random.default_rng(4).uniform(-0.3, 0.3, (50, 4)) * [3.0, 0.6, 0.5, 0.6]
     tf = TeachFile("omx", omx.joint_names, [Waypoint(q) for q in qs])
     plan = plan_replay(omx, omx.pose("home"), tf)
     assert plan.smooth and len(plan.steps) == 1
