@@ -98,7 +98,8 @@ def test_a_move_the_check_lets_pass_keeps_the_margin_less_one_step_everywhere_al
 
 
 def test_a_refused_move_names_a_pair_that_an_independent_library_finds_too_close_then() -> None:
-    coal = pytest.importorskip("coal")
+    import coal  # the test extra's independent reference (installed by scripts/check.sh)
+
     robot = OMX.with_scene(_desk())
     model, scene = robot.collision, robot.world
     refused = 0

@@ -59,10 +59,9 @@ def scene(omx) -> Scene:
 
 
 def first_box(robot: robokin.Robot) -> int:
-    """A box that moves with the arm (the stand-ins of a robot without shapes are capsules: skip)."""
+    """A box that moves with the arm (the OMX's robot file has them; the test needs one)."""
     found = [i for i, s in enumerate(robot.collision.shapes) if s.kind == "box" and s.link != "base"]
-    if not found:
-        pytest.skip(f"{robot.name} has no box shape off its base")
+    assert found, f"{robot.name} has no box shape off its base"
     return found[0]
 
 
