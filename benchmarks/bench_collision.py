@@ -21,7 +21,6 @@ warm-up calls, the median (and best) of repeated runs, ``time.perf_counter``.
 from __future__ import annotations
 
 import argparse
-import gc
 import statistics
 import sys
 import time
@@ -35,6 +34,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src"))
 
 from robokin.collision.distance import halfspace_distance, pair_distance  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from run import time_runs  # noqa: E402  (the suite's timing: gc off, warm-up, repeats)
 
 SEED = 20250101
 N_BATCH = 100_000
@@ -90,34 +92,6 @@ def problems(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     Tb[:, :3, 3] = Ta[:, :3, 3] + u * (rng.uniform(0.0, 1.0, n) ** 1.5 * 0.2)[:, None]
     return Ta, Tb
-
-
-# ---------------------------------------------------------------------------------- timing
-def _no_gc(fn: Callable[[], Any]) -> Any:
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        return fn()
-    finally:
-        if was:
-            gc.enable()
-
-
-def time_runs(fn: Callable[[], Any], repeats: int, warmup: int = 2) -> list[float]:
-    """Seconds per call of ``fn()``, ``repeats`` times after ``warmup`` untimed calls."""
-    for _ in range(warmup):
-        fn()
-
-    def run() -> list[float]:
-        out = []
-        for _ in range(repeats):
-            t0 = perf_counter()
-            fn()
-            out.append(perf_counter() - t0)
-        return out
-
-    result: list[float] = _no_gc(run)
-    return result
 
 
 # ---------------------------------------------------------------------------------- peers
