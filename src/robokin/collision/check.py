@@ -1,10 +1,10 @@
 """The collision check every planned motion passes before anything moves.
 
-:func:`check_trajectory` samples the motion densely enough that no point of any shape moves more
-than :func:`step` (at most 1 mm) between two checked configurations, using each joint's lever arm
-(:attr:`~robokin.collision.model.CollisionModel.levers`), and measures every checked pair
-(:mod:`robokin.collision.model`) at every sample: bounding spheres first, exact distances where
-those come within the margin. A pair closer than the margin at a sample is refused.
+:func:`check_trajectory` decides as if the motion were sampled densely enough that no point of
+any shape moves more than :func:`step` (at most 1 mm) between two checked configurations, using
+each joint's lever arm (:attr:`~robokin.collision.model.CollisionModel.levers`), and every checked
+pair (:mod:`robokin.collision.model`) measured at every sample; :func:`first_contact` reaches the
+same decision with far fewer measurements. A pair closer than the margin at a sample is refused.
 
 What that guarantees: between two samples each body moves at most ``s`` (the step), so the
 distance of a pair changes by at most ``2 s`` over the interval and stays at least
@@ -86,8 +86,10 @@ def measure(robot: Robot, q: Array, *, opening: float | None = None, scene: Scen
     return clearances(robot.collision, world, frames, world.margin + step(world.margin), opening=opening)
 
 
-#: the coarsest level of the check: configurations this far (m of motion) apart are measured first
-COARSE = 0.032
+#: bounds are tightened (bounding boxes, then exact distances) only over intervals in which the
+#: pair's two shapes move (m) at most this much, longer ones are split on bounding spheres alone
+BOX_SPAN = 0.128
+EXACT_SPAN = 0.032
 
 
 def first_contact(
@@ -101,14 +103,17 @@ def first_contact(
     """The first pair to come within the margin along ``q(t)`` (linear between samples), or None.
 
     The decision is that of measuring every pair at every configuration of :func:`densify` (no
-    point moving more than :func:`step` between two), made with far fewer measurements: pairs are
-    measured at configurations :data:`COARSE` apart first, and an interval is split only while a
-    pair may come within the margin in it. Over an interval in which any point moves at most
-    ``S`` (the pair's lever arms times the joints' travel, both shapes together), a pair at
-    distances ``d0`` and ``d1`` at its ends stays at least ``(d0 + d1 - S) / 2`` apart; an
-    interval where that is at least the margin needs no more measurements, and no configuration
-    inside it would have been refused. Distances are bounded cheaply first (bounding spheres,
-    then bounding boxes by separating axes) and measured exactly only where that is not enough.
+    point moving more than :func:`step` between two), made with far fewer measurements. Each
+    pair starts with the whole motion as one interval, and an interval is split in two only while
+    the pair may come within the margin in it: over an interval in which its two shapes move at
+    most ``S`` (their lever arms times the joints' travel), a pair at distances ``d0`` and ``d1``
+    at the ends stays at least ``(d0 + d1 - S) / 2`` apart, and where that is at least the margin
+    no configuration inside would have been refused. Distances are bounded cheaply first
+    (bounding spheres; on intervals shorter than :data:`BOX_SPAN`, bounding boxes by separating
+    axes; shorter than :data:`EXACT_SPAN`, exact distances), and intervals that begin after the
+    earliest configuration already refused are dropped. The contact reported is that earliest
+    configuration's nearest pair, at its deepest over the stretch it stays within the margin
+    (:func:`_deepest`).
     """
     world = robot.world if scene is None else scene
     model = robot.collision
@@ -130,17 +135,16 @@ def first_contact(
         k, p = k[low], p[low]
         if not len(k):
             return
-        if level == 3:
-            D[k, p], tier[k, p] = m.exact(k, p), 3
-            return
         t = table[p]  # the table's distance is a closed form: exact at once
         if t.any():
-            D[k[t], p[t]], tier[k[t], p[t]] = m.exact(k[t], p[t]), 3
-        k, p = k[~t], p[~t]
+            D[k[t], p[t]], tier[k[t], p[t]] = m.table(k[t], p[t]), 3
+            k, p = k[~t], p[~t]
         if level == 1:
             D[k, p], tier[k, p] = m.spheres(k, p), 1
-        else:
+        elif level == 2:
             D[k, p], tier[k, p] = np.maximum(D[k, p], m.boxes(k, p)), 2
+        else:
+            D[k, p], tier[k, p] = m.exact(k, p), 3
 
     # the start: a pair already within the margin may keep its distance, not come closer by a step
     p_all = np.arange(P)
@@ -153,62 +157,48 @@ def first_contact(
     if M > 1:
         inside = D[0] < world.margin
         limit[inside] = np.minimum(world.margin, D[0, inside] - s)
-    bad_k: list[Indices] = []
-    bad_p: list[Indices] = []
+    first = M  # the earliest configuration known to be refused
     if M == 1:
-        hit = D[0] < limit
-        bad_k.append(np.zeros(int(hit.sum()), dtype=int))
-        bad_p.append(p_all[hit])
+        if (D[0] < limit).any():
+            first = 0
         i0 = i1 = ip = np.zeros(0, dtype=int)
-    else:
-        # coarse samples: every `stride` fine ones, stride a power of two
-        stride = 1
-        while stride * 2 * s <= COARSE and stride * 2 < M:
-            stride *= 2
-        coarse = np.unique(np.append(np.arange(0, M, stride), M - 1))
-        measure(np.repeat(coarse, P), np.tile(p_all, len(coarse)), 1)
-        i0, i1 = np.repeat(coarse[:-1], P), np.repeat(coarse[1:], P)
-        ip = np.tile(p_all, len(coarse) - 1)
+    else:  # the whole motion is the first interval of every pair
+        measure(np.full(P, M - 1), p_all, 1)
+        i0, i1, ip = np.zeros(P, dtype=int), np.full(P, M - 1), p_all
     while len(ip):
         # how far the pair's two shapes move (m) over each interval, at most
-        S = ((travel[i1] - travel[i0]) * pairs.levers[ip]).sum(axis=-1)
-        unsure = (D[i0, ip] + D[i1, ip] - S) / 2.0 < limit[ip]
-        for level in (2, 3):  # a bound was not enough: measure the ends better and look again
-            loose = unsure & ((tier[i0, ip] < level) | (tier[i1, ip] < level))
+        sweep = ((travel[i1] - travel[i0]) * pairs.levers[ip]).sum(axis=-1)
+        unsure = (D[i0, ip] + D[i1, ip] - sweep) / 2.0 < limit[ip]
+        for level, span in ((2, BOX_SPAN), (3, EXACT_SPAN)):  # a bound was not enough: measure the ends better
+            loose = unsure & (sweep <= span) & ((tier[i0, ip] < level) | (tier[i1, ip] < level))
             if loose.any():
                 measure(np.concatenate([i0[loose], i1[loose]]), np.concatenate([ip[loose], ip[loose]]), level)
-                unsure = (D[i0, ip] + D[i1, ip] - S) / 2.0 < limit[ip]
-        i0, i1, ip = i0[unsure], i1[unsure], ip[unsure]
-        last = i1 - i0 == 1
+                unsure = (D[i0, ip] + D[i1, ip] - sweep) / 2.0 < limit[ip]
+        last = unsure & (i1 - i0 == 1)
         if last.any():  # finest: both ends are checked configurations, measured exactly
             for k in (i0[last], i1[last]):
-                hit = D[k, ip[last]] < limit[ip[last]]
-                bad_k.append(k[hit])
-                bad_p.append(ip[last][hit])
-        i0, i1, ip = i0[~last], i1[~last], ip[~last]
+                measure(k, ip[last], 3)
+        for k in (i0, i1):  # an end measured exactly within its limit is refused
+            hit = (tier[k, ip] == 3) & (D[k, ip] < limit[ip])
+            if hit.any():
+                first = min(first, int(k[hit].min()))
+        # only what comes before the first refusal matters
+        go = unsure & ~last & (i0 < first)
+        i0, i1, ip = i0[go], i1[go], ip[go]
         mid = (i0 + i1) // 2
         measure(mid, ip, 1)
         i0, i1, ip = np.concatenate([i0, mid]), np.concatenate([mid, i1]), np.concatenate([ip, ip])
-    if not bad_k:
+    if first == M:
         return None
-    ks, ps = np.concatenate(bad_k), np.concatenate(bad_p)
-    if len(ks) == 0:
-        return None
-    first = int(ks.min())
-    at = ps[ks == first]
+    # every pair at that configuration, exactly where close: the nearest one within its limit
+    row = np.full(P, first)
+    measure(row, p_all, 1)
+    for level in (2, 3):
+        close = D[first] < limit
+        measure(row[close], p_all[close], level)
+    at = np.nonzero((tier[first] == 3) & (D[first] < limit))[0]
     p = int(at[np.argmin(D[first, at])])
-    # the worst moment of that pair over its stretch within its limit, from the first one
-    k = first
-    for lo in range(first, M, CHUNK):
-        kk = np.arange(lo, min(M, lo + CHUNK))
-        d = m.exact(kk, np.full(len(kk), p))
-        out = np.nonzero(d >= limit[p])[0]
-        seg = d if len(out) == 0 else d[: int(out[0])]
-        if len(seg) and seg.min() < D[k, p]:
-            k = lo + int(np.argmin(seg))
-            D[k, p] = float(seg.min())
-        if len(out):
-            break
+    k = _deepest(m, p, first, float(limit[p]), M)
     w = m.witness(np.array([k]), np.array([p]))
     m.ensure(np.array([first]))
     tool, start = m.tool[k, :3, 3], m.tool[first, :3, 3]
@@ -224,6 +214,31 @@ def first_contact(
         world.margin,
         (float(start[0]), float(start[1]), float(start[2])),
     )
+
+
+#: the worst moment of a refused pair is looked for at every this many configurations, then refined
+SCAN_STRIDE = 16
+
+
+def _deepest(m: Measure, p: int, first: int, limit: float, M: int) -> int:
+    """The configuration where pair ``p`` is deepest (nearest) over its stretch within ``limit``
+    from ``first``: every :data:`SCAN_STRIDE`-th configuration, then each one around the best."""
+    c = SCAN_STRIDE
+    best_k, best_d = first, math.inf
+    lo = first
+    while lo < M:
+        kk = np.arange(lo, min(M, lo + CHUNK * c), c)
+        d = m.exact(kk, np.full(len(kk), p))
+        out = np.nonzero(d >= limit)[0]
+        seg = d if len(out) == 0 else d[: int(out[0])]
+        if len(seg) and seg.min() < best_d:
+            best_k, best_d = int(kk[int(np.argmin(seg))]), float(seg.min())
+        if len(out):
+            break
+        lo = int(kk[-1]) + c
+    kk = np.arange(max(first, best_k - c + 1), min(M, best_k + c))
+    d = m.exact(kk, np.full(len(kk), p))
+    return int(kk[int(np.argmin(d))])
 
 
 def contact_text(c: Contact, duration: float | None = None) -> str:

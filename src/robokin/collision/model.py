@@ -101,7 +101,7 @@ class CollisionModel:
             frames = np.concatenate([frames, left[..., None, :, :], right[..., None, :, :]], axis=-3)
         index = np.where(f == _LEFT, F, np.where(f == _RIGHT, F + 1, f))
         F_ = frames[..., index, :, :]
-        out: Array = (F_[..., :, :, None] * self._local[..., None, :, :]).sum(axis=-2)  # matmul, faster on 4x4s
+        out: Array = F_ @ self._local
         return out
 
     @cached_property

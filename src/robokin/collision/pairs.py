@@ -150,7 +150,9 @@ class Measure:
         self.fixed_T = np.array([s.pose for s in fixed]).reshape(-1, 4, 4)
         self.fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
         self.fixed_r = np.array([s.radius for s in fixed])
-        self.boxes_ = bounding_box(np.array([s.kind for s in (*model.shapes, *carried)]), self.halves)
+        kinds = np.array([s.kind for s in (*model.shapes, *carried)])
+        self.boxes_ = bounding_box(kinds, self.halves)
+        self._low = lowest_point_terms(kinds, self.halves)
         self.fixed_box = bounding_box(np.array([s.kind for s in fixed]), self.fixed_h)
         K, S = len(self.q), len(self.halves)
         self.poses = np.empty((K, S, 4, 4))
@@ -182,6 +184,18 @@ class Measure:
         m = ~m
         if m.any():
             out[m] = np.maximum(out[m], self.boxes(k[m], p[m]))
+        return out
+
+    def table(self, k: Indices, p: Indices) -> Array:
+        """The exact signed distances of table entries ``(k, p)``: the height of each shape's
+        lowest point above the table (:func:`lowest_point_terms`)."""
+        self.ensure(k)
+        a = self.pairs.a[p]
+        T = self.poses[k, a]
+        z = T[:, 2, :3]  # the world z axis in the shape's frame
+        e, rc, rs = self._low
+        side = np.sqrt(np.maximum(0.0, 1.0 - z[:, 2] * z[:, 2]))
+        out: Array = T[:, 2, 3] - self.scene.table_z - (np.abs(z) * e[a]).sum(axis=-1) - rc[a] * side - rs[a]
         return out
 
     def spheres(self, k: Indices, p: Indices) -> Array:
@@ -216,8 +230,16 @@ class Measure:
         return out
 
     def exact(self, k: Indices, p: Indices) -> Array:
-        """The exact signed distances (m) of entries ``(k, p)``."""
-        return self.witness(k, p).distance
+        """The exact signed distances (m) of entries ``(k, p)`` (for the table: :meth:`table`)."""
+        t = self.pairs.type[p] == TABLE_PAIR
+        if t.all():
+            return self.table(k, p)
+        if not t.any():
+            return self.witness(k, p).distance
+        out = np.empty(len(p))
+        out[t] = self.table(k[t], p[t])
+        out[~t] = self.witness(k[~t], p[~t]).distance
+        return out
 
     def witness(self, k: Indices, p: Indices) -> Distance:
         """The exact signed distances and nearest points of entries ``(k, p)``."""
@@ -269,10 +291,20 @@ def bounding_box(kinds: Array, halves: Array) -> Array:
     return out
 
 
-def _mm(A: Array, B: Array) -> Array:
-    """``A @ B`` for stacks of small matrices, as broadcast products (NumPy's matmul is slow on 3x3s)."""
-    out: Array = (A[..., :, :, None] * B[..., None, :, :]).sum(axis=-2)
-    return out
+def lowest_point_terms(kinds: Array, halves: Array) -> tuple[Array, Array, Array]:
+    """Per shape, the terms of its lowest point's depth below its centre along a unit vector ``u``
+    (the world's z in the shape's frame): ``sum_i |u_i| e_i + rc sqrt(1 - u_z^2) + rs``. A box
+    has ``e`` = its half extents; a cylinder ``e = (0, 0, half length)`` and ``rc`` = its radius
+    (the rim); a capsule the same ``e`` and ``rs`` = its radius; a sphere only ``rs``."""
+    h = np.array(halves, dtype=float).reshape(-1, 3)
+    e = np.zeros_like(h)
+    rc, rs = np.zeros(len(h)), np.zeros(len(h))
+    box, cyl, cap, sph = kinds == "box", kinds == "cylinder", kinds == "capsule", kinds == "sphere"
+    e[box] = h[box]
+    e[cyl | cap, 2] = h[cyl | cap, 1]
+    rc[cyl] = h[cyl, 0]
+    rs[cap | sph] = h[cap | sph, 0]
+    return e, rc, rs
 
 
 def box_gap(Ta: Array, ha: Array, Tb: Array, hb: Array) -> Array:
@@ -280,7 +312,7 @@ def box_gap(Ta: Array, ha: Array, Tb: Array, hb: Array) -> Array:
     over the 15 separating axes (the faces of each, the cross products of their edges): at most
     their distance, and positive only when they are apart. Negative values mean nothing."""
     Ra, Rb = Ta[:, :3, :3], Tb[:, :3, :3]
-    C = (Ra[:, :, :, None] * Rb[:, :, None, :]).sum(axis=1)  # C_ij = a_i . b_j
+    C = np.swapaxes(Ra, -1, -2) @ Rb  # C_ij = a_i . b_j
     d = Tb[:, :3, 3] - Ta[:, :3, 3]
     t = (Ra * d[:, :, None]).sum(axis=1)  # d in A's frame
     A = np.abs(C) + 1e-12
