@@ -86,6 +86,14 @@ def measure(robot: Robot, q: Array, *, opening: float | None = None, scene: Scen
     return clearances(robot.collision, world, frames, world.margin + step(world.margin), opening=opening)
 
 
+def start_limits(d0: Array, margin: float, s: float) -> Array:
+    """The least distance each pair may reach along a motion, from its (exact) distances ``d0`` at
+    the start: the margin; a pair already within it may move away or keep its distance to within
+    a step ``s``, not come closer."""
+    out: Array = np.where(d0 < margin, d0 - s, margin)
+    return out
+
+
 #: bounds are tightened (bounding boxes, then exact distances) only over intervals in which the
 #: pair's two shapes move (m) at most this much, longer ones are split on bounding spheres alone
 BOX_SPAN = 0.128
@@ -153,10 +161,7 @@ def first_contact(
     for level in (2, 3):
         close = D[0] < world.margin + s
         measure(k0[close], p_all[close], level)
-    limit = np.full(P, world.margin)
-    if M > 1:
-        inside = D[0] < world.margin
-        limit[inside] = np.minimum(world.margin, D[0, inside] - s)
+    limit = start_limits(D[0], world.margin, s) if M > 1 else np.full(P, world.margin)
     first = M  # the earliest configuration known to be refused
     if M == 1:
         if (D[0] < limit).any():
@@ -241,17 +246,27 @@ def _deepest(m: Measure, p: int, first: int, limit: float, M: int) -> int:
     return int(kk[int(np.argmin(d))])
 
 
+def closeness(a: str, b: str, distance: float, margin: float, *, terse: bool = False) -> str:
+    """How close ``a`` comes to ``b``: "finger_left would go 3.2 mm into the table", "servo4 would
+    pass 2.1 mm from mug, inside the 5 mm clearance margin"; ``terse`` drops "would go"/"would
+    pass" ("finger_left 3.2 mm into the table") for tables."""
+    other = "the table" if b == TABLE else b
+    mm = 1000.0
+    if distance < 0.0:
+        return f"{a} {'' if terse else 'would go '}{-distance * mm:.1f} mm into {other}"
+    if terse:
+        return f"{a} {distance * mm:.1f} mm from {other} (margin {margin * mm:g} mm)"
+    return f"{a} would pass {distance * mm:.1f} mm from {other}, inside the {margin * mm:g} mm clearance margin"
+
+
+def _mm(p: tuple[float, float, float]) -> str:
+    return f"({p[0] * 1000:.1f}, {p[1] * 1000:.1f}, {p[2] * 1000:.1f}) mm"
+
+
 def contact_text(c: Contact, duration: float | None = None) -> str:
     """One sentence: which two bodies, how deep (or how close), when and where the tool was."""
-    mm = 1000.0
-    where = f"({c.tool[0] * mm:.1f}, {c.tool[1] * mm:.1f}, {c.tool[2] * mm:.1f}) mm"
-    other = "the table" if c.b == TABLE else c.b
-    if c.distance < 0.0:
-        what = f"{c.a} would go {-c.distance * mm:.1f} mm into {other}"
-    else:
-        what = (
-            f"{c.a} would pass {c.distance * mm:.1f} mm from {other}, inside the {c.margin * mm:g} mm clearance margin"
-        )
+    where = _mm(c.tool)
+    what = closeness(c.a, c.b, c.distance, c.margin)
     if math.isnan(c.time):
         return f"{what} there, with the tool at {where}"
     when = f"{c.time:.2f} s" if duration is None else f"{c.time:.2f} s of the {duration:.2f} s move"
@@ -262,13 +277,8 @@ def contact_text(c: Contact, duration: float | None = None) -> str:
 def blocked_line_error(c: Contact) -> CollisionError:
     """For a Cartesian line whose dense path (``time`` = the fraction along it) comes too close:
     where along the line it is first blocked, and how deep it would go."""
-    mm = 1000.0
-    at = f"({c.first_tool[0] * mm:.1f}, {c.first_tool[1] * mm:.1f}, {c.first_tool[2] * mm:.1f}) mm"
-    other = "the table" if c.b == TABLE else c.b
-    if c.distance < 0.0:
-        what = f"{c.a} would go {-c.distance * mm:.1f} mm into {other}"
-    else:
-        what = f"{c.a} would pass {c.distance * mm:.1f} mm from {other} (clearance margin {c.margin * mm:g} mm)"
+    at = _mm(c.first_tool)
+    what = closeness(c.a, c.b, c.distance, c.margin)
     deepest = "" if c.time - c.first < 0.005 else f" by {c.time * 100:.0f}% along it"
     return CollisionError(
         f"the line is blocked {c.first * 100:.0f}% along it, with the tool at {at}: {what}{deepest}",
@@ -329,7 +339,7 @@ def check_opening(robot: Robot, q: object, now: float, new: float, *, scene: Sce
     # the fingers sweep from now to new: check the openings in between at the step
     openings = np.linspace(now, new, max(2, int(np.ceil((new - now) / 2.0 / step(world.margin))) + 1))
     d0 = clearances(model, world, frames, threshold, opening=now, pairs=pairs).distance[0]
-    limit = np.where(d0 < world.margin, np.minimum(world.margin, d0 - step(world.margin)), world.margin)
+    limit = start_limits(d0, world.margin, step(world.margin))
     for w in openings[1:]:
         d = clearances(model, world, frames, threshold, opening=float(w), pairs=pairs).distance[0]
         bad = d < limit
@@ -337,13 +347,11 @@ def check_opening(robot: Robot, q: object, now: float, new: float, *, scene: Sce
             p = int(np.argmin(np.where(bad, d, np.inf)))
             a, b = pairs.names[p]
             hit = witness(model, world, frames[0], p, opening=float(w))
-            other = "the table" if b == TABLE else b
             depth = float(hit.distance)
-            how = f"go {-depth * 1000:.1f} mm into" if depth < 0 else f"pass {depth * 1000:.1f} mm from"
             tool = frames[0, -1, :3, 3]
             raise CollisionError(
-                f"collision: opening the gripper to {w * 1000:.1f} mm, {a} would {how} {other} "
-                f"(clearance margin {world.margin * 1000:g} mm); it stays at {now * 1000:.1f} mm",
+                f"collision: opening the gripper to {w * 1000:.1f} mm, {closeness(a, b, depth, world.margin)}; "
+                f"it stays at {now * 1000:.1f} mm",
                 a=a,
                 b=b,
                 time=math.nan,
@@ -373,10 +381,7 @@ def collision_note(robot: Robot, q: object, *, opening: float | None = None, sce
     c = first_contact(robot, np.zeros(1), qq, opening=opening, scene=scene)
     if c is None:
         return None
-    other = "the table" if c.b == TABLE else c.b
-    if c.distance < 0.0:
-        return f"{c.a} {-c.distance * 1000:.1f} mm into {other}"
-    return f"{c.a} {c.distance * 1000:.1f} mm from {other} (margin {c.margin * 1000:g} mm)"
+    return closeness(c.a, c.b, c.distance, c.margin, terse=True)
 
 
 def collision_free(
