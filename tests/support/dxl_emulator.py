@@ -8,10 +8,15 @@ CRC-16 (polynomial 0x8005, no reflection, initial value 0, as the SDK computes i
 packet. It answers PING, READ, WRITE, SYNC_READ, SYNC_WRITE and REBOOT with status packets
 (instruction 0x55) and Protocol 2.0 error bytes.
 
-Each servo has its own XM430 control table: EEPROM (addresses below 64) is refused with an access
-error while torque is on, read-only fields refuse writes, out-of-range values get a data range or
-data limit error, and a goal position outside the position-limit registers is refused. A thread
-moves every servo toward its goal under its profile velocity and acceleration.
+Each servo has its own XM430 control table, starting from the XM430-W350's factory values
+(:data:`FACTORY_DEFAULTS`; the Velocity Limit is a post-v42 firmware's lower one,
+:data:`FACTORY_VELOCITY_LIMIT`, configurable): EEPROM (addresses below 64) is refused with an
+access error while torque is on, read-only fields refuse writes, out-of-range values get a data
+range or data limit error, and a goal position outside the position-limit registers is refused.
+With ``strict`` a servo follows the older manual's rule too: a Profile Velocity above its Velocity
+Limit (and a Profile Acceleration above its Acceleration Limit, a Goal PWM above its PWM Limit)
+gets a data range error. A thread moves every servo toward its goal under its profile velocity
+and acceleration, never faster than its Velocity Limit.
 
 A servo answers only when the pty's line speed (read with termios from the emulator's side, so it
 is whatever the SDK configured) equals its own baud rate register, as a real servo ignores traffic
@@ -59,6 +64,12 @@ ALERT = 0x80
 
 XM430_W350_MODEL = 1020
 FIRMWARE_VERSION = 48
+#: the Velocity Limit (address 44, 0.229 rpm units) a servo starts with. ROBOTIS's XM430-W350 page
+#: gives 350 as the initial value and notes that the default dropped with firmware v42; this
+#: emulator's firmware (v48) takes 200 (45.8 rpm, 4.80 rad/s), below the 251 units robokin once
+#: wrote as its Profile Velocity cap without reading the limit. Pass ``velocity_limit`` to
+#: :class:`DxlEmulator` (or ``servo.set("velocity_limit", n)``) for another firmware's value.
+FACTORY_VELOCITY_LIMIT = 200
 
 #: baud rate register (address 8) value -> bits per second
 BAUD_CODES = {0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000_000, 6: 4_000_000, 7: 4_500_000}
@@ -186,7 +197,8 @@ _FIELDS = (
     Field("min_voltage_limit", 34, 2, True, default=95, lo=60, hi=160),
     Field("pwm_limit", 36, 2, True, default=885, lo=0, hi=885),
     Field("current_limit", 38, 2, True, default=1193, lo=0, hi=1193),
-    Field("velocity_limit", 44, 4, True, default=200, lo=0, hi=1023),
+    Field("acceleration_limit", 40, 4, True, default=32767, lo=0, hi=32767),
+    Field("velocity_limit", 44, 4, True, default=FACTORY_VELOCITY_LIMIT, lo=0, hi=1023),
     Field("max_position_limit", 48, 4, True, default=4095, lo=0, hi=4095),
     Field("min_position_limit", 52, 4, True, default=0, lo=0, hi=4095),
     Field("shutdown", 63, 1, True, default=52, lo=0, hi=255),
@@ -223,6 +235,9 @@ _FIELDS = (
     Field("backup_ready", 147, 1, False),
 )
 FIELDS = {f.name: f for f in _FIELDS}
+#: the factory value of every writable item, ``{name: value}`` (from ROBOTIS's XM430-W350
+#: control table; the ID is 1 and the baud rate code 1, 57600 bps, before the OMX's are set)
+FACTORY_DEFAULTS = {f.name: f.default for f in _FIELDS if f.writable}
 _BY_ADDRESS = {f.address: f for f in _FIELDS}
 TABLE_SIZE = 148
 EEPROM_END = 64
@@ -303,10 +318,24 @@ class Write:
 class Servo:
     """One emulated XM430: its control table, its motion state and its faults."""
 
-    def __init__(self, dxl_id: int, baudrate: int, model_number: int = XM430_W350_MODEL, position: int = 2048) -> None:
+    def __init__(
+        self,
+        dxl_id: int,
+        baudrate: int,
+        model_number: int = XM430_W350_MODEL,
+        position: int = 2048,
+        *,
+        velocity_limit: int = FACTORY_VELOCITY_LIMIT,
+        strict: bool = False,
+    ) -> None:
         self.table = bytearray(TABLE_SIZE)
         for f in _FIELDS:
             self._put(f, f.default)
+        self._put(FIELDS["velocity_limit"], velocity_limit)
+        #: the older manual's rule: a Profile Velocity above the Velocity Limit (and a Profile
+        #: Acceleration above the Acceleration Limit, a Goal PWM above the PWM Limit) is refused
+        #: with a data range error, instead of the current manual's 0..32767
+        self.strict = strict
         self._put(FIELDS["model_number"], model_number)
         self._put(FIELDS["id"], dxl_id)
         self._put(FIELDS["baud_rate"], _baud_code(baudrate))
@@ -394,9 +423,24 @@ class Servo:
             return 0
         if f.name == "goal_current" and abs(value) > self.get("current_limit"):
             return ERR_DATA_LIMIT
+        if self.strict:
+            # the limit as this same write leaves it, when it writes the limit too
+            limit_of = {"profile_velocity": "velocity_limit", "profile_acceleration": "acceleration_limit"}
+            if f.name in limit_of and value > self._pending(limit_of[f.name], address, data):
+                return ERR_DATA_RANGE
+            if f.name == "goal_pwm" and abs(value) > self.get("pwm_limit"):
+                return ERR_DATA_RANGE
         if f.lo is not None and f.hi is not None and not f.lo <= value <= f.hi:
             return ERR_DATA_RANGE
         return 0
+
+    def _pending(self, name: str, address: int, data: bytes) -> int:
+        """The value of field ``name`` once a write of ``data`` at ``address`` is applied."""
+        f = FIELDS[name]
+        start = f.address - address
+        if start >= 0 and start + f.size <= len(data):
+            return int.from_bytes(data[start : start + f.size], "little", signed=f.signed)
+        return self.get(name)
 
     def apply_write(self, address: int, data: bytes) -> None:
         """Apply a write already accepted by :meth:`check_write`."""
@@ -447,9 +491,12 @@ class Servo:
             return
         goal = float(self.get("goal_position"))
         err = goal - self.pos
-        pv = self.get("profile_velocity") or self.get("velocity_limit")
+        # a servo never turns faster than its Velocity Limit, whatever its Profile Velocity
+        vl = self.get("velocity_limit")
+        pv = min(self.get("profile_velocity") or vl, vl)
         vmax = max(pv, 1) * VELOCITY_UNIT_TICKS_S
-        pa = self.get("profile_acceleration")
+        al = self.get("acceleration_limit")
+        pa = min(self.get("profile_acceleration") or al, al) if al else self.get("profile_acceleration")
         amax = pa * ACCELERATION_UNIT_TICKS_S2 if pa else math.inf
         # the fastest speed that can still stop at the goal, capped by the profile velocity
         brake = math.sqrt(2.0 * amax * abs(err)) if math.isfinite(amax) else math.inf
@@ -507,6 +554,16 @@ class DxlEmulator:
         Start position (ticks) per ID; 2048 (0 rad) by default.
     step : float
         Period of the motion thread (s).
+    velocity_limit : int or dict
+        Every servo's Velocity Limit (address 44) at start, or one per ID (the others keep
+        :data:`FACTORY_VELOCITY_LIMIT`).
+    strict : bool, optional
+        Follow the older manual: a Profile Velocity above the Velocity Limit is refused with a
+        data range error (see :class:`Servo`). Default: on when the environment variable
+        ``DXL_EMULATOR_STRICT`` is set (and not ``0``).
+
+    Every servo starts with the XM430-W350's factory control table (:data:`FACTORY_DEFAULTS`),
+    except its ID and baud rate (11-15 at 1 Mbps: how ROBOTIS ships the OpenMANIPULATOR-X's).
     """
 
     def __init__(
@@ -515,9 +572,25 @@ class DxlEmulator:
         baudrate: int = 1_000_000,
         positions: dict[int, int] | None = None,
         step: float = 0.002,
+        *,
+        velocity_limit: int | dict[int, int] = FACTORY_VELOCITY_LIMIT,
+        strict: bool | None = None,
     ) -> None:
+        if strict is None:  # DXL_EMULATOR_STRICT=1 runs a whole test suite under the older manual's rule
+            strict = os.environ.get("DXL_EMULATOR_STRICT", "") not in ("", "0")
         positions = positions or {}
-        self.servos: dict[int, Servo] = {i: Servo(i, baudrate, position=positions.get(i, 2048)) for i in ids}
+        limits = velocity_limit if isinstance(velocity_limit, dict) else {}
+        default_limit = FACTORY_VELOCITY_LIMIT if isinstance(velocity_limit, dict) else velocity_limit
+        self.servos: dict[int, Servo] = {
+            i: Servo(
+                i,
+                baudrate,
+                position=positions.get(i, 2048),
+                velocity_limit=limits.get(i, default_limit),
+                strict=strict,
+            )
+            for i in ids
+        }
         self.writes: list[Write] = []
         #: the last raw status packets sent, as they went on the wire
         self.sent: deque[bytes] = deque(maxlen=64)

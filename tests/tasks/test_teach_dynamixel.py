@@ -63,6 +63,10 @@ def test_keeping_the_gripper_is_refused_until_the_backend_can_switch_servos_one_
     try:
         with pytest.raises(robokin.RobokinError, match="turns every servo's torque off together"):
             teach(b, iter(["q"]), io.StringIO(), keep_gripper=True)
-        assert all(emu[i].torque for i in JOINT_IDS)
+        assert emu.writes == []  # refused before anything reached the servos (connecting only reads)
+        b.torque_on()
+        with pytest.raises(robokin.RobokinError, match="turns every servo's torque off together"):
+            teach(b, iter(["q"]), io.StringIO(), keep_gripper=True)
+        assert all(emu[i].torque for i in JOINT_IDS)  # a holding arm keeps holding
     finally:
         b.close()

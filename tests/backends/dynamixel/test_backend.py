@@ -104,14 +104,18 @@ def test_importing_robokin_and_the_backend_package_does_not_import_the_sdk():
 
 
 # ---------------------------------------------------------------------------------- connecting
-def test_connecting_sets_modes_and_limits_with_the_torque_off_then_holds(omx, emu):
+def test_connecting_only_reads_then_the_setup_sets_modes_and_limits_with_the_torque_off_and_holds(omx, emu):
     # a servo left with its torque on, in velocity mode and time-based profile: all must be fixed
     with emu.lock:
         emu[11].set("operating_mode", 1)
         emu[11].set("torque_enable", 1)
         emu[12].set("drive_mode", 4 | 1)  # time-based profile + reverse direction (kept)
         emu[14].set("present_position", 2300)
-    with DynamixelBackend(omx, port=emu.port, retries=RETRIES):
+    with DynamixelBackend(omx, port=emu.port, retries=RETRIES) as b:
+        assert emu.writes == [] and not b.ready  # connecting reads only
+        assert not emu[12].torque
+        b.torque_on()  # what the first move or gripper command does
+        assert b.ready
         modes = {i: emu[i].get("operating_mode") for i in OMX_IDS.values()}
         assert modes == {11: 3, 12: 3, 13: 3, 14: 3, 15: 5}
         assert emu[12].get("drive_mode") == 1
@@ -129,7 +133,9 @@ def test_connecting_sets_modes_and_limits_with_the_torque_off_then_holds(omx, em
         assert emu[15].get("goal_current") == 200
         assert all(emu[i].torque for i in OMX_IDS.values())
         assert emu[14].get("goal_position") == 2300  # holds where it stood, no jump
-        assert emu[11].get("profile_velocity") == tk.velocity_to_units(4.8 * 1.25)
+        # the profile cap, 1.25 x 4.8 rad/s = 251 units, is above the factory Velocity Limit: the limit it is
+        assert tk.velocity_to_units(4.8 * 1.25) == 251 > emu[11].get("velocity_limit") == 200
+        assert emu[11].get("profile_velocity") == 200
         # every EEPROM write was made with the torque off: the emulator would have refused it otherwise
         assert all(w.accepted for w in emu.writes)
         eeprom = [w for w in emu.writes if w.address < 64]
@@ -137,18 +143,19 @@ def test_connecting_sets_modes_and_limits_with_the_torque_off_then_holds(omx, em
 
 
 def test_a_second_connect_rewrites_no_eeprom(omx, emu):
-    with DynamixelBackend(omx, port=emu.port, retries=RETRIES):
-        pass
+    with DynamixelBackend(omx, port=emu.port, retries=RETRIES) as b:
+        b.torque_on()
     before = len([w for w in emu.writes if w.address < 64])
     with DynamixelBackend(omx, port=emu.port, retries=RETRIES) as b:
         assert b.read_joints().shape == (4,)
+        b.torque_on()
     assert len([w for w in emu.writes if w.address < 64]) == before
     assert all(emu[i].torque for i in OMX_IDS.values())  # never dropped the arm
 
 
 def test_close_keeps_holding_unless_asked_and_torque_off_on_request(omx, emu):
-    with DynamixelBackend(omx, port=emu.port, retries=RETRIES):
-        pass
+    with DynamixelBackend(omx, port=emu.port, retries=RETRIES) as b:
+        b.torque_on()
     assert all(emu[i].torque for i in OMX_IDS.values())
     with DynamixelBackend(omx, port=emu.port, retries=RETRIES) as b:
         b.torque_off()
@@ -163,8 +170,9 @@ def test_close_keeps_holding_unless_asked_and_torque_off_on_request(omx, emu):
 # ---------------------------------------------------------------------------------- moving
 def test_a_move_is_streamed_and_reports_its_final_error(omx, emu, arm):
     goal = np.array([0.6, -0.5, 0.4, 0.8])
-    traj = plan_joint_move(omx, arm.read_joints(), goal)
-    before = len(emu.goal_writes(14))  # the hold written at connect
+    arm.torque_on()
+    traj = plan_joint_move(arm.robot, arm.read_joints(), goal)
+    before = len(emu.goal_writes(14))  # the hold written by the setup
     result = arm.execute(traj)
     assert result.completed
     report = arm.last_report
@@ -184,7 +192,7 @@ def test_nothing_outside_the_limits_is_ever_written_even_near_them(omx, emu, arm
     # goals exactly on the limits, including joint1 at +pi (its tick, 4096, is beyond the last one, 4095);
     # the arm leant back with the wrist up: clear of the table and itself (most other corners are not)
     goal = np.array([omx.upper[0], omx.lower[1], omx.lower[2], omx.upper[3]])
-    traj = plan_joint_move(omx, arm.read_joints(), goal)
+    traj = plan_joint_move(arm.robot, arm.read_joints(), goal)
     assert arm.execute(traj).completed
     assert emu.goal_writes(11)[-1] == 4095
     limits = {i: expected_limit_ticks(j.lower, j.upper) for i, j in zip(JOINT_IDS, omx.chain.joints, strict=True)}
@@ -194,7 +202,7 @@ def test_nothing_outside_the_limits_is_ever_written_even_near_them(omx, emu, arm
 
 def test_a_trajectory_beyond_a_limit_is_refused_before_any_write(omx, emu, arm):
     start = arm.read_joints()
-    traj = plan_joint_move(omx, start, [0.2, 0.2, 0.2, 0.2], duration=3.0)
+    traj = plan_joint_move(arm.robot, start, [0.2, 0.2, 0.2, 0.2], duration=3.0)
     q = traj.q.copy()
     q[len(q) // 2, 1] = omx.upper[1] + 0.05
     before = len(emu.writes)
@@ -206,7 +214,7 @@ def test_a_trajectory_beyond_a_limit_is_refused_before_any_write(omx, emu, arm):
 
 
 def test_stop_from_another_thread_holds_where_the_arm_is(omx, emu, arm):
-    traj = plan_joint_move(omx, arm.read_joints(), [1.2, 0.8, -0.8, 1.2])
+    traj = plan_joint_move(arm.robot, arm.read_joints(), [1.2, 0.8, -0.8, 1.2])
     after_goal_writes(emu, 11, 25, arm.stop)
     result = arm.execute(traj)
     assert not result.completed
@@ -219,7 +227,7 @@ def test_stop_from_another_thread_holds_where_the_arm_is(omx, emu, arm):
 
 
 def test_ctrl_c_holds_the_arm_then_interrupts(omx, emu, arm):
-    traj = plan_joint_move(omx, arm.read_joints(), [-1.2, 0.8, -0.8, -1.2])
+    traj = plan_joint_move(arm.robot, arm.read_joints(), [-1.2, 0.8, -0.8, -1.2])
     after_goal_writes(emu, 12, 25, _thread.interrupt_main)
     with pytest.raises(KeyboardInterrupt):
         arm.execute(traj)
@@ -244,6 +252,8 @@ def test_the_gripper_moves_within_its_range_and_reports_metres(omx, emu, arm):
 def test_status_reports_every_servo(omx, emu, arm):
     with emu.lock:
         emu[13].set("present_temperature", 41)
+    assert not any(r.torque for r in arm.status())  # connecting only reads
+    arm.torque_on()
     rows = arm.status()
     assert [r.dxl_id for r in rows] == [11, 12, 13, 14, 15]
     assert [r.name for r in rows] == ["joint1", "joint2", "joint3", "joint4", "gripper"]
@@ -254,19 +264,19 @@ def test_status_reports_every_servo(omx, emu, arm):
 def test_a_hardware_error_blocks_a_move_and_names_the_bit(omx, emu, arm):
     with emu.lock:
         emu[12].fail(1 << 2)
-    traj = plan_joint_move(omx, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])
+    traj = plan_joint_move(arm.robot, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])
     before = len(emu.goal_writes(11))
     with pytest.raises(robokin.BackendError, match=r"ID 12 \(joint2\) reports a hardware error: overheating error"):
         arm.execute(traj)
     assert len(emu.goal_writes(11)) == before
     arm.reboot()
     assert emu[12].get("hardware_error_status") == 0 and emu[12].torque
-    assert arm.execute(plan_joint_move(omx, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])).completed
+    assert arm.execute(plan_joint_move(arm.robot, arm.read_joints(), [0.3, 0.2, 0.2, 0.3])).completed
 
 
 def test_stop_with_a_stop_event_is_thread_safe_while_streaming(omx, emu, arm):
     cancel = threading.Event()
-    traj = plan_joint_move(omx, arm.read_joints(), [0.9, 0.0, 0.0, 0.0])
+    traj = plan_joint_move(arm.robot, arm.read_joints(), [0.9, 0.0, 0.0, 0.0])
     after_goal_writes(emu, 11, 10, cancel.set)
     result = arm.execute(traj, cancel=cancel)
     assert not result.completed
@@ -287,7 +297,7 @@ def test_an_error_in_a_progress_callback_holds_the_arm(omx, emu, arm):
             raise RuntimeError("progress display failed")
 
     with pytest.raises(RuntimeError, match="progress display failed"):
-        arm.execute(plan_joint_move(omx, arm.read_joints(), [0.9, 0.5, -0.5, 0.9]), progress=boom)
+        arm.execute(plan_joint_move(arm.robot, arm.read_joints(), [0.9, 0.5, -0.5, 0.9]), progress=boom)
     arm.read_joints()  # a round trip: the emulator has handled the hold
     assert emu.wait_until(lambda: all(emu[i].get("moving") == 0 for i in JOINT_IDS))
     assert all(emu[i].get("goal_position") == present(emu, i) for i in JOINT_IDS)

@@ -568,13 +568,15 @@ def test_scan_while_robokin_drives_the_port_is_refused_without_touching_the_bus(
     ("sig", "code", "line"), [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
 )
 def test_a_signal_while_connecting_never_leaves_a_servo_limp(tmp_path: Path, sig: int, code: int, line: str) -> None:
-    """Connecting turns a holding servo's torque off to fix its operating mode (EEPROM): a signal
-    right then must not leave it off (the arm would fall); it takes effect once the arm holds."""
+    """Setting the servos up (before the first move) turns a holding servo's torque off to fix its
+    operating mode (EEPROM): a signal right then must not leave it off (the arm would fall); it
+    takes effect once the arm holds. (Connecting itself only reads.)"""
     with DxlEmulator() as emu:
         with emu.lock:
             emu[12].set("operating_mode", 1)  # left in velocity mode by another program, holding
             emu[12].set("torque_enable", 1)
-        p = subprocess.Popen([*EXE, "state", "--backend", "dynamixel", "--port", emu.port], stdout=subprocess.PIPE,
+        command = ["joints", "0", "0", "0", "0"]  # where the arm is: the setup, then no motion
+        p = subprocess.Popen([*EXE, *command, "--backend", "dynamixel", "--port", emu.port], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env=_env(tmp_path))  # fmt: skip
         fired: list[int] = []
 
@@ -592,7 +594,8 @@ def test_a_signal_while_connecting_never_leaves_a_servo_limp(tmp_path: Path, sig
         limp = [i for i in ALL_IDS if not emu[i].torque]
         # after the signal the setup only finishes: every goal a hold where the servo stands, then torque on
         motions = motions_after(emu, fired[0], torque=False) + goals_outside_limits(emu) + len(limp)
-        bad_err = err != f"robokin: {line}\n"
+        # a signal during a move's setup stops that move as mid-move does: nothing on stderr, exit 130 / 143
+        bad_err = err not in (f"robokin: {line}\n", "")
         _reliability.fault("dynamixel", f"{signal.Signals(sig).name} while connecting (torque off for EEPROM)",
                            tracebacks=int(bad_err), unexpected_motions=motions)  # fmt: skip
         assert p.returncode == code and not bad_err, (p.returncode, err)

@@ -6,9 +6,14 @@ the package's parts:
 
 Connecting (:mod:`~robokin.backends.dynamixel.connect`)
     Opens the port, pings every ID (a missing one is named), checks the model numbers, refuses a
-    servo whose Hardware Error Status is set (naming the bit), then writes the operating modes and
-    the joint limits into the servos' own limit registers, sets the profiles and makes the arm
-    hold where it is.
+    servo whose Hardware Error Status is set (naming the bit) and reads every servo's own limits
+    (Velocity, Acceleration, Current, PWM and position limits): the backend's :attr:`robot` is the
+    robot file's within them, so that what is planned for it never asks a servo for more than it
+    allows (:mod:`~robokin.backends.dynamixel.servo_limits`). Connecting only reads. Before the
+    first move (or gripper command, or :meth:`DynamixelBackend.torque_on`) the setup writes the
+    operating modes and the joint limits into the servos' limit registers, sets the profiles and
+    makes the arm hold where it is; so a command refused after reading where the arm is has sent
+    nothing to the servos, not even Torque Enable.
 
 Moving (:mod:`~robokin.backends.dynamixel.stream`)
     A trajectory is streamed, a position every cycle (``rate`` Hz), with the servos' profiles as a
@@ -36,6 +41,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import ClassVar, NamedTuple
 
+import numpy as np
+
 from robokin import gripper as gripper_range
 from robokin import validate
 from robokin.backends.base import Backend, Progress
@@ -44,11 +51,21 @@ from robokin.backends.dynamixel import ticks
 from robokin.backends.dynamixel.bus import Bus, check_baudrate, check_port, check_retries, port_text
 from robokin.backends.dynamixel.config import DynamixelConfig, from_robot
 from robokin.backends.dynamixel.connect import (
+    check_resting,
     check_servos,
     hardware_error,
     hardware_errors,
     setup_servos,
     signals_held,
+)
+from robokin.backends.dynamixel.servo_limits import (
+    BOUND_FRACTION,
+    Bound,
+    EffectiveLimits,
+    ServoLimits,
+    bound_text,
+    plan_limits,
+    read_limits,
 )
 from robokin.backends.dynamixel.stream import MoveReport, Streamer, read_state
 from robokin.backends.dynamixel.ticks import TickMap
@@ -115,6 +132,12 @@ class DynamixelBackend(Backend):
         A joint further than this (rad) from its command, and not catching up, stops the move.
     profile_velocity_factor, profile_acceleration_factor : float
         The servos' profile caps, as multiples of each joint's velocity and acceleration limits.
+    raise_limits : bool
+        Raise the servos' Velocity, Acceleration and Current Limits (EEPROM, written with the
+        torque off) to what the robot file's limits need, and write the robot file's position
+        limits even where they are wider than the servos'. By default the servos' own limits are
+        read and kept, and the backend's :attr:`robot` is the robot file's within them
+        (:mod:`~robokin.backends.dynamixel.servo_limits`).
     reboot_on_error : bool
         At connect, reboot a servo whose Hardware Error Status is set instead of refusing (the
         cause must have been fixed; the error comes back otherwise).
@@ -140,6 +163,7 @@ class DynamixelBackend(Backend):
         max_lag: float = 0.5,
         profile_velocity_factor: float = 1.25,
         profile_acceleration_factor: float = 10.0,
+        raise_limits: bool = False,
         reboot_on_error: bool = False,
         torque_off_on_close: bool = False,
         retries: int = 2,
@@ -169,13 +193,23 @@ class DynamixelBackend(Backend):
         self.max_lag = float(max_lag)
         self.profile_velocity_factor = float(profile_velocity_factor)
         self.profile_acceleration_factor = float(profile_acceleration_factor)
+        if not isinstance(raise_limits, bool):
+            raise InputError(f"the dynamixel backend's raise_limits is True or False, got {raise_limits!r}")
+        self.raise_limits = raise_limits
         self.reboot_on_error = reboot_on_error
         self.torque_off_on_close = torque_off_on_close
         self.retries = retries
         self.last_report: MoveReport | None = None
         self._bus: Bus | None = None
         self._streamer: Streamer | None = None
+        #: the robot as its robot file describes it; :attr:`robot` is it within the servos' limits once connected
+        self.file_robot = robot
         self.tick_map = TickMap(robot, self.config)
+        #: what the servos' own limits leave of the robot file's (read at connect)
+        self.limits: EffectiveLimits | None = None
+        #: every servo's limit registers as read at connect, ``{id: ServoLimits}``
+        self.servo_limits: dict[int, ServoLimits] = {}
+        self._ready = False  # the servos are set up and hold (the first move or gripper command does it)
 
     # ------------------------------------------------------------------ ticks (TickMap)
     def joints_to_ticks(self, q: Array) -> Array:
@@ -217,10 +251,29 @@ class DynamixelBackend(Backend):
         return lock
 
     def _connect(self) -> None:
+        """Check the servos and read their limits: reads only (the first move sets them up)."""
         cfg = self.config
         bus = Bus(self.port, self.baudrate, names=cfg.names, retries=self.retries)
         bus.open()
         self._bus = bus
+        try:
+            check_servos(bus, cfg, baudrate=self.baudrate, retries=self.retries, reboot_on_error=self.reboot_on_error)
+            self.servo_limits = read_limits(bus, cfg.ids)
+            self.limits = plan_limits(
+                self.file_robot,
+                cfg,
+                self.servo_limits,
+                raise_limits=self.raise_limits,
+                profile_velocity_factor=self.profile_velocity_factor,
+                profile_acceleration_factor=self.profile_acceleration_factor,
+            )
+            self.robot = self.limits.robot
+            self.tick_map = TickMap(self.robot, cfg)
+            check_resting(bus, self.robot, cfg, self.tick_map)
+        except BaseException:
+            bus.close()
+            self._bus = None
+            raise
         self._streamer = Streamer(
             bus,
             self.robot,
@@ -232,24 +285,53 @@ class DynamixelBackend(Backend):
             max_lag=self.max_lag,
             retries=self.retries,
         )
-        try:
-            check_servos(bus, cfg, baudrate=self.baudrate, retries=self.retries, reboot_on_error=self.reboot_on_error)
-            self._setup()
-        except BaseException:
-            bus.close()
-            self._bus = self._streamer = None
-            raise
+        self._ready = False
 
     def _setup(self) -> None:
+        assert self.limits is not None  # connected
         with signals_held():  # never leave a servo limp half-way (see signals_held)
-            setup_servos(
-                self.bus,
-                self.robot,
-                self.config,
-                self.tick_map,
-                profile_velocity_factor=self.profile_velocity_factor,
-                profile_acceleration_factor=self.profile_acceleration_factor,
-            )
+            setup_servos(self.bus, self.robot, self.config, self.tick_map, self.limits)
+        self._ready = True
+
+    def _ensure_ready(self) -> None:
+        """Set the servos up and make them hold, once, before the first command that moves."""
+        if not self._ready:
+            self._setup()
+
+    @property
+    def ready(self) -> bool:
+        """The servos are set up and hold (after the first move, gripper command or :meth:`torque_on`)."""
+        return self._ready
+
+    # ------------------------------------------------------------------ the servos' limits
+    @property
+    def bounds(self) -> tuple[Bound, ...]:
+        """Where a servo's own limit register is below the robot file's limit (read at connect)."""
+        return () if self.limits is None else self.limits.bounds
+
+    def bound_note(self, trajectory: Trajectory) -> str | None:
+        """One sentence when a servo's Velocity Limit is what bounds ``trajectory`` (a joint at that
+        speed somewhere in it), else None."""
+        if self.limits is None:
+            return None
+        qd = np.abs(np.asarray(trajectory.qd, dtype=float))
+        if qd.size == 0:
+            return None
+        peak = qd.max(axis=0)
+        for i, j in enumerate(self.robot.chain.joints):
+            b = self.limits.bound(j.name, "velocity")
+            if b is not None and peak[i] >= b.value * (1.0 - BOUND_FRACTION):
+                return bound_text(b)
+        return None
+
+    def limit_note(self, text: str) -> str | None:
+        """For a refusal ``text`` naming a joint whose range its servo narrows: one sentence saying so."""
+        if self.limits is None:
+            return None
+        for b in self.limits.bounds:
+            if b.kind == "position" and b.name != "gripper" and b.name in text:
+                return bound_text(b)
+        return None
 
     def _close(self) -> None:
         bus = self._bus
@@ -296,6 +378,7 @@ class DynamixelBackend(Backend):
     def torque_off(self) -> None:
         """Turn every servo's torque off: the arm goes limp (support it first)."""
         self._require_bus()
+        self._ready = False  # the next move sets the servos up and holds first
         for dxl_id in self.config.ids:
             self.bus.write(dxl_id, ct.TORQUE_ENABLE, 0)
 
@@ -340,6 +423,7 @@ class DynamixelBackend(Backend):
         errors = hardware_errors(self.bus, [gid])
         if errors:
             raise hardware_error(self.bus, errors, "; the gripper will not move until it is rebooted")
+        self._ensure_ready()
         goal = self.tick_map.gripper_to_ticks(position)
         self.bus.write(gid, ct.GOAL_POSITION, goal)
         deadline = time.perf_counter() + (g.upper - g.lower) / g.velocity + self.settle_timeout
@@ -363,5 +447,6 @@ class DynamixelBackend(Backend):
         errors = hardware_errors(self.bus, self.config.ids)
         if errors:
             raise hardware_error(self.bus, errors, "; refusing to move until it is rebooted (power-cycle it)")
+        self._ensure_ready()
         completed, t, self.last_report = self.streamer.run(trajectory, progress, cancelled)
         return completed, t

@@ -1,20 +1,25 @@
 """Connecting to the servos: check that every one answers, is the expected model and reports no
-hardware error, then set them up and make them hold.
+hardware error; then, before the first command that moves, set them up and make them hold.
 
-Checking
+Checking (at connect: reads only)
     Every ID is pinged (a missing one is named; when nothing answers at all, one ping each says
     so quickly), the model numbers are compared with the robot file's, and a servo whose Hardware
-    Error Status is set is refused (naming the bit), or rebooted when asked.
+    Error Status is set is refused (naming the bit), or rebooted when asked. The servos' own limits
+    are read (:mod:`~robokin.backends.dynamixel.servo_limits`) and a limp servo resting outside its
+    limits is refused (:func:`check_resting`). Nothing is written: a command can still be refused,
+    after reading where the arm is, without anything having reached the servos.
 
-Setting up
+Setting up (before the first move, gripper command or ``torque_on``)
     With the torque off and only where a value differs, the operating mode (position for the
     joints, current-based position for the gripper), a velocity-based Drive Mode and the joint
-    limits are written into the servos' own Min/Max Position Limit registers (EEPROM), so that the
-    firmware refuses any goal outside them too. Then the profiles (a cap above the planners'
-    limits, see :mod:`~robokin.backends.dynamixel.stream`) and the gripper's Goal Current are set,
-    every goal is made the present position and the torque is turned on: the arm holds where it
-    is. Ctrl-C or SIGTERM in the middle takes effect once the setup is done (:func:`signals_held`),
-    so that no servo is left limp half-way.
+    limits (the robot file's within the servo's own) are written into the servos' Min/Max Position
+    Limit registers (EEPROM), so that the firmware refuses any goal outside them too; the Velocity,
+    Acceleration and Current Limits only when raising them was asked for. Then the profiles (a cap
+    above the planners' limits, at most the servo's limits, see
+    :mod:`~robokin.backends.dynamixel.stream`) and the gripper's Goal Current are set, every goal
+    is made the present position and the torque is turned on: the arm holds where it is. Ctrl-C or
+    SIGTERM in the middle takes effect once the setup is done (:func:`signals_held`), so that no
+    servo is left limp half-way.
 """
 
 from __future__ import annotations
@@ -28,10 +33,10 @@ from types import FrameType
 from typing import Any
 
 from robokin.backends.dynamixel import control_table as ct
-from robokin.backends.dynamixel import ticks
 from robokin.backends.dynamixel.bus import Bus
 from robokin.backends.dynamixel.config import DynamixelConfig
 from robokin.backends.dynamixel.errors import HardwareErrorStatusError, NoReplyError, WrongModelError
+from robokin.backends.dynamixel.servo_limits import EffectiveLimits
 from robokin.backends.dynamixel.ticks import TickMap
 from robokin.errors import JointLimitError
 from robokin.model import Robot
@@ -148,56 +153,66 @@ def check_servos(bus: Bus, cfg: DynamixelConfig, *, baudrate: int, retries: int,
         raise hardware_error(bus, errors, "; it refuses to move until rebooted (power-cycle it)")
 
 
-def setup_servos(
-    bus: Bus,
-    robot: Robot,
-    cfg: DynamixelConfig,
-    tick_map: TickMap,
-    *,
-    profile_velocity_factor: float,
-    profile_acceleration_factor: float,
-) -> None:
+def check_resting(bus: Bus, robot: Robot, cfg: DynamixelConfig, tick_map: TickMap) -> None:
+    """JointLimitError when a limp servo rests outside its limits (it must not be powered there).
+
+    Only reads: :meth:`~robokin.backends.dynamixel.DynamixelBackend.connect` calls it before any
+    command is planned, and :func:`setup_servos` again before it turns a torque on."""
+    limits = tick_map.limit_ticks
+    for dxl_id in cfg.ids:
+        if bus.read(dxl_id, ct.TORQUE_ENABLE):
+            continue
+        present = bus.read(dxl_id, ct.PRESENT_POSITION)
+        lo, hi = limits[dxl_id]
+        if not lo - 2 <= present <= hi + 2:
+            raise JointLimitError(_outside_text(robot, cfg, tick_map, dxl_id, present))
+
+
+def setup_servos(bus: Bus, robot: Robot, cfg: DynamixelConfig, tick_map: TickMap, limits: EffectiveLimits) -> None:
     """Write the modes, the limit registers, the profiles and the gripper's current, then make
     every goal the present position and turn the torque on (see the module docstring). Call it
-    inside :func:`signals_held`."""
+    inside :func:`signals_held`.
+
+    ``robot`` and ``tick_map`` are the backend's, within the servos' own limits, and ``limits``
+    what :func:`~robokin.backends.dynamixel.servo_limits.plan_limits` made of them: the position
+    limits written only ever narrow the servos' registers, and the Velocity, Acceleration and
+    Current Limits change only when ``limits.raised`` says so (``raise_limits``).
+    """
     modes = {i: cfg.joint_operating_mode for i in cfg.joint_ids}
     if cfg.gripper_id is not None:
         modes[cfg.gripper_id] = cfg.gripper_operating_mode
-    limits = tick_map.limit_ticks
+    position_limits = tick_map.limit_ticks
     for dxl_id in cfg.ids:
-        lo, hi = limits[dxl_id]
+        lo, hi = position_limits[dxl_id]
         drive = bus.read(dxl_id, ct.DRIVE_MODE)
         wanted = {ct.OPERATING_MODE: modes[dxl_id], ct.DRIVE_MODE: drive & ~ct.DRIVE_MODE_TIME_BASED}
         if modes[dxl_id] != ct.EXTENDED_POSITION_MODE:  # extended position mode ignores these registers
             wanted[ct.MAX_POSITION_LIMIT] = hi
             wanted[ct.MIN_POSITION_LIMIT] = lo
+        wanted.update(limits.raised.get(dxl_id, {}))
         changes = {item: v for item, v in wanted.items() if bus.read(dxl_id, item) != v}
         if changes:
             if bus.read(dxl_id, ct.TORQUE_ENABLE):
                 bus.write(dxl_id, ct.TORQUE_ENABLE, 0)  # EEPROM is writable only with the torque off
             for item, v in changes.items():
                 bus.write(dxl_id, item, v)
-    # profiles: a cap above the planners' limits (see robokin.backends.dynamixel.stream)
-    for i, dxl_id in enumerate(cfg.joint_ids):
-        pv = ticks.velocity_to_units(robot.velocity_limits[i] * profile_velocity_factor)
-        pa = ticks.acceleration_to_units(robot.acceleration_limits[i] * profile_acceleration_factor)
+    # profiles: a cap above the planners' limits (see robokin.backends.dynamixel.stream), never above
+    # the servo's Velocity and Acceleration Limits (firmware that follows the older manual refuses it)
+    for dxl_id, (pv, pa) in limits.profiles.items():
         bus.write(dxl_id, ct.PROFILE_VELOCITY, pv)
         bus.write(dxl_id, ct.PROFILE_ACCELERATION, pa)
-    if cfg.gripper_id is not None and robot.gripper is not None:
-        servo_speed = robot.gripper.velocity / abs(cfg.gripper_m_per_rad)  # rad/s of its shaft
-        bus.write(cfg.gripper_id, ct.PROFILE_VELOCITY, ticks.velocity_to_units(servo_speed))
-        bus.write(cfg.gripper_id, ct.PROFILE_ACCELERATION, ticks.acceleration_to_units(4.0 * servo_speed))
-        if cfg.gripper_operating_mode == ct.CURRENT_BASED_POSITION_MODE:
-            bus.write(cfg.gripper_id, ct.GOAL_CURRENT, cfg.gripper_current)
+    if (
+        cfg.gripper_id is not None
+        and limits.gripper_current is not None
+        and cfg.gripper_operating_mode == ct.CURRENT_BASED_POSITION_MODE
+    ):
+        bus.write(cfg.gripper_id, ct.GOAL_CURRENT, limits.gripper_current)
     # hold where the arm is: goal = present (inside the limits), then torque on; a part resting
     # outside its limits stops the whole setup before any torque comes on
+    check_resting(bus, robot, cfg, tick_map)
     limp = {i: bus.read(i, ct.PRESENT_POSITION) for i in cfg.ids if not bus.read(i, ct.TORQUE_ENABLE)}
     for dxl_id, present in limp.items():
-        lo, hi = limits[dxl_id]
-        if not lo - 2 <= present <= hi + 2:
-            raise JointLimitError(_outside_text(robot, cfg, tick_map, dxl_id, present))
-    for dxl_id, present in limp.items():
-        lo, hi = limits[dxl_id]
+        lo, hi = position_limits[dxl_id]
         bus.write(dxl_id, ct.GOAL_POSITION, min(hi, max(lo, present)))
         bus.write(dxl_id, ct.TORQUE_ENABLE, 1)
 

@@ -47,6 +47,9 @@ BAUD_RATE = Item("Baud Rate", 8, 1)
 RETURN_DELAY_TIME = Item("Return Delay Time", 9, 1)
 DRIVE_MODE = Item("Drive Mode", 10, 1)
 OPERATING_MODE = Item("Operating Mode", 11, 1)
+PWM_LIMIT = Item("PWM Limit", 36, 2)
+CURRENT_LIMIT = Item("Current Limit", 38, 2)
+ACCELERATION_LIMIT = Item("Acceleration Limit", 40, 4)
 VELOCITY_LIMIT = Item("Velocity Limit", 44, 4)
 MAX_POSITION_LIMIT = Item("Max Position Limit", 48, 4)
 MIN_POSITION_LIMIT = Item("Min Position Limit", 52, 4)
@@ -65,6 +68,13 @@ PRESENT_TEMPERATURE = Item("Present Temperature", 146, 1)
 #: Moving (122) to Present Position (132..135) are contiguous: one sync read of 14 bytes gets them
 STATE_START = MOVING.address
 STATE_LENGTH = PRESENT_POSITION.address + PRESENT_POSITION.size - STATE_START
+
+#: PWM Limit (36) to Min Position Limit (52..55) are contiguous: one sync read of 20 bytes gets
+#: every limit register of a servo
+LIMITS_START = PWM_LIMIT.address
+LIMITS_LENGTH = MIN_POSITION_LIMIT.address + MIN_POSITION_LIMIT.size - LIMITS_START
+#: the largest value each limit register takes (XM430-W350): what a raised limit is capped at
+LIMIT_REGISTER_MAX = {PWM_LIMIT: 885, CURRENT_LIMIT: 1193, ACCELERATION_LIMIT: 32767, VELOCITY_LIMIT: 1023}
 
 #: Drive Mode bit 2: profile values are times (ms) instead of velocity/acceleration units
 DRIVE_MODE_TIME_BASED = 0x04

@@ -6,8 +6,8 @@ joint's zero and limit ticks, the gripper's range).
 * Position: 4096 ticks per turn, ``ticks = zero + q * 4096 / (2 pi)``; ``zero = 2048`` puts 0 rad
   at the middle of the range (0.088 degrees per tick).
 * Velocity: 0.229 rpm per unit (Present Velocity, Profile Velocity, Velocity Limit).
-* Acceleration: 214.577 rev/min^2 per unit (Profile Acceleration).
-* Current: 2.69 mA per unit (XM430 Present Current, Goal Current).
+* Acceleration: 214.577 rev/min^2 per unit (Profile Acceleration, Acceleration Limit).
+* Current: 2.69 mA per unit (XM430 Present Current, Goal Current, Current Limit).
 """
 
 from __future__ import annotations
@@ -70,6 +70,11 @@ def velocity_to_units(v: float) -> int:
 def units_to_velocity(units: int) -> float:
     """Present Velocity units -> rad/s."""
     return units * VELOCITY_UNIT
+
+
+def units_to_acceleration(units: int) -> float:
+    """Profile Acceleration / Acceleration Limit units -> rad/s^2."""
+    return units * ACCELERATION_UNIT
 
 
 def acceleration_to_units(a: float) -> int:
