@@ -62,6 +62,8 @@ _GJK_ITERS = 64
 #: pairs processed at once in the heavy paths (bounded memory, cache-friendly)
 _CHUNK = 8192
 #: angles sampled on each curved family of normals (over half a turn), then refined
+_CIRCLE_SAMPLES = 16
+#: angles sampled on each rim of two cylinders for their rim-rim axes (over half a turn)
 _SAMPLES = 8
 #: the curved families' minima: points scored per round and the final bracket (rad)
 _ZOOM_POINTS = 9
@@ -561,32 +563,40 @@ def _seg_cyl(p0: Array, d: Array, r: Array, hl: Array, iters: int = _NEWTON_ITER
     point of the ends: quadratic in each smooth piece, it reaches the root to rounding in a few
     steps. Returns ``(p, q, d2)``: the segment's point, the cylinder's point, the squared distance.
     """
-    bb = d[0] * d[0] + d[1] * d[1]
-    dz = d[2]
-    dz2 = dz * dz
-    dd = bb + dz2
+    shape = np.broadcast_shapes(p0.shape[1:], d.shape[1:], np.shape(r), np.shape(hl))
+    M = int(np.prod(shape, dtype=np.int64))
+    P0 = np.broadcast_to(p0, (3,) + shape).reshape(3, M)
+    D = np.broadcast_to(d, (3,) + shape).reshape(3, M)
+    rr = np.broadcast_to(r, shape).reshape(M)
+    hh = np.broadcast_to(hl, shape).reshape(M)
 
-    def g_dg(t: Array) -> tuple[Array, Array]:
-        x = p0[0] + t * d[0]
-        y = p0[1] + t * d[1]
-        z = p0[2] + t * dz
-        pb = x * d[0] + y * d[1]
+    def g_dg(t: Array, p: Array, e: Array, r_: Array, h_: Array) -> tuple[Array, Array, Array]:
+        x = p[0] + t * e[0]
+        y = p[1] + t * e[1]
+        z = p[2] + t * e[2]
+        bb = e[0] * e[0] + e[1] * e[1]
+        pb = x * e[0] + y * e[1]
         inv = 1.0 / np.maximum(np.sqrt(x * x + y * y), 1e-300)
-        out = r * inv < 1.0
-        ri = np.where(out, r * inv, 1.0)
-        ez = z - np.clip(z, -hl, hl)
-        g = (1.0 - ri) * pb + ez * dz
-        dg = np.where(out, bb - ri * (bb - pb * pb * inv * inv), 0.0) + np.where(ez != 0.0, dz2, 0.0)
-        return g, dg
+        out = r_ * inv < 1.0
+        ri = np.where(out, r_ * inv, 1.0)
+        ez = z - np.clip(z, -h_, h_)
+        g = (1.0 - ri) * pb + ez * e[2]
+        dg = np.where(out, bb - ri * (bb - pb * pb * inv * inv), 0.0) + np.where(ez != 0.0, e[2] * e[2], 0.0)
+        return g, dg, bb + e[2] * e[2]
 
-    zero = np.zeros(np.broadcast_shapes(p0.shape[1:], d.shape[1:], np.shape(r)))
-    g0, _ = g_dg(zero)
-    g1, _ = g_dg(zero + 1.0)
-    lo, hi = zero, zero + 1.0
+    zero = np.zeros(M)
+    g0, _, _ = g_dg(zero, P0, D, rr, hh)
+    g1, _, _ = g_dg(zero + 1.0, P0, D, rr, hh)
     span = g1 - g0
-    t = np.clip(np.where(span > 0.0, -g0 / np.where(span > 0.0, span, 1.0), 0.5), 0.0, 1.0)
+    t_all = np.clip(np.where(span > 0.0, -g0 / np.where(span > 0.0, span, 1.0), 0.5), 0.0, 1.0)
+    # Newton's method where the root is inside (0, 1), on the entries not yet converged only
+    act = np.flatnonzero((g0 < 0.0) & (g1 > 0.0))
+    t, lo, hi = t_all[act], np.zeros(act.size), np.ones(act.size)
+    pa, ea, ra, ha = P0[:, act], D[:, act], rr[act], hh[act]
     for _ in range(iters):
-        g, dg = g_dg(t)
+        if act.size == 0:
+            break
+        g, dg, dd = g_dg(t, pa, ea, ra, ha)
         neg = g < 0.0
         lo = np.where(neg, t, lo)
         hi = np.where(neg, hi, t)
@@ -594,14 +604,24 @@ def _seg_cyl(p0: Array, d: Array, r: Array, hl: Array, iters: int = _NEWTON_ITER
         # |g| at rounding level: converged (on a flat stretch of the distance, e.g. a segment
         # parallel to the side, g is only rounding and its Newton steps would be noise)
         done = np.abs(g) <= 1e-15 * dd
-        t = np.where(done | ((tn >= lo) & (tn <= hi)), np.where(done, t, tn), 0.5 * (lo + hi))
-    t = np.where(g0 >= 0.0, 0.0, np.where(g1 <= 0.0, 1.0, t))
-    p = p0 + t * d
+        newton = (tn >= lo) & (tn <= hi)
+        t_new = np.where(done, t, np.where(newton, tn, 0.5 * (lo + hi)))
+        # a Newton step this small leaves t at rounding level (quadratic convergence): stop there
+        fin = done | (newton & (np.abs(tn - t) <= 1e-13))
+        t = t_new
+        if fin.any():
+            t_all[act[fin]] = t[fin]
+            go = ~fin
+            act, t, lo, hi, pa, ea, ra, ha = act[go], t[go], lo[go], hi[go], pa[:, go], ea[:, go], ra[go], ha[go]
+    t_all[act] = t
+    t_all = np.where(g0 >= 0.0, 0.0, np.where(g1 <= 0.0, 1.0, t_all))
+    p = P0 + t_all * D
     rho = np.hypot(p[0], p[1])
-    k = np.minimum(1.0, r / np.maximum(rho, 1e-300))
-    q = np.stack((p[0] * k, p[1] * k, np.clip(p[2], -hl, hl)))
+    k = np.minimum(1.0, rr / np.maximum(rho, 1e-300))
+    q = np.empty_like(p)
+    q[0], q[1], q[2] = p[0] * k, p[1] * k, np.clip(p[2], -hh, hh)
     dq = p - q
-    return p, q, _dot(dq, dq)
+    return p.reshape((3,) + shape), q.reshape((3,) + shape), _dot(dq, dq).reshape(shape)
 
 
 def _sep_cyl_seg(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
@@ -1009,98 +1029,172 @@ def _polytope_axes(A: _Core, B: _Core) -> Array:
     return np.stack(faces + crosses, axis=2)
 
 
-def _cyl_families(A: _Core, B: _Core) -> tuple[Array, Array]:
-    """The curved families of separating axes of a cylinder pair, stacked: ``P, Q`` (3, N, F), the
-    axes ``u(theta) = P cos(theta) + Q sin(theta)``.
+def _cyl_circles(A: _Core, B: _Core) -> tuple[Array, Array]:
+    """The curved families of separating axes of a cylinder pair, as great circles of directions:
+    orthonormal ``E1, E2`` (3, N, F), the axes ``u(theta) = E1 cos(theta) + E2 sin(theta)``.
 
-    A cylinder's side has the radial normals ``e1 cos + e2 sin``; its rim circles run along the
-    tangents ``t(theta) = e2 cos - e1 sin``, which cross the other core's straight edges ``e``:
-    ``t x e = (e2 x e) cos - (e1 x e) sin``. (The rim-rim family of two cylinders, two angles, is
-    searched by :func:`_rim_rim`.)
+    A cylinder's side has the radial normals, the circle perpendicular to its axis; its rim circles
+    run along the tangents ``t`` of its cap plane, whose crosses ``t x e`` with the other core's
+    straight edges ``e`` are the directions perpendicular to ``e``. So the families are the circles
+    perpendicular to each straight direction of either core (a cylinder's or segment's axis, a box's
+    edges), each once: for two cylinders the radial normals of one are the rim crosses of the other.
+    A direction ``R[:, j]`` of a core has the circle spanned by its other two axes. (The rim-rim
+    family of two cylinders, two angles, is searched by :func:`_rim_rim`.)
     """
-    Ps: list[Array] = []
-    Qs: list[Array] = []
-    for k, other in ((A, B), (B, A)):
-        if k.kind != "cylinder":
-            continue
-        e1, e2 = k.R[:, 0], k.R[:, 1]
-        Ps.append(e1)
-        Qs.append(e2)
-        if other.kind == "box":
-            edges = [other.R[:, j] for j in range(3)]
-        elif other.kind in ("segment", "cylinder"):
-            edges = [other.R[:, 2]]
-        else:
-            edges = []
-        for e in edges:
-            Ps.append(_cross(e2, e))
-            Qs.append(-_cross(e1, e))
-    return np.stack(Ps, axis=2), np.stack(Qs, axis=2)
+    E1s: list[Array] = []
+    E2s: list[Array] = []
+    for k in (A, B):
+        dirs = (0, 1, 2) if k.kind == "box" else (2,) if k.kind in ("segment", "cylinder") else ()
+        for j in dirs:
+            E1s.append(k.R[:, (j + 1) % 3])
+            E2s.append(k.R[:, (j + 2) % 3])
+    return np.stack(E1s, axis=2), np.stack(E2s, axis=2)
 
 
-def _family_fn(A: _Core, B: _Core, P: Array, Q: Array) -> Callable[[Array, Array], Array]:
-    """The overlap of the cores along the family axes ``u = P cos(th) + Q sin(th)`` (P, Q (3, N, F)),
-    as a function of ``cos(th), sin(th)`` (N, F, ...).
-
-    Every dot product of ``u`` with a fixed vector is ``alpha cos + beta sin``, and the overlap
-    is homogeneous in ``u``: so the coefficients are taken once here, and each evaluation is a few
-    scalar operations per axis (no vectors, no normalising of ``u``)."""
-    terms: list[tuple[Array, Array]] = []  # |alpha cos + beta sin|: box faces, segment/cylinder lengths
-    sides: list[tuple[Array, Array, Array]] = []  # r sqrt(|u|^2 - (a . u)^2): cylinder sides
+def _circle_coefs(A: _Core, B: _Core, E1: Array, E2: Array) -> tuple[Array, int, int]:
+    """The overlap of the cores along ``u = E1 cos + E2 sin`` (E1, E2 (3, N, F) orthonormal) as
+    coefficients (T, F * N), column ``f * N + n`` the circle ``f`` of pair ``n``: every dot product
+    of ``u`` with a fixed vector is ``alpha cos + beta sin``. Rows: ``nl`` pairs (alpha, beta) of
+    the terms ``|alpha cos + beta sin|`` (box faces, segment and cylinder lengths), the pair of the
+    centres' offset, then ``ns`` triples (r, alpha, beta) of the cylinders' sides
+    ``r sqrt(1 - (alpha cos + beta sin)^2)``. See :func:`_circle_value`."""
+    lin: list[Array] = []
+    sides: list[Array] = []
     for k in (A, B):
         if k.kind == "box":
             for j in range(3):
                 v = k.R[:, j][:, :, None]
-                terms.append((k.h[j][:, None] * _dot(v, P), k.h[j][:, None] * _dot(v, Q)))
+                hj = k.h[j][:, None]
+                lin.extend((hj * _dot(v, E1), hj * _dot(v, E2)))
         elif k.kind in ("segment", "cylinder"):
             v = k.R[:, 2][:, :, None]
-            ap, aq = _dot(v, P), _dot(v, Q)
-            terms.append((k.h[2][:, None] * ap, k.h[2][:, None] * aq))
+            ap, aq = _dot(v, E1), _dot(v, E2)
+            lin.extend((k.h[2][:, None] * ap, k.h[2][:, None] * aq))
             if k.kind == "cylinder":
-                sides.append((k.h[0][:, None], ap, aq))
+                sides.extend((np.broadcast_to(k.h[0][:, None], ap.shape), ap, aq))
     delta = (B.c - A.c)[:, :, None]
-    dp, dq = _dot(delta, P), _dot(delta, Q)
-    pp, pq2, qq = _dot(P, P), 2.0 * _dot(P, Q), _dot(Q, Q)
-
-    def value(c: Array, s: Array) -> Array:
-        nd = c.ndim - 2
-        uu = c * (_x(pp, nd) * c + _x(pq2, nd) * s) + _x(qq, nd) * (s * s)
-        tot = -np.abs(_x(dp, nd) * c + _x(dq, nd) * s)
-        for a, b in terms:
-            tot = tot + np.abs(_x(a, nd) * c + _x(b, nd) * s)
-        for r, a, b in sides:
-            ax = _x(a, nd) * c + _x(b, nd) * s
-            tot = tot + _x(r, nd) * np.sqrt(np.maximum(uu - ax * ax, 0.0))
-        ok = uu > 1e-24
-        out: Array = np.where(ok, tot / np.sqrt(np.where(ok, uu, 1.0)), np.inf)
-        return out
-
-    return value
+    rows = lin + [_dot(delta, E1), _dot(delta, E2)] + sides
+    coef = np.ascontiguousarray(np.stack(rows).transpose(0, 2, 1)).reshape(len(rows), -1)  # circle-major
+    return coef, len(lin) // 2, len(sides) // 3
 
 
-def _zoom_min(f: Callable[[Array, Array], Array], c: Array, s: Array, width: float) -> tuple[Array, Array, Array]:
-    """Minimum of ``f(cos th, sin th)`` (elementwise, unimodal) on ``th0 +- width`` from the cosine and
-    sine of ``th0``: each round scores :data:`_ZOOM_POINTS` angles across the bracket at once (one
-    call on K times the elements costs little more than one on the elements) and keeps the best one
-    +- the spacing, a quarter of the width for 9 points; the angles are turned by the angle-sum
-    rules, without trigonometric calls. Returns ``(cos, sin, f)`` at the best angle found, within
-    ``width / 4**rounds`` of the minimum."""
-    K = _ZOOM_POINTS
-    v = f(c, s)
-    while width > _ZOOM_TOL:
-        off = np.linspace(-width, width, K)
-        co, so = np.cos(off), np.sin(off)
-        ck = c[..., None] * co - s[..., None] * so
-        sk = s[..., None] * co + c[..., None] * so
-        vk = f(ck, sk)
-        j = np.argmin(vk, axis=-1)[..., None]
-        vj = np.take_along_axis(vk, j, axis=-1)[..., 0]
-        better = vj < v
-        c = np.where(better, np.take_along_axis(ck, j, axis=-1)[..., 0], c)
-        s = np.where(better, np.take_along_axis(sk, j, axis=-1)[..., 0], s)
-        v = np.where(better, vj, v)
-        width = 2.0 * width / (K - 1)
-    return c, s, v
+def _circle_value(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
+    """The cores' overlap along the axes of cosine and sine ``c, s`` on the circles of ``coef``
+    (T, M) (:func:`_circle_coefs`): ``c, s`` (M,) or (K, 1), the result (M,) or (K, M)."""
+    cf = coef if c.ndim == 1 else coef[:, None]
+    lin = cf[0 : 2 * nl : 2] * c + cf[1 : 2 * nl : 2] * s
+    tot: Array = np.abs(lin).sum(axis=0) - np.abs(cf[2 * nl] * c + cf[2 * nl + 1] * s)
+    for m in range(ns):
+        o = 2 * nl + 2 + 3 * m
+        ax = cf[o + 1] * c + cf[o + 2] * s
+        tot += cf[o] * np.sqrt(np.maximum(1.0 - ax * ax, 0.0))
+    return tot
+
+
+def _circle_slope(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
+    """The derivative in the angle of :func:`_circle_value` (where it is smooth), as it."""
+    cf = coef if c.ndim == 1 else coef[:, None]
+    lin = cf[0 : 2 * nl : 2] * c + cf[1 : 2 * nl : 2] * s
+    dlin = cf[1 : 2 * nl : 2] * c - cf[0 : 2 * nl : 2] * s
+    dl = cf[2 * nl] * c + cf[2 * nl + 1] * s
+    ddl = cf[2 * nl + 1] * c - cf[2 * nl] * s
+    tot: Array = (np.sign(lin) * dlin).sum(axis=0) - np.sign(dl) * ddl
+    for m in range(ns):
+        o = 2 * nl + 2 + 3 * m
+        ax = cf[o + 1] * c + cf[o + 2] * s
+        dax = cf[o + 2] * c - cf[o + 1] * s
+        root = np.sqrt(np.maximum(1.0 - ax * ax, 0.0))
+        tot -= cf[o] * ax * dax / np.where(root > 1e-300, root, 1.0)
+    return tot
+
+
+def _circle_min(coef: Array, nl: int, ns: int, lip: Array, best: Array, F: int) -> tuple[Array, Array, Array, Array]:
+    """The least overlap over the circles of ``coef`` (T, F * N) (:func:`_circle_coefs`), below
+    ``best`` (N,), the least found so far over the pair's other axes: ``(value, cos, sin, column)``
+    (N,) at the best axis found (``best`` and column -1 where none is better).
+
+    :data:`_CIRCLE_SAMPLES` angles over the half turn. A circle has several local minima: its
+    kinks, where a box's or segment's support changes, are among the fixed axes; in between are
+    smooth minima, each started from a sample below the one before and not above the one after
+    (bracketed by those two), or from between two samples where the slope turns from falling to
+    rising (a minimum between samples that are both higher). Each start is refined by rounds that
+    score the angles half the bracket away on both sides and keep the best of the three (then the
+    minimum is within half the bracket of it), elementwise, to :data:`_ZOOM_TOL`; angles turned by
+    the angle-sum rules, no trigonometric calls on arrays.
+
+    Starts that cannot win are dropped as the bracket shrinks: along unit axes the overlap is
+    Lipschitz with ``lip`` (N,) (the centres' distance plus both cores' radii), so within a bracket
+    of half width ``w`` the minimum is at least the best value less ``lip * w``; where that exceeds
+    the pair's least overlap found so far, the start cannot give the depth."""
+    M = coef.shape[1]
+    N = M // F
+    S = _CIRCLE_SAMPLES
+    step = np.pi / S
+    grid = np.arange(S) * step
+    gcos, gsin = np.cos(grid)[:, None], np.sin(grid)[:, None]
+    vals = _circle_value(coef, nl, ns, gcos, gsin)  # (S, M)
+    sl = _circle_slope(coef, nl, ns, gcos, gsin)
+    lipm = np.tile(lip, F)
+    # a circle without a strict local minimum (flat) still counts with its first sample
+    v0 = vals[0].reshape(F, N).min(axis=0)
+    out_v = np.minimum(best, v0)
+    first = vals[0].reshape(F, N).argmin(axis=0) * N + np.arange(N)
+    out_m = np.where(v0 < best, first, -1)
+    out_c, out_s = np.ones(N), np.zeros(N)
+    # the half turn is periodic
+    prev = np.concatenate((vals[-1:], vals[:-1]))
+    nxt = np.concatenate((vals[1:], vals[:1]))
+    bound = np.tile(out_v, F) + lipm * step
+    at = ((vals < prev) & (vals <= nxt) | (vals <= prev) & (vals < nxt)) & (vals <= bound)
+    between = (sl <= 0.0) & (np.concatenate((sl[1:], sl[:1])) > 0.0) & (np.minimum(vals, nxt) <= bound)
+    between &= ~at & ~np.concatenate((at[1:], at[:1]))  # not already inside a sample's bracket
+    k1, e1 = np.nonzero(at)
+    k2, e2 = np.nonzero(between)
+    ent = np.concatenate((e1, e2))
+    own = ent % N
+    th = np.concatenate((grid[k1], grid[k2] + 0.5 * step))
+    ca, sa = np.cos(th), np.sin(th)
+    cfa, lipa = coef[:, ent], lip[own]
+    va = _circle_value(cfa, nl, ns, ca, sa)
+    width = step  # the minimum is within the width of each start
+    rnd = 0
+    while width > _ZOOM_TOL and ent.size:
+        h = 0.5 * width
+        ch, sh = np.cos(h), np.sin(h)
+        cp, sp = ca * ch - sa * sh, sa * ch + ca * sh
+        cm, sm = ca * ch + sa * sh, sa * ch - ca * sh
+        vp = _circle_value(cfa, nl, ns, cp, sp)
+        vm = _circle_value(cfa, nl, ns, cm, sm)
+        up = vp < va
+        dn = (vm < va) & (vm < vp)
+        ca = np.where(dn, cm, np.where(up, cp, ca))
+        sa = np.where(dn, sm, np.where(up, sp, sa))
+        va = np.where(dn, vm, np.where(up, vp, va))
+        width = h
+        rnd += 1
+        if rnd <= 6 or rnd % 4 == 0:
+            np.minimum.at(out_v, own, va)
+            keep = va - lipa * width <= out_v[own]
+            if not keep.all():
+                ent, own, ca, sa, va = ent[keep], own[keep], ca[keep], sa[keep], va[keep]
+                cfa, lipa = cfa[:, keep], lipa[keep]
+    # each pair's best start
+    if ent.size:
+        np.minimum.at(out_v, own, va)
+        win = va <= out_v[own]
+        ow = own[win]
+        out_m[ow], out_c[ow], out_s[ow] = ent[win], ca[win], sa[win]
+    return out_v, out_c, out_s, out_m
+
+
+def _radius(k: _Core) -> Array:
+    """The core's farthest point from its centre (N,)."""
+    if k.kind == "point":
+        return np.zeros_like(k.r)
+    if k.kind == "box":
+        return _norm(k.h)
+    out: Array = np.hypot(k.h[0], k.h[2])
+    return out
 
 
 def _rim_rim(A: _Core, B: _Core, u: Array, iters: int = 8) -> Array:
@@ -1176,23 +1270,23 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
         best = np.where(better, depth, best)
         u_best = np.where(better, u, u_best)
 
-    step = np.pi / _SAMPLES
-    grid = np.arange(_SAMPLES) * step  # (S,)
-    P, Q = _cyl_families(A, B)
-    F = P.shape[2]
-    value = _family_fn(A, B, P, Q)
-    full = (n, F, _SAMPLES)
-    vals = value(np.broadcast_to(np.cos(grid), full), np.broadcast_to(np.sin(grid), full))  # (N, F, S)
-    t0 = grid[np.argmin(vals, axis=2)]  # (N, F)
-    c, s, v = _zoom_min(value, np.cos(t0), np.sin(t0), step)
-    j = np.argmin(v, axis=1)
+    E1, E2 = _cyl_circles(A, B)
+    F = E1.shape[2]
+    coef, nl, ns = _circle_coefs(A, B, E1, E2)
     rows = np.arange(n)
-    u1, _ = _normalised(P[:, rows, j] * c[rows, j] + Q[:, rows, j] * s[rows, j])
-    consider(v[rows, j], u1)
+    lip = _norm(B.c - A.c) + _radius(A) + _radius(B)
+    v, c, s, m = _circle_min(coef, nl, ns, lip, best, F)
+    got = np.flatnonzero(m >= 0)
+    if got.size:
+        j = m[got] // n
+        u1, _ = _normalised(E1[:, got, j] * c[got] + E2[:, got, j] * s[got])
+        best[got] = v[got]
+        u_best[:, got] = u1
 
     if A.kind == "cylinder" and B.kind == "cylinder":
         tA1, tA2 = A.R[:, 0], A.R[:, 1]
         tB1, tB2 = B.R[:, 0], B.R[:, 1]
+        grid = np.arange(_SAMPLES) * (np.pi / _SAMPLES)
         ga, gb = np.meshgrid(grid, grid, indexing="ij")
         ga, gb = ga.ravel(), gb.ravel()
         ta = _x(tA2, 1) * np.cos(ga) - _x(tA1, 1) * np.sin(ga)
