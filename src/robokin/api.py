@@ -324,7 +324,8 @@ def connect(
         from robokin.tasks.scene import named_scene
 
         options["scene"] = named_scene(scene)
-    return Arm(arm, open_backend(backend, arm, **options))
+    opened = open_backend(backend, arm, **options)
+    return Arm(opened.robot, opened)  # the backend's robot: on servos, within their own limits
 
 
 __all__ = ["Arm", "DrawResult", "MoveResult", "connect"]

@@ -115,12 +115,11 @@ def cmd_move(args: argparse.Namespace) -> int:
     from robokin.motion.plan import plan_pose_move
 
     with session_for(args) as session:
+        robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
         q0 = session.backend().read_joints()
-        with parse.unit_hints(session.robot, xyz, args.mm):
+        with parse.unit_hints(session.robot, xyz, args.mm), session.explained():
             try:
-                plan = plan_pose_move(
-                    session.robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile
-                )
+                plan = plan_pose_move(robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile)
             except RobokinError as e:
                 if session.robot.has_closed_form or not isinstance(e, UnsupportedError):
                     raise
@@ -132,23 +131,30 @@ def cmd_move(args: argparse.Namespace) -> int:
 
 def cmd_joints(args: argparse.Namespace) -> int:
     duration = _duration(args)
+    from robokin.motion.limits import goal_configuration
     from robokin.motion.plan import plan_joints
 
     with session_for(args) as session:
         q = parse.joint_values(args.q, session.robot, args.deg)
+        goal_configuration(session.robot, q)  # the robot file's limits, before the backend opens
+        robot = session.planning_robot()
         q0 = session.backend().read_joints()
-        plan = plan_joints(session.robot, q0, q, duration=duration, profile=args.profile)
+        with session.explained():
+            plan = plan_joints(robot, q0, q, duration=duration, profile=args.profile)
         return run_plan(session, plan, args)
 
 
 def cmd_home(args: argparse.Namespace) -> int:
     duration = _duration(args)
+    from robokin.motion.limits import goal_configuration
     from robokin.motion.plan import plan_joints
 
     with session_for(args) as session:
-        goal = session.robot.pose(args.pose)
+        goal = goal_configuration(session.robot, session.robot.pose(args.pose))
+        robot = session.planning_robot()
         q0 = session.backend().read_joints()
-        plan = plan_joints(session.robot, q0, goal, duration=duration, profile=args.profile)
+        with session.explained():
+            plan = plan_joints(robot, q0, goal, duration=duration, profile=args.profile)
         return run_plan(session, plan, args)
 
 
@@ -166,6 +172,9 @@ def run_plan(
         reports.show_plan(robot, plan, target, deg)
     traj = plan.trajectory
     _write_pictures(robot, plan, args)  # before moving: a bad path is refused and nothing moves
+    note = session.bound_note(traj)
+    if note is not None:  # a servo's own limit, not the robot file's, sets this move's speed
+        print(f"note: {note}", file=sys.stderr if args.json else sys.stdout, flush=True)
     with interrupt_cancels() as cancel:
         if not args.json:
             print(

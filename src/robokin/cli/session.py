@@ -15,11 +15,12 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import parse
-from robokin.errors import InputError
+from robokin.errors import InputError, JointLimitError
 
 if TYPE_CHECKING:
     from robokin.backends.base import Backend
     from robokin.model import Robot
+    from robokin.motion.trajectory import Trajectory
 
 EXIT_INTERRUPTED = 130
 DEFAULT_BACKEND = "sim"
@@ -40,12 +41,15 @@ class Session:
         port: str | None = None,
         baud: int | None = None,
         watch: bool = False,
+        raise_limits: bool = False,
     ) -> None:
         self.robot = robot
         self.backend_name = backend
         self.realtime = realtime
         self.port = port
         self.baud = baud
+        #: dynamixel: raise the servos' EEPROM limits to the robot file's (``--raise-limits``)
+        self.raise_limits = raise_limits
         #: only reading the arm (``robokin state``): a ROS backend is opened read-only, without the
         #: controller's lock, so it works while another process moves the arm
         self.watch = watch
@@ -62,8 +66,15 @@ class Session:
     def _options(self) -> dict[str, Any]:
         """The command-line options that apply to this backend; the others are refused."""
         options: dict[str, Any] = {}
-        given = {"--realtime": self.realtime, "--port": self.port is not None, "--baud": self.baud is not None}
-        accepted = {"sim": ("--realtime",), "dynamixel": ("--port", "--baud")}.get(self.backend_name, ())
+        given = {
+            "--realtime": self.realtime,
+            "--port": self.port is not None,
+            "--baud": self.baud is not None,
+            "--raise-limits": self.raise_limits,
+        }
+        accepted = {"sim": ("--realtime",), "dynamixel": ("--port", "--baud", "--raise-limits")}.get(
+            self.backend_name, ()
+        )
         for flag, used in given.items():
             if used and flag not in accepted:
                 raise InputError(f"{flag} does not apply to the {self.backend_name} backend")
@@ -73,9 +84,34 @@ class Session:
             options["port"] = self.port
         if self.baud is not None:
             options["baudrate"] = self.baud
+        if self.raise_limits:
+            options["raise_limits"] = True
         if self.watch and self.backend_name in ("ros1", "ros2"):
             options["read_only"] = True
         return options
+
+    def planning_robot(self) -> Robot:
+        """The robot to plan with: the backend's, opened if need be. On the dynamixel backend it is
+        the robot file's within the limits the servos report (a slower plan, not a refused one)."""
+        return self.backend().robot
+
+    @contextlib.contextmanager
+    def explained(self) -> Iterator[None]:
+        """Inside, a JointLimitError naming a joint whose range a servo narrows says so too."""
+        try:
+            yield
+        except JointLimitError as e:
+            note = getattr(self._backend, "limit_note", None)
+            text = note(str(e)) if callable(note) else None
+            if text:
+                e.args = (f"{e}; {text}",)
+            raise
+
+    def bound_note(self, trajectory: Trajectory) -> str | None:
+        """One sentence when a servo's own limit is what bounds ``trajectory``'s speed, else None."""
+        note = getattr(self._backend, "bound_note", None)
+        text = note(trajectory) if callable(note) else None
+        return text if isinstance(text, str) else None
 
     @property
     def is_open(self) -> bool:
@@ -98,6 +134,8 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
             raise InputError(
                 f"this shell drives the {shared.backend_name} backend; start it with --backend {wanted} for that one"
             )
+        if getattr(args, "raise_limits", False) and not shared.raise_limits:
+            raise InputError("--raise-limits applies to the whole shell: start robokin shell with it")
         yield shared
         return
     baud = getattr(args, "baud", None)
@@ -108,6 +146,7 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
         port=getattr(args, "port", None),
         baud=None if baud is None else parse_baud(baud),
         watch=getattr(args, "watch", False),
+        raise_limits=getattr(args, "raise_limits", False),
     )
     try:
         yield session
@@ -150,6 +189,12 @@ def add_backend_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--port", help="dynamixel: the serial device (default: the robot file's, else /dev/ttyUSB0)")
     p.add_argument("--baud", metavar="BPS", help="dynamixel: the bus speed (default: the robot file's)")
+    p.add_argument(
+        "--raise-limits",
+        action="store_true",
+        help="dynamixel: raise the servos' Velocity, Acceleration and Current Limits and position limits (EEPROM, "
+        "written with the torque off) to the robot file's; by default robokin plans within the servos' own",
+    )
 
 
 def parse_baud(text: str) -> int:

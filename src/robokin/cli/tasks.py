@@ -99,9 +99,11 @@ def register(sub: Any) -> None:
 
 # ---------------------------------------------------------------------- draw
 def _arm_for(session: Any) -> Arm:
+    """An Arm on the session's backend that plans with the backend's robot (on the dynamixel
+    backend: within the servos' own limits)."""
     from robokin.api import Arm
 
-    return Arm(session.robot, session.backend(), owns_backend=False)
+    return Arm(session.planning_robot(), session.backend(), owns_backend=False)
 
 
 def cmd_draw(args: argparse.Namespace) -> int:
@@ -120,10 +122,11 @@ def cmd_draw(args: argparse.Namespace) -> int:
         )
     points = read_polyline(args.file) if args.file is not None else None
     with session_for(args) as session:
+        robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
         q0 = session.backend().read_joints()
-        with parse.unit_hints(session.robot, centre, args.mm):
+        with parse.unit_hints(session.robot, centre, args.mm), session.explained():
             drawing = plan_drawing(
-                session.robot,
+                robot,
                 q0,
                 args.shape,
                 centre,
@@ -252,6 +255,21 @@ def cmd_teach(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_grips(robot: Any, plan: Any) -> None:
+    """InputError, before anything moves, when a gripper command of a replay is outside the range
+    the backend allows (on the dynamixel backend the servo's own position limits may narrow it)."""
+    from robokin import gripper
+
+    for step in plan.steps:
+        if step.gripper is not None and robot.gripper is not None:
+            g = gripper.of(robot)
+            if not g.lower - 1e-9 <= step.gripper <= g.upper + 1e-9:
+                raise InputError(
+                    f"the teach file moves the gripper to {step.gripper:.4f} m, outside the range this arm allows, "
+                    f"{g.lower:.4f} to {g.upper:.4f} m"
+                )
+
+
 def _check_writable(out: Path) -> None:
     """InputError, before anything is taught, when the teach file ``out`` cannot be written."""
     shown = repr(str(out))
@@ -272,9 +290,16 @@ def _check_writable(out: Path) -> None:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from robokin.tasks.replay import plan_replay
+    from robokin.tasks.teachfile import read_teach_file
+
     with session_for(args) as session:
+        # the whole file is read and checked before the backend opens: a bad line reaches no servo
+        taught = read_teach_file(args.file, session.robot)
         arm = _arm_for(session)
-        plan = arm.plan_replay(args.file, stop=args.stop)
+        with session.explained():
+            plan = plan_replay(arm.robot, arm.joints, taught, stop=args.stop)
+        _check_grips(arm.robot, plan)
         how = "smooth" if plan.smooth else "stopping at each waypoint"
         moves = sum(1 for s in plan.steps if s.plan is not None)
         grips = sum(1 for s in plan.steps if s.gripper is not None)
