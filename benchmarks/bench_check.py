@@ -15,7 +15,6 @@ Both must agree on which moves are refused before anything is timed.
 from __future__ import annotations
 
 import argparse
-import gc
 import math
 import statistics
 import sys
@@ -31,6 +30,9 @@ sys.path.insert(0, str(ROOT / "src"))
 import robokin  # noqa: E402
 from robokin.collision import check  # noqa: E402
 from robokin.collision.pairs import FIXED, SELF, TABLE_PAIR  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from run import time_runs  # noqa: E402  (the suite's timing: gc off, warm-up, repeats)
 
 perf_counter = time.perf_counter
 DURATION = 2.0
@@ -135,17 +137,8 @@ def _transform(coal: Any, T: np.ndarray) -> Any:
 
 
 def _time(fn: Any, repeats: int) -> float:
-    gc.disable()
-    try:
-        fn()
-        ts = []
-        for _ in range(repeats):
-            t0 = perf_counter()
-            fn()
-            ts.append(perf_counter() - t0)
-        return statistics.median(ts)
-    finally:
-        gc.enable()
+    """The median seconds per call (benchmarks/run.py's timing: gc off, a warm-up call)."""
+    return statistics.median(time_runs(fn, repeats, warmup=1))
 
 
 def run(quick: bool) -> list[dict[str, Any]]:
@@ -162,10 +155,8 @@ def run(quick: bool) -> list[dict[str, Any]]:
             raise SystemExit(f"robokin and coal disagree on when a move is first blocked: {c.first} vs {h}")
     refused = sum(c is not None for c in ours)
     repeats = 3 if quick else 9
-    t_ours = statistics.median(
-        [_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), repeats) for tr in trajs]  # type: ignore[misc]
-    )
-    t_coal = statistics.median([_time(lambda tr=tr: peer.first_hit(tr), 1 if quick else 3) for tr in trajs])  # type: ignore[misc]
+    t_ours = statistics.median([_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), repeats) for tr in trajs])
+    t_coal = statistics.median([_time(lambda tr=tr: peer.first_hit(tr), 1 if quick else 3) for tr in trajs])
     pairs = peer.pairs.count
     return [
         {

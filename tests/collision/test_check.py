@@ -97,6 +97,39 @@ def test_a_move_the_check_lets_pass_keeps_the_margin_less_one_step_everywhere_al
     assert passed > 5, (passed, refused)
 
 
+def test_the_adaptive_check_decides_as_measuring_every_pair_at_every_step_would() -> None:
+    """first_contact against the brute force it stands for: every pair measured exactly at every
+    configuration of densify, the start rule applied; same verdict, same first configuration."""
+    robot = OMX.with_scene(_desk())
+    scene = robot.world
+    s = check.step(scene.margin)
+    rng = np.random.default_rng(7)
+    refused = passed = 0
+    for a in robot.random_configurations(24, rng):
+        b = np.clip(a + rng.uniform(-0.4, 0.4, 4), robot.lower, robot.upper)
+        t = np.array([0.0, 1.0])
+        tt, qq = check.densify(robot, t, np.stack([a, b]), s)
+        # exact wherever it could matter (a bound above the margin plus a step is not within it)
+        d = clearances(robot.collision, scene, robot.fk_frames(qq), scene.margin + 2 * s).distance
+        limit = check.start_limits(d[0], scene.margin, s)
+        bad = d < limit
+        contact = check.first_contact(robot, t, np.stack([a, b]))
+        near_limit = np.abs(d - limit).min() < 1e-9  # a verdict a last bit could flip
+        if near_limit:
+            continue
+        if not bad.any():
+            passed += 1
+            assert contact is None
+            continue
+        refused += 1
+        assert contact is not None
+        k = int(np.nonzero(bad.any(axis=1))[0][0])
+        assert contact.first == pytest.approx(tt[k], abs=1e-12)
+        p = robot.collision.pairs(scene).names.index((contact.a, contact.b))
+        assert bad[k, p]
+    assert passed >= 3 and refused >= 3, (passed, refused)
+
+
 def test_a_refused_move_names_a_pair_that_an_independent_library_finds_too_close_then() -> None:
     import coal  # the test extra's independent reference (installed by scripts/check.sh)
 

@@ -94,10 +94,8 @@ def start_limits(d0: Array, margin: float, s: float) -> Array:
     return out
 
 
-#: bounds are tightened (bounding boxes, then exact distances) only over intervals in which the
-#: pair's two shapes move (m) at most this much, longer ones are split on bounding spheres alone
-BOX_SPAN = 0.128
-EXACT_SPAN = 0.032
+#: each interval still in doubt is split into this many parts
+SPLIT = 4
 
 
 def first_contact(
@@ -112,14 +110,15 @@ def first_contact(
 
     The decision is that of measuring every pair at every configuration of :func:`densify` (no
     point moving more than :func:`step` between two), made with far fewer measurements. Each
-    pair starts with the whole motion as one interval, and an interval is split in two only while
-    the pair may come within the margin in it: over an interval in which its two shapes move at
-    most ``S`` (their lever arms times the joints' travel), a pair at distances ``d0`` and ``d1``
-    at the ends stays at least ``(d0 + d1 - S) / 2`` apart, and where that is at least the margin
-    no configuration inside would have been refused. Distances are bounded cheaply first
-    (bounding spheres; on intervals shorter than :data:`BOX_SPAN`, bounding boxes by separating
-    axes; shorter than :data:`EXACT_SPAN`, exact distances), and intervals that begin after the
-    earliest configuration already refused are dropped. The contact reported is that earliest
+    pair starts with the whole motion as one interval, and an interval is split (in
+    :data:`SPLIT` parts) only while the pair may come within the margin in it: over an interval
+    in which its two shapes move at most ``S`` (their lever arms times the joints' travel), a
+    pair at distances ``d0`` and ``d1`` at the ends stays at least ``(d0 + d1 - S) / 2`` apart,
+    and where that is at least the margin no configuration inside would have been refused.
+    Distances are bounded cheaply (bounding spheres), and an end whose bound falls below the
+    margin is bounded better (bounding boxes by separating axes), then measured exactly; the
+    two ends of an interval that cannot be split are measured exactly. Intervals that begin
+    after the earliest configuration already refused are dropped. The contact reported is that
     configuration's nearest pair, at its deepest over the stretch it stays within the margin
     (:func:`_deepest`).
     """
@@ -174,10 +173,10 @@ def first_contact(
         # how far the pair's two shapes move (m) over each interval, at most
         sweep = ((travel[i1] - travel[i0]) * pairs.levers[ip]).sum(axis=-1)
         unsure = (D[i0, ip] + D[i1, ip] - sweep) / 2.0 < limit[ip]
-        for level, span in ((2, BOX_SPAN), (3, EXACT_SPAN)):  # a bound was not enough: measure the ends better
-            loose = unsure & (sweep <= span) & ((tier[i0, ip] < level) | (tier[i1, ip] < level))
-            if loose.any():
-                measure(np.concatenate([i0[loose], i1[loose]]), np.concatenate([ip[loose], ip[loose]]), level)
+        for level in (2, 3):  # an end whose bound is below its limit: bound it better
+            low = [unsure & (tier[e, ip] < level) & (D[e, ip] < limit[ip]) for e in (i0, i1)]
+            if low[0].any() or low[1].any():
+                measure(np.concatenate([i0[low[0]], i1[low[1]]]), np.concatenate([ip[low[0]], ip[low[1]]]), level)
                 unsure = (D[i0, ip] + D[i1, ip] - sweep) / 2.0 < limit[ip]
         last = unsure & (i1 - i0 == 1)
         if last.any():  # finest: both ends are checked configurations, measured exactly
@@ -190,9 +189,17 @@ def first_contact(
         # only what comes before the first refusal matters
         go = unsure & ~last & (i0 < first)
         i0, i1, ip = i0[go], i1[go], ip[go]
-        mid = (i0 + i1) // 2
-        measure(mid, ip, 1)
-        i0, i1, ip = np.concatenate([i0, mid]), np.concatenate([mid, i1]), np.concatenate([ip, ip])
+        # split each interval into up to SPLIT parts (fewer levels: fewer, larger measurements)
+        span = i1 - i0
+        parts = np.minimum(SPLIT, span)
+        j = np.arange(int(parts.sum())) - np.repeat(np.cumsum(parts) - parts, parts)  # 0 .. parts-1
+        lo = np.repeat(i0, parts) + (np.repeat(span, parts) * j) // np.repeat(parts, parts)
+        hi = np.append(lo[1:], 0)
+        ends = np.cumsum(parts) - 1
+        hi[ends] = i1
+        ip = np.repeat(ip, parts)
+        measure(lo[j > 0], ip[j > 0], 1)
+        i0, i1 = lo, hi
     if first == M:
         return None
     # every pair at that configuration, exactly where close: the nearest one within its limit
@@ -203,19 +210,18 @@ def first_contact(
         measure(row[close], p_all[close], level)
     at = np.nonzero((tier[first] == 3) & (D[first] < limit))[0]
     p = int(at[np.argmin(D[first, at])])
-    k = _deepest(m, p, first, float(limit[p]), M)
-    w = m.witness(np.array([k]), np.array([p]))
+    k, depth, point = _deepest(m, p, first, float(limit[p]), M)
     m.ensure(np.array([first]))
     tool, start = m.tool[k, :3, 3], m.tool[first, :3, 3]
     a, b = pairs.names[p]
     return Contact(
         a,
         b,
-        float(w.distance[0]),
+        depth,
         float(tt[k]),
         float(tt[first]),
         (float(tool[0]), float(tool[1]), float(tool[2])),
-        (float(w.point_a[0, 0]), float(w.point_a[0, 1]), float(w.point_a[0, 2])),
+        (float(point[0]), float(point[1]), float(point[2])),
         world.margin,
         (float(start[0]), float(start[1]), float(start[2])),
     )
@@ -225,9 +231,10 @@ def first_contact(
 SCAN_STRIDE = 16
 
 
-def _deepest(m: Measure, p: int, first: int, limit: float, M: int) -> int:
+def _deepest(m: Measure, p: int, first: int, limit: float, M: int) -> tuple[int, float, Array]:
     """The configuration where pair ``p`` is deepest (nearest) over its stretch within ``limit``
-    from ``first``: every :data:`SCAN_STRIDE`-th configuration, then each one around the best."""
+    from ``first``: every :data:`SCAN_STRIDE`-th configuration, then each one around the best;
+    and there the pair's signed distance and the point of its first shape nearest the second."""
     c = SCAN_STRIDE
     best_k, best_d = first, math.inf
     lo = first
@@ -242,8 +249,9 @@ def _deepest(m: Measure, p: int, first: int, limit: float, M: int) -> int:
             break
         lo = int(kk[-1]) + c
     kk = np.arange(max(first, best_k - c + 1), min(M, best_k + c))
-    d = m.exact(kk, np.full(len(kk), p))
-    return int(kk[int(np.argmin(d))])
+    w = m.witness(kk, np.full(len(kk), p))
+    i = int(np.argmin(w.distance))
+    return int(kk[i]), float(w.distance[i]), w.point_a[i]
 
 
 def closeness(a: str, b: str, distance: float, margin: float, *, terse: bool = False) -> str:
