@@ -174,6 +174,8 @@ class _Core(NamedTuple):
         return _Core(self.kind, self.c + t, self.R, self.h, self.r)
 
 
+SepFn = Callable[[_Core, _Core], tuple[Array, Array, Array]]
+
 _CORE_KIND = {"sphere": "point", "capsule": "segment", "box": "box", "cylinder": "cylinder"}
 
 
@@ -829,11 +831,37 @@ def _sep_box_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
     return np.sqrt(best), pa, pb
 
 
-def _sep_box_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
-    """:func:`_sep_box_cyl`, with 0 (touching: the penetration path then decides) where the result
-    is not :func:`_certified` (the cores overlap, or some feature pair was missed)."""
-    d, pa, pb = _sep_box_cyl(A, B)
+def _sep_checked(A: _Core, B: _Core, sep: SepFn, deep: Mask) -> tuple[Array, Array, Array]:
+    """``sep`` on the pairs not ``deep`` (N,) (cores surely overlapping: 0), with 0 (touching: the
+    penetration path then decides) where its result is not :func:`_certified` (the cores overlap,
+    or some feature pair was missed)."""
+    N = A.c.shape[1]
+    d, pa, pb = np.zeros(N), np.zeros((3, N)), np.zeros((3, N))
+    rest = np.flatnonzero(~deep)
+    if rest.size == N:
+        d, pa, pb = sep(A, B)
+    elif rest.size:
+        d[rest], pa[:, rest], pb[:, rest] = sep(A.take(rest), B.take(rest))
     return np.where(_certified(A, B, d, pa, pb), d, 0.0), pa, pb
+
+
+def _inside_cyl(k: _Core, x: Array) -> Mask:
+    """Where ``x`` (3, N) is inside cylinder ``k``, by a margin (surely)."""
+    v = x - k.c
+    z = _dot(v, k.R[:, 2])
+    w = v - z * k.R[:, 2]
+    tol = 1e-9 * (k.h[0] + k.h[2])
+    out: Mask = (np.abs(z) < k.h[2] - tol) & (_dot(w, w) < (k.h[0] - tol) ** 2)
+    return out
+
+
+def _sep_box_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
+    """:func:`_sep_box_cyl` through :func:`_sep_checked`; surely overlapping: the cylinder's axis
+    through the box."""
+    aB = _rot_t(A.R, B.R[:, 2])
+    cB = _rot_t(A.R, B.c - A.c)
+    _, _, d2x = _seg_box(cB - B.h[2] * aB, (2.0 * B.h[2]) * aB, A.h)
+    return _sep_checked(A, B, _sep_box_cyl, d2x <= 0.0)
 
 
 def _rim(k: _Core, sign: Array) -> tuple[Array, Array, Array, Array]:
@@ -851,21 +879,59 @@ def _rim_vs_line(
 ) -> Array:
     """The point of the circle ``C + r (e1 cos + e2 sin)`` nearest the line ``p + s b`` (b unit): a
     local minimum of the squared distance by Newton's method from the circle's point towards the
-    line's foot of ``C``."""
-    foot = p + _dot(C - p, b) * b
-    al = _angle_towards(foot - C, e1, e2)
+    line's foot of ``C``. Every dot product is taken once: the steps are scalar arithmetic."""
+    q = C - p
+    qe1, qe2, qb, be1, be2 = _dot(q, e1), _dot(q, e2), _dot(q, b), _dot(b, e1), _dot(b, e2)
+    al = np.arctan2(qb * be2 - qe2, qb * be1 - qe1)  # towards the foot p + (q . b) b
+    rr = r * r
     for _ in range(iters):
         cs, sn = np.cos(al), np.sin(al)
-        ra = e1 * cs + e2 * sn
-        ta = e2 * cs - e1 * sn
-        w = C + r * ra - p
-        wp = w - _dot(w, b) * b
-        tb = _dot(ta, b)
-        g = r * _dot(wp, ta)
-        h = r * r * (1.0 - tb * tb) - r * _dot(wp, ra)
-        al = al - np.clip(g / np.where(h > 1e-30, h, np.abs(h) + r * r + 1e-300), -0.5, 0.5)
+        rab = be1 * cs + be2 * sn
+        tab = be2 * cs - be1 * sn
+        wb = qb + r * rab
+        g = r * ((qe2 * cs - qe1 * sn) - wb * tab)
+        h = rr * (1.0 - tab * tab) - r * ((qe1 * cs + qe2 * sn + r) - wb * rab)
+        al = al - np.clip(g / np.where(h > 1e-30, h, np.abs(h) + rr + 1e-300), -0.5, 0.5)
     out: Array = C + r * (e1 * np.cos(al) + e2 * np.sin(al))
     return out
+
+
+def _rim_terms(
+    g: tuple[Array, Array, Array, Array],
+    dl: tuple[Array, Array, Array, Array],
+    rA: Array,
+    rB: Array,
+    al: Array,
+    be: Array,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Gradient and Hessian of ``|a(al) - b(be)|^2 / 2`` for the circles ``a = CA + rA (e1 cos al +
+    e2 sin al)``, ``b = CB + rB (f1 cos be + f2 sin be)``, from ``g = (e1.f1, e1.f2, e2.f1, e2.f2)``
+    and ``dl = (D.e1, D.e2, D.f1, D.f2)`` (``D = CA - CB``): ``(ga, gb, haa, hbb, hab)``."""
+    g11, g12, g21, g22 = g
+    de1, de2, df1, df2 = dl
+    ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+    x1, x2 = g11 * cb + g12 * sb, g21 * cb + g22 * sb  # e_i . rb
+    y1, y2 = g12 * cb - g11 * sb, g22 * cb - g21 * sb  # e_i . tb
+    rarb, tarb = ca * x1 + sa * x2, ca * x2 - sa * x1
+    ratb, tatb = ca * y1 + sa * y2, ca * y2 - sa * y1
+    wta = de2 * ca - de1 * sa - rB * tarb
+    wra = de1 * ca + de2 * sa + rA - rB * rarb
+    wtb = df2 * cb - df1 * sb + rA * ratb
+    wrb = df1 * cb + df2 * sb + rA * rarb - rB
+    return rA * wta, -rB * wtb, rA * rA - rA * wra, rB * rB + rB * wrb, -rA * rB * tatb
+
+
+def _rim_dots(
+    CA: Array, e1: Array, e2: Array, CB: Array, f1: Array, f2: Array
+) -> tuple[tuple[Array, Array, Array, Array], tuple[Array, Array, Array, Array]]:
+    """The dot products :func:`_rim_terms` works from."""
+    D = CA - CB
+    return (_dot(e1, f1), _dot(e1, f2), _dot(e2, f1), _dot(e2, f2)), (
+        _dot(D, e1),
+        _dot(D, e2),
+        _dot(D, f1),
+        _dot(D, f2),
+    )
 
 
 def _rim_vs_rim(
@@ -873,20 +939,11 @@ def _rim_vs_rim(
 ) -> tuple[Array, Array]:
     """Nearest points of two circles: a local minimum of the squared distance by Newton's method in
     the two angles (gradient steps where the Hessian is not positive), from the points facing."""
-    al = _angle_towards(CB - CA, e1, e2)
-    be = _angle_towards(CA - CB, f1, f2)
+    g, dl = _rim_dots(CA, e1, e2, CB, f1, f2)
+    al = np.arctan2(-dl[1], -dl[0])
+    be = np.arctan2(dl[3], dl[2])
     for _ in range(iters):
-        ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
-        ra = e1 * ca + e2 * sa
-        rb = f1 * cb + f2 * sb
-        ta = e2 * ca - e1 * sa
-        tb = f2 * cb - f1 * sb
-        w = CA + rA * ra - CB - rB * rb
-        ga = rA * _dot(w, ta)
-        gb = -rB * _dot(w, tb)
-        haa = rA * rA - rA * _dot(w, ra)
-        hbb = rB * rB + rB * _dot(w, rb)
-        hab = -rA * rB * _dot(ta, tb)
+        ga, gb, haa, hbb, hab = _rim_terms(g, dl, rA, rB, al, be)
         det = haa * hbb - hab * hab
         pd = (det > 1e-30) & (haa > 0.0)
         dets = np.where(pd, det, 1.0)
@@ -979,9 +1036,14 @@ def _sep_cyl_cyl(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
 
 
 def _sep_cyl_cyl_checked(A: _Core, B: _Core) -> tuple[Array, Array, Array]:
-    """:func:`_sep_cyl_cyl`, 0 (touching: the penetration path decides) where not certified."""
-    d, pa, pb = _sep_cyl_cyl(A, B)
-    return np.where(_certified(A, B, d, pa, pb), d, 0.0), pa, pb
+    """:func:`_sep_cyl_cyl` through :func:`_sep_checked`; surely overlapping: where the point of
+    either axis nearest the other axis is inside the other cylinder."""
+    aA, aB = A.R[:, 2], B.R[:, 2]
+    p1, d1 = A.c - A.h[2] * aA, (2.0 * A.h[2]) * aA
+    p2, d2 = B.c - B.h[2] * aB, (2.0 * B.h[2]) * aB
+    s, t = _seg_seg(p1, d1, p2, d2)
+    deep = _inside_cyl(B, p1 + s * d1) | _inside_cyl(A, p2 + t * d2)
+    return _sep_checked(A, B, _sep_cyl_cyl, deep)
 
 
 # ---------------------------------------------------------------------------------- penetration
@@ -1213,18 +1275,9 @@ def _rim_rim(A: _Core, B: _Core, u: Array, iters: int = 8) -> Array:
     cb = B.c - (B.h[2] * _sgn(_dot(aB, u))) * aB
     al = np.arctan2(_dot(e2, u), _dot(e1, u))
     be = np.arctan2(-_dot(f2, u), -_dot(f1, u))
+    g, dl = _rim_dots(ca, e1, e2, cb, f1, f2)
     for _ in range(iters):
-        cs, sn, cb_, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
-        ra = e1 * cs + e2 * sn
-        rb = f1 * cb_ + f2 * sb
-        ta = e2 * cs - e1 * sn
-        tb = f2 * cb_ - f1 * sb
-        w = ca + rA * ra - cb - rB * rb
-        ga = rA * _dot(w, ta)
-        gb = -rB * _dot(w, tb)
-        haa = rA * rA - rA * _dot(w, ra)
-        hbb = rB * rB + rB * _dot(w, rb)
-        hab = -rA * rB * _dot(ta, tb)
+        ga, gb, haa, hbb, hab = _rim_terms(g, dl, rA, rB, al, be)
         det = haa * hbb - hab * hab
         ok = np.abs(det) > 1e-30
         dets = np.where(ok, det, 1.0)
@@ -1284,21 +1337,41 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
         u_best[:, got] = u1
 
     if A.kind == "cylinder" and B.kind == "cylinder":
-        tA1, tA2 = A.R[:, 0], A.R[:, 1]
-        tB1, tB2 = B.R[:, 0], B.R[:, 1]
+        # the rim-rim axes u = ta x tb of the sampled tangent angles, scored without vectors: with
+        # ra x ta = a (so a . u = -ra . tb, b . u = ta . rb) every term is bilinear in the angles'
+        # cosines and sines, from the dot products of A's e1, e2 with B's f1, f2 and delta . (e_i x f_j)
+        e1, e2, f1, f2 = A.R[:, 0], A.R[:, 1], B.R[:, 0], B.R[:, 1]
+        delta = B.c - A.c
+        g11, g12, g21, g22 = _dot(e1, f1), _dot(e1, f2), _dot(e2, f1), _dot(e2, f2)
+        k11, k12 = _dot(delta, _cross(e1, f1)), _dot(delta, _cross(e1, f2))
+        k21, k22 = _dot(delta, _cross(e2, f1)), _dot(delta, _cross(e2, f2))
         grid = np.arange(_SAMPLES) * (np.pi / _SAMPLES)
-        ga, gb = np.meshgrid(grid, grid, indexing="ij")
-        ga, gb = ga.ravel(), gb.ravel()
-        ta = _x(tA2, 1) * np.cos(ga) - _x(tA1, 1) * np.sin(ga)
-        tb = _x(tB2, 1) * np.cos(gb) - _x(tB1, 1) * np.sin(gb)
-        uu, ok = _normalised(_cross(ta, tb))
-        vals2 = np.where(ok, _overlap(A, B, uu), np.inf)
-        order = np.argsort(vals2, axis=1)
+        ca_, sa_ = np.cos(grid)[:, None, None], np.sin(grid)[:, None, None]  # alpha: axis 0
+        cb_, sb_ = np.cos(grid)[None, :, None], np.sin(grid)[None, :, None]  # beta: axis 1
+        ss, sc, cs, cc = sa_ * sb_, sa_ * cb_, ca_ * sb_, ca_ * cb_  # (S, S, 1)
+        tatb = ss * g11 - sc * g12 - cs * g21 + cc * g22
+        au = -(cc * g12 - cs * g11 - ss * g21 + sc * g22)  # -ra . tb
+        bu = cc * g21 + cs * g22 - sc * g11 - ss * g12  # ta . rb
+        du = ss * k11 - sc * k12 - cs * k21 + cc * k22
+        uu = 1.0 - tatb * tatb
+        okg = uu > 1e-24
+        tot = (
+            A.h[2] * np.abs(au)
+            + A.h[0] * np.sqrt(np.maximum(uu - au * au, 0.0))
+            + B.h[2] * np.abs(bu)
+            + B.h[0] * np.sqrt(np.maximum(uu - bu * bu, 0.0))
+            - np.abs(du)
+        )
+        vals2 = np.where(okg, tot / np.sqrt(np.where(okg, uu, 1.0)), np.inf).reshape(_SAMPLES * _SAMPLES, n)
+        order = np.argpartition(vals2, _RIM_STARTS, axis=0)[:_RIM_STARTS]
         starts = [u_best]
         for ci in range(_RIM_STARTS):
-            kc = order[:, ci]
-            u0 = _directed(A, B, uu[:, rows, kc])
-            consider(vals2[rows, kc], u0)
+            kc = order[ci]
+            ia, ib = kc // _SAMPLES, kc % _SAMPLES
+            ta = e2 * np.cos(grid[ia]) - e1 * np.sin(grid[ia])
+            tb = f2 * np.cos(grid[ib]) - f1 * np.sin(grid[ib])
+            u0 = _directed(A, B, _normalised(_cross(ta, tb))[0])
+            consider(vals2[kc, rows], u0)
             starts.append(u0)
         K = len(starts)  # all starts at once: the cores repeated K times
         rep = np.tile(rows, K)
@@ -1312,7 +1385,6 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
 
 
 # ---------------------------------------------------------------------------------- pair drivers
-SepFn = Callable[[_Core, _Core], tuple[Array, Array, Array]]
 
 
 def _solve(
