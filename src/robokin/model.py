@@ -40,6 +40,82 @@ class Gripper:
     velocity: float
 
 
+#: the heaviest payload :meth:`Robot.with_payload` takes (kg): the largest industrial arms carry about 2.3 t
+MAX_PAYLOAD = 10_000.0
+
+
+@dataclass(frozen=True, eq=False)
+class Inertial:
+    """A rigid body's mass properties, fixed to one of the robot's frames.
+
+    ``link`` is ``"base"`` (the ``[base]`` frame, ``robot.fk_frames(q)[0]``) or a joint's name: the
+    link that joint moves, whose frame is ``robot.fk_frames(q)[i + 1]`` for joint ``i``. A link may
+    carry several (e.g. a link and the gripper lumped into it): they add up.
+    """
+
+    link: str
+    #: kg
+    mass: float
+    #: (3,) the centre of mass in the link frame (m)
+    com: Array
+    #: (3, 3) the inertia tensor about the centre of mass, in the link frame's axes (kg m^2)
+    inertia: Array
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class Servo:
+    """What a joint's actuator can do: a DYNAMIXEL-style position servo, in SI units except the
+    control-table gains (``K_P = p_gain / 128``, ``K_I = i_gain / 65536``, ``K_D = d_gain / 16``,
+    on errors in pulses, giving PWM counts out of ``pwm_limit``). A robot file's ``[servo]`` table
+    (docs/robot-files.md); ``sources`` says where each number comes from."""
+
+    model: str
+    #: N m at the output, at ``supply_voltage``
+    stall_torque: float
+    #: rad/s at the output, at ``supply_voltage``
+    no_load_speed: float
+    #: V
+    supply_voltage: float
+    pulses_per_turn: int
+    p_gain: int
+    i_gain: int
+    d_gain: int
+    pwm_limit: int
+    gear_ratio: float
+    #: kg m^2: the motor's rotor inertia reflected to the output (times the gear ratio squared)
+    armature: float
+    #: N m: Coulomb friction at the output
+    friction: float
+    #: N m s/rad: viscous friction at the output besides the back-EMF
+    damping: float = 0.0
+    #: Hz: how often a command reaches the servo
+    control_rate: float = 100.0
+    #: cycles of :attr:`control_rate` between a command and the servo acting on it
+    latency: int = 1
+    #: field name -> where its number comes from
+    sources: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def stiffness(self) -> float:
+        """N m/rad near the goal with no integral term: full PWM (about the stall torque) is
+        reached at an error of ``pwm_limit / K_P`` pulses."""
+        return self.stall_torque * (self.p_gain / 128.0) * self.pulses_per_turn / (2.0 * math.pi) / self.pwm_limit
+
+    @property
+    def back_emf(self) -> float:
+        """N m s/rad: how much torque each rad/s of speed costs at full voltage (the slope of the
+        torque-speed line)."""
+        return self.stall_torque / self.no_load_speed
+
+    def available_torque(self, speed: ArrayLike) -> Array:
+        """The torque (N m) the servo can give at ``speed`` (rad/s, any shape): the torque-speed
+        line ``stall_torque * (1 - |speed| / no_load_speed)``, 0 beyond the no-load speed."""
+        s = np.abs(np.asarray(speed, dtype=float))
+        out: Array = self.stall_torque * np.clip(1.0 - s / self.no_load_speed, 0.0, None)
+        return out
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A serial arm. Build one with :func:`robokin.load`.
@@ -61,6 +137,19 @@ class Robot:
     allowed_pairs: tuple[tuple[str, str, str], ...] = ()
     #: the world it moves in (table, obstacles, clearance); None: the default :class:`~robokin.scene.Scene`
     scene: Scene | None = None
+    #: mass properties of its links (empty when unknown): :class:`Inertial`
+    inertials: tuple[Inertial, ...] = ()
+    #: each joint's actuator, None where unknown (the file's ``[servo]``); ``()`` is read as all None
+    servos: tuple[Servo | None, ...] = ()
+    gripper_servo: Servo | None = None
+    #: kg carried at the tool point
+    payload: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.servos:
+            object.__setattr__(self, "servos", (None,) * self.chain.dof)
+        elif len(self.servos) != self.chain.dof:
+            raise InputError(f"a robot has one servo (or None) per joint: {self.chain.dof}, got {len(self.servos)}")
 
     # ------------------------------------------------------------------ facts
 
@@ -136,6 +225,21 @@ class Robot:
         """This robot in another world (``None``: the default scene)."""
         return replace(self, scene=scene)
 
+    def with_payload(self, kg: object) -> Robot:
+        """This robot carrying ``kg`` at its tool point (0: nothing)."""
+        if isinstance(kg, bool) or not isinstance(kg, int | float | np.floating | np.integer):
+            raise InputError(f"a payload is a number of kilograms, got {validate.shown(kg)}")
+        try:
+            m = float(kg)
+        except OverflowError:
+            m = math.inf
+        if not (math.isfinite(m) and 0.0 <= m <= MAX_PAYLOAD):
+            raise InputError(
+                f"a payload must be from 0 to {MAX_PAYLOAD:g} kg (a mass carried at the tool point), "
+                f"got {validate.shown(kg)}"
+            )
+        return replace(self, payload=m)
+
     @cached_property
     def collision(self) -> CollisionModel:
         """Where its shapes are at a configuration, and which pairs are checked (:mod:`robokin.collision`)."""
@@ -166,19 +270,7 @@ class Robot:
                     f"base {axis} = {v:.6g} m is not where an arm can stand: a base is within ±{MAX_LENGTH:g} m "
                     "of the world origin on each axis"
                 )
-        return Robot(
-            self.name,
-            self.chain.with_base(T),
-            self.description,
-            self.poses,
-            self.dh,
-            self.gripper,
-            self.hardware,
-            self.source,
-            self.shapes,
-            self.allowed_pairs,
-            scene=self.scene,
-        )
+        return replace(self, chain=self.chain.with_base(T))
 
     def pose(self, name: str) -> Array:
         """A named configuration, e.g. ``"home"``."""

@@ -32,7 +32,7 @@ from robokin.chain import (
 )
 from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
-from robokin.model import Gripper, Robot
+from robokin.model import Gripper, Inertial, Robot, Servo
 from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, KINDS, MAX_SIZE, MIN_SIZE, TOOL, Shape, ShapeKind
 
 MAX_FILE_BYTES = 1_000_000
@@ -46,6 +46,31 @@ SIZE_KEYS: dict[str, tuple[str, ...]] = {
     "cylinder": ("radius", "length"),
     "sphere": ("radius",),
 }
+
+#: the heaviest link an [[inertial]] may give (kg) and the largest moment of inertia (kg m^2)
+MAX_MASS = 100_000.0
+MAX_INERTIA = 1_000_000.0
+#: relative slack on an inertia tensor's principal moments (non-negative, each at most the sum of the other two)
+INERTIA_TOLERANCE = 1e-6
+#: the [servo] fields: (kind, low, high, unit) of each number; "int" fields are TOML integers
+SERVO_FIELDS: dict[str, tuple[str, float, float, str]] = {
+    "stall_torque": ("float", 1e-6, 1e5, "N m"),
+    "no_load_speed": ("float", 1e-6, 1e4, "rad/s"),
+    "supply_voltage": ("float", 1e-3, 1e4, "V"),
+    "pulses_per_turn": ("int", 1, 1_000_000_000, "pulses"),
+    "p_gain": ("int", 0, 1_000_000, ""),
+    "i_gain": ("int", 0, 1_000_000, ""),
+    "d_gain": ("int", 0, 1_000_000, ""),
+    "pwm_limit": ("int", 1, 1_000_000, ""),
+    "gear_ratio": ("float", 1e-3, 1e6, ""),
+    "armature": ("float", 0.0, 1e6, "kg m^2"),
+    "friction": ("float", 0.0, 1e5, "N m"),
+    "damping": ("float", 0.0, 1e6, "N m s/rad"),
+    "control_rate": ("float", 1e-3, 1e6, "Hz"),
+    "latency": ("int", 0, 1000, "cycles"),
+}
+#: [servo] fields that may be left out, with their defaults
+SERVO_DEFAULTS: dict[str, float] = {"damping": 0.0, "control_rate": 100.0, "latency": 1}
 
 _OPS: dict[type, Callable[..., float]] = {
     ast.Add: operator.add,
@@ -177,7 +202,20 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
     r.known(
         data,
         "top level",
-        {"robot", "base", "joint", "tool", "poses", "gripper", "dh", "hardware", "shape", "collision"},
+        {
+            "robot",
+            "base",
+            "joint",
+            "tool",
+            "poses",
+            "gripper",
+            "dh",
+            "hardware",
+            "shape",
+            "collision",
+            "inertial",
+            "servo",
+        },
     )
     head = r.table(data.get("robot"), "[robot]")
     r.known(head, "[robot]", {"name", "description", "kinematics"})
@@ -241,6 +279,11 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
     hardware = r.table(data.get("hardware", {}), "[hardware]")
     shapes, by_file_name = _shapes(r, data.get("shape", []), names, gripper is not None)
     allowed = _allowed_pairs(r, r.table(data.get("collision", {}), "[collision]"), by_file_name)
+    inertials = _inertials(r, data.get("inertial", []), names)
+    servos: tuple[Servo | None, ...] = ()
+    gripper_servo = None
+    if "servo" in data:
+        servos, gripper_servo = _servos(r, r.table(data["servo"], "[servo]"), names, gripper is not None)
     return Robot(
         name,
         chain,
@@ -252,7 +295,125 @@ def parse_robot(data: dict[str, Any], label: str) -> Robot:
         label,
         shapes=shapes,
         allowed_pairs=allowed,
+        inertials=inertials,
+        servos=servos,
+        gripper_servo=gripper_servo,
     )
+
+
+def inertia_problem(moments: Array) -> str | None:
+    """Why the symmetric tensor with ``moments`` ``[ixx, iyy, izz, ixy, ixz, iyz]`` (kg m^2) is no
+    rigid body's inertia about its centre of mass, or None: its principal moments must be
+    non-negative and each at most the sum of the other two (the triangle inequality)."""
+    big = float(np.max(np.abs(moments)))
+    if big > MAX_INERTIA:
+        return f"its moments must be within ±{MAX_INERTIA:g} kg m^2, got {big:.6g}"
+    eig = np.linalg.eigvalsh(inertia_matrix(moments))
+    slack = INERTIA_TOLERANCE * max(float(np.sum(np.abs(eig))), 1e-300)
+    if eig[0] < -slack:
+        return f"a principal moment is negative ({eig[0]:.6g} kg m^2): no body has that inertia"
+    if eig[2] > eig[0] + eig[1] + slack:
+        return (
+            f"its principal moments ({eig[0]:.6g}, {eig[1]:.6g}, {eig[2]:.6g} kg m^2) break the triangle "
+            "inequality (each at most the sum of the other two): no body has that inertia"
+        )
+    return None
+
+
+def inertia_matrix(moments: Array) -> Array:
+    """The (3, 3) tensor of ``[ixx, iyy, izz, ixy, ixz, iyz]`` (URDF's order of the six)."""
+    xx, yy, zz, xy, xz, yz = (float(v) for v in moments)
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+def _inertials(r: _Reader, raw: object, joint_names: list[str]) -> tuple[Inertial, ...]:
+    """The ``[[inertial]]`` entries: a link's mass, centre of mass and inertia about it."""
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        raise r.fail("[[inertial]]", f"expected an array of tables ([[inertial]] sections), got {raw!r}")
+    links = [BASE, *joint_names]
+    out: list[Inertial] = []
+    for i, t in enumerate(raw, 1):
+        where = f"[[inertial]] {i}"
+        r.known(t, where, {"link", "mass", "com", "inertia", "source"})
+        link = t.get("link")
+        if not isinstance(link, str) or link not in links:
+            raise r.fail(f"{where}.link", f"expected one of {', '.join(links)}, got {link!r}")
+        where = f"{where} ({link})"
+        for key in ("mass", "com", "inertia"):
+            if key not in t:
+                raise r.fail(where, f"missing {key!r} (an [[inertial]] gives mass, com and inertia)")
+        mass = r.bounded(r.number(t["mass"], f"{where}.mass"), f"{where}.mass", 1e-9, MAX_MASS, "kg")
+        com = r.vector(t["com"], f"{where}.com")
+        for j, v in enumerate(com.tolist()):
+            r.bounded(v, f"{where}.com[{j}]", -MAX_LENGTH, MAX_LENGTH, "m", "a link offset")
+        moments = r.vector(t["inertia"], f"{where}.inertia", 6)
+        problem = inertia_problem(moments)
+        if problem is not None:
+            raise r.fail(f"{where}.inertia", f"[ixx, iyy, izz, ixy, ixz, iyz]: {problem}")
+        source = t.get("source", "")
+        if not isinstance(source, str) or len(source) > 500:
+            raise r.fail(f"{where}.source", f"expected a text of at most 500 characters, got {source!r}")
+        out.append(Inertial(link, mass, com, inertia_matrix(moments), source))
+    return tuple(out)
+
+
+def _servo_fields(r: _Reader, t: dict[str, Any], where: str) -> dict[str, Any]:
+    """The numbers and texts of one [servo] table (or override), checked; tables in it are skipped."""
+    out: dict[str, Any] = {}
+    for key, value in t.items():
+        if isinstance(value, dict) and key != "sources":
+            continue
+        if key == "model":
+            out[key] = r.text(value, f"{where}.model")
+        elif key == "sources":
+            s = r.table(value, f"{where}.sources")
+            for k, v in s.items():
+                if k not in SERVO_FIELDS and k != "model":
+                    raise r.fail(
+                        f"{where}.sources", f"{k!r} is not a [servo] field; fields: model, {', '.join(SERVO_FIELDS)}"
+                    )
+                if not isinstance(v, str) or len(v) > 500:
+                    raise r.fail(f"{where}.sources.{k}", f"expected a text of at most 500 characters, got {v!r}")
+            out[key] = dict(s)
+        elif key in SERVO_FIELDS:
+            kind, low, high, unit = SERVO_FIELDS[key]
+            if kind == "int":
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise r.fail(f"{where}.{key}", f"expected a whole number (a TOML integer), got {value!r}")
+                if not low <= value <= high:
+                    raise r.fail(
+                        f"{where}.{key}", f"must be from {int(low)} to {int(high)} {unit}".rstrip() + f", got {value}"
+                    )
+                out[key] = value
+            else:
+                out[key] = r.bounded(r.number(value, f"{where}.{key}"), f"{where}.{key}", low, high, unit)
+        else:
+            raise r.fail(where, f"unknown key {key!r}; known keys: model, sources, {', '.join(SERVO_FIELDS)}")
+    return out
+
+
+def _servos(
+    r: _Reader, t: dict[str, Any], joint_names: list[str], has_gripper: bool
+) -> tuple[tuple[Servo | None, ...], Servo | None]:
+    """``[servo]`` (every joint's and the gripper's) with its ``[servo.<joint>]`` overrides."""
+    targets = [*joint_names] + (["gripper"] if has_gripper else [])
+    common = _servo_fields(r, t, "[servo]")
+    overrides: dict[str, dict[str, Any]] = {}
+    for key, value in t.items():
+        if isinstance(value, dict) and key != "sources":
+            if key not in targets:
+                raise r.fail(f"[servo.{key}]", f"is not a joint of the robot; overrides are for {', '.join(targets)}")
+            overrides[key] = _servo_fields(r, value, f"[servo.{key}]")
+    made: dict[str, Servo] = {}
+    for name in targets:
+        fields = {**SERVO_DEFAULTS, **common, **overrides.get(name, {})}
+        fields["sources"] = {**common.get("sources", {}), **overrides.get(name, {}).get("sources", {})}
+        missing = [k for k in ("model", *SERVO_FIELDS) if k not in fields]
+        if missing:
+            where = f"[servo.{name}]" if name in overrides else "[servo]"
+            raise r.fail(where, f"missing {missing[0]!r} (a servo gives model, {', '.join(SERVO_FIELDS)})")
+        made[name] = Servo(**fields)
+    return tuple(made[n] for n in joint_names), made.get("gripper")
 
 
 def _shapes(

@@ -31,8 +31,8 @@ from robokin.chain import (
 )
 from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
-from robokin.model import Robot
-from robokin.robotfile import DEFAULT_ACCELERATION, MAX_FILE_BYTES
+from robokin.model import Inertial, Robot
+from robokin.robotfile import DEFAULT_ACCELERATION, MAX_FILE_BYTES, MAX_MASS, inertia_matrix, inertia_problem
 from robokin.shapes import BASE, MAX_SIZE, MIN_SIZE, Shape, ShapeKind
 
 _MOVING = {"revolute", "continuous", "prismatic"}
@@ -213,9 +213,68 @@ def load_urdf(path: str | Path, tool: str | None = None) -> Robot:
     inverse_base = np.linalg.inv(base)
     for link_name, T_root_link in before_base.items():
         frame_of[link_name] = (BASE, inverse_base @ T_root_link)
-    shapes = _collision_shapes(root, label, p.name, frame_of)
+    shapes = _collision_shapes(root, label, p.name, frame_of)  # also adds the links fixed to the chain's frames
+    inertials = _inertials(root, label, p.name, frame_of)
     name = root.get("name") or p.stem
-    return Robot(name, Chain(tuple(joints), base, pending, tool), f"from {p.name}", {}, source=label, shapes=shapes)
+    return Robot(
+        name,
+        Chain(tuple(joints), base, pending, tool),
+        f"from {p.name}",
+        {},
+        source=label,
+        shapes=shapes,
+        inertials=inertials,
+    )
+
+
+def _inertials(
+    root: ET.Element, label: str, file_name: str, frame_of: dict[str, tuple[str, Array]]
+) -> tuple[Inertial, ...]:
+    """Every link's ``<inertial>`` in the robokin frame it moves with. Links on joints robokin does
+    not drive (fingers on their prismatic joints, anything beyond the tool) are lumped into the
+    frame they hang from, placed as at those joints' zero; a zero mass (a frame-only link) is skipped."""
+    children: dict[str, list[ET.Element]] = {}
+    for j in root.findall("joint"):
+        children.setdefault(str(j.find("parent").get("link")), []).append(j)  # type: ignore[union-attr]
+    placed = dict(frame_of)
+    todo = list(placed)
+    while todo:
+        parent = todo.pop()
+        frame, T = placed[parent]
+        for j in children.get(parent, []):
+            child = str(j.find("child").get("link"))  # type: ignore[union-attr]
+            if child not in placed:
+                placed[child] = (frame, T @ _origin(j, f"{label}: joint {j.get('name')!r}"))
+                todo.append(child)
+    out: list[Inertial] = []
+    for link in root.findall("link"):
+        link_name = str(link.get("name"))
+        e = link.find("inertial")
+        if e is None or link_name not in placed:
+            continue
+        where = f"{label}: link {link_name!r} <inertial>"
+        m = e.find("mass")
+        mass = float(_floats(None if m is None else m.get("value"), 1, f"{where} mass", "")[0])
+        problem = range_problem(mass, 0.0, MAX_MASS, "kg")
+        if problem is not None:
+            raise RobotFileError(f"{where} mass: {problem}")
+        if mass == 0.0:
+            continue
+        i = e.find("inertia")
+        keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+        moments = np.array(
+            [float(_floats(None if i is None else i.get(k), 1, f"{where} inertia {k}", "0")[0]) for k in keys]
+        )
+        problem = inertia_problem(moments)
+        if problem is not None:
+            raise RobotFileError(f"{where} inertia: {problem}")
+        frame, T = placed[link_name]
+        pose = T @ _origin(e, where)
+        R = pose[:3, :3]
+        com = pose[:3, 3].copy()
+        source = f"{file_name}: <inertial> of link {link_name}" + ("" if link_name in frame_of else " (lumped)")
+        out.append(Inertial(frame, mass, com, R @ inertia_matrix(moments) @ R.T, source))
+    return tuple(out)
 
 
 def _origin(e: ET.Element, where: str) -> Array:
