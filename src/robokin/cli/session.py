@@ -1,5 +1,9 @@
 """The backend session the commands that drive an arm share, and the command-line options that
-choose and configure its backend (``--backend``, ``--realtime``, ``--port``, ``--baud``).
+choose and configure its backend (``--backend``, ``--realtime``, ``--port``, ``--baud``,
+``--raise-limits``).
+
+Commands plan with :meth:`Session.planning_robot`, the backend's robot: on the dynamixel backend the
+robot file's within the limits its servos report, so that a plan is slower rather than refused.
 
 A one-shot command opens its own session and closes it when it ends; inside ``robokin shell`` every
 command uses the shell's. No backend module is imported until a session opens its backend.

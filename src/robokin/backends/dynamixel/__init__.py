@@ -7,9 +7,11 @@ so importing this package is cheap and works without it.
 * :func:`scan`: find servos on a port across baud rates (``robokin scan``).
 * :class:`Bus`: Protocol 2.0 on one port, with one-sentence errors.
 
-Inside, by concept: ``connect`` (checking and setting up the servos), ``stream`` (streaming a
-trajectory, holding), ``ticks`` (every conversion to register units), ``control_table``,
-``config`` (the robot file's ``[hardware.dynamixel]``) and ``errors``.
+Inside, by concept: ``connect`` (checking and setting up the servos), ``servo_limits`` (the
+servos' own Velocity, Acceleration, Current, PWM and position limits, read at connect, and the
+robot within them that the planners use), ``stream`` (streaming a trajectory, holding), ``ticks``
+(every conversion to register units), ``control_table``, ``config`` (the robot file's
+``[hardware.dynamixel]``) and ``errors``.
 """
 
 from __future__ import annotations
@@ -29,10 +31,12 @@ from robokin.backends.dynamixel.errors import (
     WrongModelError,
 )
 from robokin.backends.dynamixel.scan import DEFAULT_BAUDRATES, FoundServo, scan
+from robokin.backends.dynamixel.servo_limits import Bound, ServoLimits
 from robokin.backends.dynamixel.stream import MoveReport
 
 __all__ = [
     "DEFAULT_BAUDRATES",
+    "Bound",
     "Bus",
     "CorruptReplyError",
     "DynamixelBackend",
@@ -43,6 +47,7 @@ __all__ = [
     "MoveReport",
     "NoReplyError",
     "PortError",
+    "ServoLimits",
     "ServoLostError",
     "ServoRefusedError",
     "ServoStatus",

@@ -9,7 +9,9 @@ Streaming, with the profiles as a safety cap
     at different times), lets every sample be checked against the limits before it is written,
     and lets the move be watched and stopped at any cycle. The servos' Profile Velocity and
     Profile Acceleration are set as a cap (by default 1.25 times each joint's velocity limit and
-    10 times its acceleration limit), not as the shape: a wrong setpoint still cannot whip a joint
+    10 times its acceleration limit, but never above the servo's own Velocity and Acceleration
+    Limits, which also bound the planners' limits on this backend:
+    :mod:`~robokin.backends.dynamixel.servo_limits`), not as the shape: a wrong setpoint still cannot whip a joint
     around, and the cap is high enough that the servo follows the stream closely. When the bus is
     slower than ``rate``, each cycle sends the position for the time it is sent at, so the move
     keeps its timing with fewer setpoints; the trajectory's clock advances at most
