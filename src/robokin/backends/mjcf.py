@@ -26,26 +26,34 @@ pairs the robot file or the scene allow are simply not listed. Their ``conaffini
 :data:`SCENE_BIT`, so an object a scene adds with ``contype = SCENE_BIT`` (the pick-and-place
 cube) collides with all of them.
 
-Mass does not come from the collision shapes but, as before they existed, from invisible,
-non-colliding geoms (group :data:`MASS_GROUP`: a sphere at each joint, a capsule along each link, a
-box for each finger) at density :data:`DENSITY`, so that the dynamics and the tuned servos do not
-change with a robot file's shapes. Every joint has a position actuator ``<joint>/q`` and a velocity
-actuator ``<joint>/qd`` (together a PD controller that tracks position and velocity, with the gains
-given); gravity is on and compensated through the actuators (``actuatorgravcomp``), as a servo's
-integral term would. The fingers have actuators ``finger_left/q`` and ``finger_right/q``.
+Mass does not come from the collision shapes. A link with mass properties in the robot file
+(``robot.inertials``: ROBOTIS's for the OMX) gets them as its body's ``<inertial>``; any other
+link, as before those existed, invisible non-colliding geoms (group :data:`MASS_GROUP`: a sphere at
+each joint, a capsule along each link, a box for each finger) at density :data:`DENSITY`. A payload
+(``robot.payload``, kg) is a point mass at the tool (body :data:`PAYLOAD_BODY`).
+
+The joints are driven in one of two ways. With ``servos`` (the servo model: see
+:mod:`robokin.backends.servo`) each joint has the servo's armature, Coulomb friction and damping,
+gravity is not compensated, and one motor ``<joint>/duty`` whose force is
+``stall_torque * duty - (stall_torque / no_load_speed) * speed`` (MuJoCo's affine bias: the
+torque-speed line), the duty in [-1, 1] set by the servo's controller every physics step. Without
+(ideal servos), every joint has a position actuator ``<joint>/q`` and a velocity actuator
+``<joint>/qd`` (together a PD controller that tracks position and velocity, with the gains given),
+and gravity is compensated through the actuators (``actuatorgravcomp``), as a servo's integral term
+would. The fingers have position actuators ``finger_left/q`` and ``finger_right/q`` either way.
 """
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from robokin.errors import InputError
 from robokin.geometry import Array
-from robokin.model import Gripper, Robot
+from robokin.model import Gripper, Inertial, Robot, Servo
 from robokin.scene import TABLE as TABLE_NAME
 from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, TOOL, Shape
 
@@ -59,6 +67,8 @@ FINGERS = (FINGER_LEFT, FINGER_RIGHT)
 TABLE = TABLE_NAME
 #: the body holding the fingers, at the tool pose
 GRIPPER_BODY = "gripper"
+#: the body of the payload (``robot.payload``), at the tool point
+PAYLOAD_BODY = "payload"
 #: the ``conaffinity`` bit of every geom robokin writes: objects a scene adds with this ``contype``
 #: collide with the arm, the table and the obstacles
 SCENE_BIT = 2
@@ -140,6 +150,32 @@ def _link_mass(body: ET.Element, to: Array, r: float) -> None:
         _mass(body, type="capsule", fromto=_num([0.0, 0.0, 0.0, *to]), size=_num([r]))
 
 
+def combined_inertial(parts: Sequence[Inertial]) -> tuple[float, Array, Array]:
+    """One body's ``(mass, com (3,), inertia (3, 3) about the com)`` from several in one frame."""
+    mass = sum(p.mass for p in parts)
+    com = sum((p.mass * np.asarray(p.com, dtype=float) for p in parts), np.zeros(3)) / mass
+    inertia = np.zeros((3, 3))
+    for p in parts:  # parallel axes: each part's inertia moved to the common centre of mass
+        r = np.asarray(p.com, dtype=float) - com
+        inertia += np.asarray(p.inertia, dtype=float) + p.mass * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+    return mass, com, inertia
+
+
+def _inertial(body: ET.Element, parts: Sequence[Inertial]) -> None:
+    mass, com, J = combined_inertial(parts)
+    ET.SubElement(
+        body,
+        "inertial",
+        pos=_num(com),
+        mass=repr(mass),
+        fullinertia=_num([J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]]),
+    )
+
+
+#: the payload's radius (m) for its inertia: a small dense ball
+PAYLOAD_RADIUS = 0.01
+
+
 def _size(s: Shape) -> str:
     h = s.half
     if s.kind == "sphere":
@@ -167,8 +203,9 @@ def shape_geom(parent: ET.Element, s: Shape, T: Array, rgba: str) -> ET.Element:
     return g
 
 
-def _fingers(parent: ET.Element, g: Gripper, tool: Array, r: float) -> dict[str, ET.Element]:
-    """The gripper body at ``tool`` in ``parent`` and the two fingers on their slide joints."""
+def _fingers(parent: ET.Element, g: Gripper, tool: Array, r: float, comp: bool) -> dict[str, ET.Element]:
+    """The gripper body at ``tool`` in ``parent`` and the two fingers on their slide joints
+    (gravity compensated when ``comp``)."""
     holder = ET.SubElement(parent, "body", name=GRIPPER_BODY)
     _place(holder, tool)
     length, thick = 2.5 * r, 0.4 * r
@@ -176,17 +213,17 @@ def _fingers(parent: ET.Element, g: Gripper, tool: Array, r: float) -> dict[str,
     for name, frame in zip(FINGERS, (np.eye(4), _RX_PI), strict=True):
         T = frame.copy()
         T[1, 3] = -g.lower if name == FINGER_LEFT else g.lower  # at the value g: +-(g - lower)
-        finger = ET.SubElement(holder, "body", name=name, gravcomp="1")
+        finger = ET.SubElement(holder, "body", {"name": name, **({"gravcomp": "1"} if comp else {})})
         _place(finger, T)
-        ET.SubElement(
-            finger,
-            "joint",
-            name=name,
-            type="slide",
-            axis="0 1 0",  # away from the other finger (the right finger's frame is turned)
-            range=_num([g.lower, g.upper]),
-            actuatorgravcomp="true",
-        )
+        attrs = {
+            "name": name,
+            "type": "slide",
+            "axis": "0 1 0",  # away from the other finger (the right finger's frame is turned)
+            "range": _num([g.lower, g.upper]),
+        }
+        if comp:
+            attrs["actuatorgravcomp"] = "true"
+        ET.SubElement(finger, "joint", attrs)
         # the mass of the fingers as before the collision shapes: 2 mm apart at the closed limit
         _mass(
             finger,
@@ -212,13 +249,21 @@ def _check_names(robot: Robot, shapes: tuple[Shape, ...]) -> None:
 
 
 def mjcf(
-    robot: Robot, *, timestep: float = DEFAULT_TIMESTEP, gains: Mapping[str, tuple[float, float]] | None = None
+    robot: Robot,
+    *,
+    timestep: float = DEFAULT_TIMESTEP,
+    gains: Mapping[str, tuple[float, float]] | None = None,
+    servos: Sequence[Servo] | None = None,
 ) -> str:
     """The MJCF text of ``robot`` in its world ``robot.world`` (see the module's description).
 
-    ``gains`` maps a joint (or finger) name to its servo's ``(kp, kv)``; joints not in it get
-    placeholders (``robokin.backends.sim.tuned_mjcf`` fills them from the model's inertia).
+    ``gains`` maps a joint (or finger) name to its ideal servo's ``(kp, kv)``; joints not in it
+    get placeholders (``robokin.backends.sim.tuned_mjcf`` fills them from the model's inertia).
+    ``servos`` (one per joint) gives the servo model instead (see the module): no gravity
+    compensation, each joint's armature, friction and damping, and a ``<joint>/duty`` motor.
     """
+    if servos is not None and len(servos) != robot.dof:
+        raise ValueError(f"{robot.name} has {robot.dof} joints, and {len(servos)} servos were given")
     chain = robot.chain
     world_scene = robot.world
     shapes = robot.collision.shapes
@@ -248,29 +293,47 @@ def mjcf(
     body = ET.SubElement(world, "body", name="base")
     _place(body, chain.base)
     bodies: dict[str, ET.Element] = {BASE: body}
-    _mass(body, type="cylinder", size=_num([2.0 * r, r / 2.0]))
-    first = chain.joints[0].origin[:3, 3] if chain.joints else chain.tool[:3, 3]
-    if float(np.linalg.norm(first)) > r * 0.5:
-        _mass(body, type="capsule", fromto=_num([0, 0, 0, *first]), size=_num([r]))
+    inertials: dict[str, list[Inertial]] = {}
+    for part in robot.inertials:
+        inertials.setdefault(part.link, []).append(part)
+    if BASE in inertials:
+        _inertial(body, inertials[BASE])
+    else:
+        _mass(body, type="cylinder", size=_num([2.0 * r, r / 2.0]))
+        first = chain.joints[0].origin[:3, 3] if chain.joints else chain.tool[:3, 3]
+        if float(np.linalg.norm(first)) > r * 0.5:
+            _mass(body, type="capsule", fromto=_num([0, 0, 0, *first]), size=_num([r]))
+    comp = {} if servos is not None else {"gravcomp": "1"}
     for i, joint in enumerate(chain.joints):
-        body = ET.SubElement(body, "body", name=body_name(joint.name), gravcomp="1")
+        body = ET.SubElement(body, "body", {"name": body_name(joint.name), **comp})
         bodies[joint.name] = body
         _place(body, joint.origin)
-        ET.SubElement(
-            body,
-            "joint",
-            name=joint.name,
-            type="hinge" if joint.kind == "revolute" else "slide",
-            axis=_num(joint.axis),
-            range=_num([joint.lower, joint.upper]),
-            actuatorgravcomp="true",
-        )
-        nxt = chain.joints[i + 1].origin[:3, 3] if i + 1 < chain.dof else chain.tool[:3, 3]
-        _link_mass(body, nxt, r)
+        attrs = {
+            "name": joint.name,
+            "type": "hinge" if joint.kind == "revolute" else "slide",
+            "axis": _num(joint.axis),
+            "range": _num([joint.lower, joint.upper]),
+        }
+        if servos is None:
+            attrs["actuatorgravcomp"] = "true"
+        else:
+            sv = servos[i]
+            attrs.update(armature=repr(sv.armature), frictionloss=repr(sv.friction), damping=repr(sv.damping))
+        ET.SubElement(body, "joint", attrs)
+        if joint.name in inertials:
+            _inertial(body, inertials[joint.name])
+        else:
+            nxt = chain.joints[i + 1].origin[:3, 3] if i + 1 < chain.dof else chain.tool[:3, 3]
+            _link_mass(body, nxt, r)
     last = body
+    if robot.payload > 0.0:  # held at the tool point
+        load = ET.SubElement(last, "body", name=PAYLOAD_BODY)
+        _place(load, chain.tool)
+        inertia = 0.4 * robot.payload * PAYLOAD_RADIUS**2
+        ET.SubElement(load, "inertial", pos="0 0 0", mass=repr(robot.payload), diaginertia=_num([inertia] * 3))
     site = ET.SubElement(last, "site", name=TOOL_SITE, size=_num([r / 2.0]), rgba="1 0.1 0.1 1")
     _place(site, chain.tool)
-    fingers = _fingers(last, robot.gripper, chain.tool, r) if robot.gripper is not None else {}
+    fingers = _fingers(last, robot.gripper, chain.tool, r, servos is None) if robot.gripper is not None else {}
     index = {name: i for i, name in enumerate(robot.joint_names)}
     for s in shapes:
         if s.link in fingers:
@@ -288,7 +351,20 @@ def mjcf(
         ET.SubElement(contact, "pair", {"geom1": a, "geom2": b, "margin": "0", "gap": "0", **stiff})
     actuators = ET.SubElement(root, "actuator")
     gains = gains or {}
-    for joint in chain.joints:
+    for i, joint in enumerate(chain.joints):
+        if servos is not None:  # the torque-speed line: stall_torque * duty - back_emf * speed
+            sv = servos[i]
+            ET.SubElement(
+                actuators,
+                "general",
+                name=f"{joint.name}/duty",
+                joint=joint.name,
+                gainprm=repr(sv.stall_torque),
+                biastype="affine",
+                biasprm=_num([0.0, 0.0, -sv.back_emf]),
+                ctrlrange="-1 1",
+            )
+            continue
         kp, kv = gains.get(joint.name, (1.0, 1.0))
         ET.SubElement(actuators, "position", name=f"{joint.name}/q", joint=joint.name, kp=repr(kp))
         ET.SubElement(actuators, "velocity", name=f"{joint.name}/qd", joint=joint.name, kv=repr(kv))

@@ -4,10 +4,18 @@ The model is generated from the robot in its world (:mod:`robokin.backends.mjcf`
 shapes, the table and the obstacles of ``robot.world`` (a robot's scene, e.g. from
 ``robokin.connect("sim", scene=Scene(...))`` or a scene file), and contacts on between the pairs
 robokin's collision check measures, so what the check refuses is what the physics would collide.
-Each joint is driven by a PD servo that tracks the trajectory's position and velocity, tuned from
-the model's own inertia (natural frequency :data:`SERVO_HZ`, critically damped); gravity is on and
-compensated through the actuators. Physics runs as fast as the computer allows unless
-``realtime=True``.
+Each joint is driven in one of two ways (``mode``, :data:`MODES`):
+
+* ``"servo"``: the robot file's servo (an XM430-W350 on each OMX joint), as
+  :mod:`robokin.backends.servo` describes: its position controller in its own units at every
+  physics step, fed goals at its ``control_rate`` (100 Hz) one cycle late, driving the
+  torque-speed line through armature and friction, with no gravity compensation: the arm sags
+  and can stall as the real one does;
+* ``"ideal"``: a PD servo that tracks the trajectory's position and velocity, tuned from the
+  model's own inertia (natural frequency :data:`SERVO_HZ`, critically damped), gravity
+  compensated through the actuators, no torque limit: for teaching, or robots without servo data.
+
+Physics runs as fast as the computer allows unless ``realtime=True``.
 
 After every command the arm's joints and gripper are saved (:mod:`robokin.backends.state`), so
 that the next ``robokin`` command finds the arm where the last one left it. The state is the arm's
@@ -38,11 +46,12 @@ import numpy as np
 from robokin import extras
 from robokin.backends.base import Backend, Execution, Progress
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS, TOOL_SITE, mjcf
+from robokin.backends.servo import ServoBank
 from robokin.backends.state import SimState, clear_state, load_state, remove_orphans, save_state
 from robokin.errors import BackendError, InputError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock, sim_lock
-from robokin.model import Robot
+from robokin.model import Robot, Servo
 from robokin.motion.trajectory import Trajectory
 from robokin.paths import state_path
 
@@ -56,6 +65,9 @@ SETTLED_POSITION = 2e-5
 SETTLED_VELOCITY = 2e-4
 #: the longest a move may take to settle after its trajectory ends (s of simulated time)
 SETTLE_TIME = 1.0
+#: with the servo model, a move has settled when every joint has moved slower than
+#: :data:`SETTLED_VELOCITY` for this long (s)
+SERVO_STILL_TIME = 0.05
 #: a scene builder around the arm: ``scene(robot, xml)`` is the MJCF the simulator runs, given
 #: ``xml``, the arm's own tuned MJCF in its world (:func:`tuned_mjcf`: the table, the obstacles and
 #: contacts are already there); it adds what robokin's check does not model, e.g. a free cube
@@ -111,11 +123,54 @@ def servo_gains(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> dict[str
     return {n: (float(inertia[a] * w * w), float(2.0 * inertia[a] * w)) for n, a in zip(names, vadr, strict=True)}
 
 
-def tuned_mjcf(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> str:
-    """The MJCF of ``robot`` in its world (``robot.world``) with its servos tuned
-    (:func:`servo_gains`): what the simulator runs, ready for MuJoCo's own viewer
-    (``python -m mujoco.viewer --mjcf=FILE``)."""
+#: the simulator's models of the servos: the robot file's servos (the default where it names them
+#: for every joint), or ideal ones (gravity compensated, stiff, no torque limit)
+MODES = ("servo", "ideal")
+#: the model a simulator runs unless told (``"servo"`` needs every joint's servo in the robot file)
+DEFAULT_MODE = "ideal"
+
+
+def sim_mode(robot: Robot, mode: str | None = None) -> str:
+    """``mode`` checked (:data:`MODES`), or the default: :data:`DEFAULT_MODE`, ``"ideal"`` for a
+    robot file that does not give every joint a servo."""
+    known = all(s is not None for s in robot.servos)
+    if mode is None:
+        return "servo" if known and DEFAULT_MODE == "servo" else "ideal"
+    if mode not in MODES:
+        raise InputError(f"the simulator's servo model is one of {', '.join(MODES)}, not {mode!r}")
+    if mode == "servo" and not known:
+        missing = ", ".join(j for j, s in zip(robot.joint_names, robot.servos, strict=True) if s is None)
+        raise InputError(
+            f"{robot.name}'s robot file names no servo for {missing}: the simulator can only run it "
+            "with ideal servos (--sim ideal)"
+        )
+    return mode
+
+
+def robot_servos(robot: Robot) -> list[Servo]:
+    """Every joint's servo (``sim_mode(robot, "servo")`` has checked there is one)."""
+    out = [s for s in robot.servos if s is not None]
+    if len(out) != robot.dof:
+        sim_mode(robot, "servo")  # raises, saying which joints have none
+    return out
+
+
+def tuned_mjcf(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP, mode: str | None = None) -> str:
+    """The MJCF of ``robot`` in its world (``robot.world``) that the simulator runs, ready for
+    MuJoCo's own viewer (``python -m mujoco.viewer --mjcf=FILE``): with the robot's servo model
+    (``mode="servo"``, the default where the robot file has one), or ideal servos tuned from the
+    model's inertia (:func:`servo_gains`)."""
+    if sim_mode(robot, mode) == "servo":
+        return mjcf(robot, timestep=timestep, servos=robot_servos(robot), gains=finger_gains(robot, timestep))
     return mjcf(robot, timestep=timestep, gains=servo_gains(robot, timestep=timestep))
+
+
+def finger_gains(robot: Robot, timestep: float) -> dict[str, tuple[float, float]]:
+    """The fingers' ideal servos (the gripper is not modelled as a servo yet)."""
+    if robot.gripper is None:
+        return {}
+    gains = servo_gains(robot, timestep=timestep)
+    return {f: gains[f] for f in FINGERS}
 
 
 def initial_configuration(robot: Robot) -> Array:
@@ -150,6 +205,12 @@ class SimBackend(Backend):
     recorder : callable, optional
         ``recorder(t, position)`` at every physics step of :meth:`execute` (see :data:`Recorder`);
         it may also be set later as the ``recorder`` attribute.
+    mode : {"servo", "ideal"}, optional
+        The servos' model (:data:`MODES`; default :func:`sim_mode`): ``"servo"`` runs each joint's
+        servo from the robot file (:mod:`robokin.backends.servo`: its position controller in its own
+        units at every physics step, the torque-speed line, armature and friction, no gravity
+        compensation), streamed goals at its ``control_rate`` one cycle late; ``"ideal"`` a stiff,
+        gravity-compensated PD servo with no torque limit, for teaching.
     """
 
     name = "sim"
@@ -164,8 +225,10 @@ class SimBackend(Backend):
         timestep: float = DEFAULT_TIMESTEP,
         scene: Scene | None = None,
         recorder: Recorder | None = None,
+        mode: str | None = None,
     ) -> None:
         super().__init__(robot)
+        self.mode = sim_mode(robot, mode)
         if scene is not None and not callable(scene):
             raise InputError(
                 f"a simulator scene is a function (robot, the arm's MJCF) -> the scene's MJCF, not {scene!r}; "
@@ -217,15 +280,20 @@ class SimBackend(Backend):
         if self._model is not None:
             return
         mj = _mujoco()
-        xml = tuned_mjcf(self._arm, timestep=self.timestep)
+        xml = tuned_mjcf(self._arm, timestep=self.timestep, mode=self.mode)
         if self.scene is not None:
             xml = self.scene(self._arm, xml)
         model = _compile(mj, self._arm, xml)
         self._mj, self._model, self._data = mj, model, mj.MjData(model)
         names = self.robot.joint_names
         self._qadr = np.array([model.joint(n).qposadr[0] for n in names])
-        self._apos = np.array([model.actuator(f"{n}/q").id for n in names])
-        self._avel = np.array([model.actuator(f"{n}/qd").id for n in names])
+        if self.mode == "servo":
+            self._aduty = np.array([model.actuator(f"{n}/duty").id for n in names])
+            self._bank = ServoBank(robot_servos(self._arm))
+            self._goal = np.zeros(len(names))
+        else:
+            self._apos = np.array([model.actuator(f"{n}/q").id for n in names])
+            self._avel = np.array([model.actuator(f"{n}/qd").id for n in names])
         self._site = model.site(TOOL_SITE).id
         if self.robot.gripper is not None:
             self._fq = np.array([model.joint(f).qposadr[0] for f in FINGERS])
@@ -251,11 +319,26 @@ class SimBackend(Backend):
         mj, m, d = self._mj, self._model, self._data
         mj.mj_resetData(m, d)
         d.qpos[self._qadr] = q
-        d.ctrl[self._apos] = q
+        if self.mode == "servo":
+            self._bank.reset()
+        self._command(q)
         if gripper is not None:
             d.qpos[self._fq] = gripper
             d.ctrl[self._fa] = gripper
         mj.mj_forward(m, d)
+
+    def _command(self, q: Array, qd: Array | None = None) -> None:
+        """Send the joints' servos the goal ``q`` (and, ideal servos, the velocity ``qd``)."""
+        if self.mode == "servo":
+            self._goal = self._bank.pulses(q)
+        else:
+            self._data.ctrl[self._apos] = q
+            self._data.ctrl[self._avel] = 0.0 if qd is None else qd
+
+    def _control(self) -> None:
+        """One cycle of the servos' own controllers (servo model), before a physics step."""
+        if self.mode == "servo":
+            self._data.ctrl[self._aduty] = self._bank.duty(self._data.qpos[self._qadr], self._goal)
 
     def _save(self) -> None:
         self._mj.mj_forward(self._model, self._data)
@@ -318,20 +401,25 @@ class SimBackend(Backend):
                 if cancelled():
                     return k
             before(k)
+            self._control()
             mj.mj_step(m, d)
         self._pace()
         return steps
 
     def _settle(self, goal: Array) -> None:
-        """Hold ``goal`` until the arm rests on it (at most :data:`SETTLE_TIME`)."""
+        """Hold ``goal`` until the arm rests on it (at most :data:`SETTLE_TIME`); with the servo
+        model, until it rests where its servos hold it (sagging under gravity, short of the goal
+        by the pulse its controllers cannot resolve, held by friction)."""
         d = self._data
-        d.ctrl[self._apos] = goal
-        d.ctrl[self._avel] = 0.0
+        self._command(goal)
+        still = 0
         for _ in range(math.ceil(SETTLE_TIME / self.timestep / CHECK_EVERY)):
-            if (
-                np.max(np.abs(d.qpos[self._qadr] - goal)) < SETTLED_POSITION
-                and np.max(np.abs(d.qvel)) < SETTLED_VELOCITY
-            ):
+            slow = np.max(np.abs(d.qvel)) < SETTLED_VELOCITY
+            if self.mode == "servo":
+                still = still + 1 if slow else 0
+                if still * CHECK_EVERY * self.timestep >= SERVO_STILL_TIME:
+                    return
+            elif np.max(np.abs(d.qpos[self._qadr] - goal)) < SETTLED_POSITION and slow:
                 return
             self._run(CHECK_EVERY, lambda k: None, lambda: False)
 
@@ -342,15 +430,32 @@ class SimBackend(Backend):
         d, dt = self._data, self.timestep
         T = trajectory.duration
         steps = math.ceil(T / dt - 1e-9)
-        qref, qdref = trajectory.interpolate((np.arange(steps) + 1.0) * dt)
-        apos, avel = self._apos, self._avel
         record, site = self.recorder, self._site
+        if self.mode == "servo":
+            # the host streams goals at the servos' control rate; each takes effect a cycle later
+            servo = robot_servos(self._arm)[0]
+            period, latency = 1.0 / servo.control_rate, servo.latency
+            ticks = np.minimum(np.arange(math.ceil(T / period) + 1) * period, T)
+            sent = self._bank.pulses(trajectory.interpolate(ticks)[0])
+            held = self._goal.copy()
+            cycle = (np.floor(np.arange(steps) * dt / period + 1e-9).astype(int)) - latency
+
+            def command(k: int) -> None:
+                j = cycle[k]
+                self._goal = held if j < 0 else sent[min(j, len(sent) - 1)]
+
+        else:
+            qref, qdref = trajectory.interpolate((np.arange(steps) + 1.0) * dt)
+            apos, avel = self._apos, self._avel
+
+            def command(k: int) -> None:
+                d.ctrl[apos] = qref[k]
+                d.ctrl[avel] = qdref[k]
 
         def before(k: int) -> None:
             if record is not None and k > 0:  # mj_step's kinematics are those at its start: t = (k - 1) dt
                 record((k - 1) * dt, d.site_xpos[site].copy())
-            d.ctrl[apos] = qref[k]
-            d.ctrl[avel] = qdref[k]
+            command(k)
             if progress is not None and k % CHECK_EVERY == 0:
                 progress(k * dt / T)
 
@@ -393,8 +498,7 @@ class SimBackend(Backend):
         self._physics()
         d = self._data
         d.qpos[self._qadr] = goal
-        d.ctrl[self._apos] = goal
-        d.ctrl[self._avel] = 0.0
+        self._command(goal)
         d.qvel[:] = 0.0
         self._save()
         return self._read_joints()
