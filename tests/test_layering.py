@@ -49,6 +49,7 @@ LAYERS: dict[str, str] = {
     "robokin.urdf": CORE,
     "robokin.loader": CORE,
     "robokin.model": CORE,
+    "robokin.dynamics": CORE,  # inverse dynamics (recursive Newton-Euler)
     "robokin.shapes": CORE,  # collision primitives
     "robokin.scene": CORE,  # the table and the obstacles
     "robokin.collision": CORE,  # distances, the robot's collision model, the trajectory check

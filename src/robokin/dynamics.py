@@ -1,0 +1,193 @@
+"""Rigid-body dynamics of a robot's chain: the joint torques a motion needs (pure NumPy).
+
+:func:`inverse_dynamics` is the recursive Newton-Euler algorithm, vectorised over any leading
+shape ``(..., n)``: a forward pass takes each link's angular velocity and acceleration and the
+acceleration of its joint's point from the base out, a backward pass sums the forces and moments
+each link needs from the tool in, and each joint's torque is that moment about its axis (or that
+force along it, for a prismatic joint). Everything is expressed in the world frame, with the link
+poses of :meth:`robokin.model.Robot.fk_frames`; gravity enters as an upward acceleration of the base.
+
+The links' masses are ``robot.inertials`` (:class:`robokin.model.Inertial`), summed per link by
+:func:`link_bodies`, with ``robot.payload`` a point mass at the tool point on the last link. With
+servos known (``robot.servos``), each joint also needs ``armature * qdd`` to turn its motor's rotor.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from robokin import validate
+from robokin.errors import InputError
+from robokin.geometry import Array
+from robokin.model import MAX_PAYLOAD, Robot
+
+#: standard gravity in the world frame (m/s^2): z is up
+GRAVITY = (0.0, 0.0, -9.81)
+
+
+class Bodies(NamedTuple):
+    """Each moving link's mass properties, every :class:`~robokin.model.Inertial` on it (and the
+    payload, on the last link) added up, in that link's frame (``robot.fk_frames(q)[i + 1]``)."""
+
+    #: (n,) kg
+    mass: Array
+    #: (n, 3) m: the centre of mass (the link's origin when it has no mass)
+    com: Array
+    #: (n, 3, 3) kg m^2: about the centre of mass
+    inertia: Array
+
+
+def _payload(robot: Robot, payload: float | None) -> float:
+    if payload is None:
+        return robot.payload
+    if isinstance(payload, bool) or not isinstance(payload, int | float | np.floating | np.integer):
+        raise InputError(f"a payload is a number of kilograms, got {validate.shown(payload)}")
+    m = float(payload)
+    if not (np.isfinite(m) and 0.0 <= m <= MAX_PAYLOAD):
+        raise InputError(f"a payload must be from 0 to {MAX_PAYLOAD:g} kg, got {validate.shown(payload)}")
+    return m
+
+
+def _tool_in_last(robot: Robot) -> Array:
+    """The tool point in the last joint's frame (constant: the tool is fixed to that link)."""
+    F = robot.fk_frames(np.zeros(robot.dof))
+    out: Array = np.linalg.solve(F[-2], F[-1][:, 3])[:3]
+    return out
+
+
+def link_bodies(robot: Robot, payload: float | None = None) -> Bodies:
+    """The mass, centre of mass and inertia of each moving link (:class:`Bodies`), with
+    ``payload`` kg (default ``robot.payload``) at the tool point. The base's inertials are left out:
+    it does not move."""
+    n = robot.dof
+    index = {name: i for i, name in enumerate(robot.joint_names)}
+    parts: list[list[tuple[float, Array, Array]]] = [[] for _ in range(n)]
+    for body in robot.inertials:
+        if body.link in index:
+            parts[index[body.link]].append((body.mass, np.asarray(body.com, float), np.asarray(body.inertia, float)))
+    m_pay = _payload(robot, payload)
+    if m_pay > 0.0:
+        parts[-1].append((m_pay, _tool_in_last(robot), np.zeros((3, 3))))
+    mass, com, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
+    for i, bodies in enumerate(parts):
+        if not bodies:
+            continue
+        m = sum(b[0] for b in bodies)
+        c = sum(b[0] * b[1] for b in bodies) / m
+        total = np.zeros((3, 3))
+        for mk, ck, Ik in bodies:  # each about the common centre of mass (parallel axes)
+            d = ck - c
+            total += Ik + mk * (float(d @ d) * np.eye(3) - np.outer(d, d))
+        mass[i], com[i], inertia[i] = m, c, total
+    return Bodies(mass, com, inertia)
+
+
+def _motion(robot: Robot, q: object, qd: object, qdd: object) -> tuple[Array, Array, Array, tuple[int, ...]]:
+    """``q``, ``qd`` and ``qdd`` broadcast together, as ``(N, n)`` arrays, and the leading shape."""
+    n = robot.dof
+    qa = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
+    arrays = [qa]
+    for what, v in (("joint velocities", qd), ("joint accelerations", qdd)):
+        a = validate.finite_array(v, what)
+        if a.ndim == 0 or a.shape[-1] != n:
+            raise InputError(f"{what} are (..., {n}) values for {robot.name}'s joints, got shape {a.shape}")
+        arrays.append(a)
+    try:
+        b = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(str(a.shape) for a in arrays)
+        raise InputError(f"q, qd and qdd must have shapes that broadcast together, got {shapes}") from None
+    lead = b[0].shape[:-1]
+    q2, qd2, qdd2 = (np.ascontiguousarray(x, dtype=float).reshape(-1, n) for x in b)
+    return q2, qd2, qdd2, lead
+
+
+def inverse_dynamics(
+    robot: Robot,
+    q: object,
+    qd: object,
+    qdd: object,
+    *,
+    gravity: object = GRAVITY,
+    payload: float | None = None,
+    armature: bool = True,
+) -> Array:
+    """The joint torques (N m, or N for prismatic joints) that give ``qdd`` at ``(q, qd)``.
+
+    Parameters
+    ----------
+    q, qd, qdd : (..., n) array_like
+        Positions (rad or m), velocities and accelerations; they broadcast together.
+    gravity : (3,) array_like
+        In the world frame (m/s^2); default :data:`GRAVITY`.
+    payload : float, optional
+        kg at the tool point; default ``robot.payload``.
+    armature : bool
+        Add each known servo's ``armature * qdd`` (the rotor's inertia seen at the joint).
+
+    Returns
+    -------
+    (..., n) array
+        Rigid-body torques only: no friction and no back-EMF.
+    """
+    qa, qda, qdda, lead = _motion(robot, q, qd, qdd)
+    g = validate.finite_array(gravity, "gravity")
+    if g.shape != (3,):
+        raise InputError(f"gravity is a 3-vector (m/s^2, world frame), got shape {g.shape}")
+    bodies = link_bodies(robot, payload)
+    joints = robot.chain.joints
+    n, N = robot.dof, qa.shape[0]
+    F = robot.fk_frames(qa)  # (N, n + 2, 4, 4)
+    R = F[:, 1 : n + 1, :3, :3]  # each moving link's rotation (N, n, 3, 3)
+    p = F[:, 1 : n + 1, :3, 3]  # each joint's point (N, n, 3)
+    axes = np.stack([j.axis for j in joints])  # (n, 3) in the link frames
+    z = np.einsum("knab,nb->kna", R, axes)
+    c = np.einsum("knab,nb->kna", R, bodies.com)  # centre of mass from the joint's point, world axes
+    inertia = np.einsum("knab,nbc,kndc->knad", R, bodies.inertia, R)  # world axes, about the com
+
+    w = np.zeros((N, 3))
+    dw = np.zeros((N, 3))
+    a = np.broadcast_to(-g, (N, 3)).copy()  # the base accelerates up: gravity on every link
+    point = F[:, 0, :3, 3]
+    force = np.zeros((N, n, 3))
+    moment = np.zeros((N, n, 3))
+    for i, joint in enumerate(joints):
+        r = p[:, i] - point
+        a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        zi = z[:, i]
+        if joint.kind == "revolute":
+            dw = dw + zi * qdda[:, i, None] + np.cross(w, zi * qda[:, i, None])
+            w = w + zi * qda[:, i, None]
+        else:
+            a = a + zi * qdda[:, i, None] + 2.0 * np.cross(w, zi * qda[:, i, None])
+        point = p[:, i]
+        ci = c[:, i]
+        a_com = a + np.cross(dw, ci) + np.cross(w, np.cross(w, ci))
+        Ii = inertia[:, i]
+        force[:, i] = bodies.mass[i] * a_com
+        Iw = np.einsum("kab,kb->ka", Ii, w)
+        moment[:, i] = np.einsum("kab,kb->ka", Ii, dw) + np.cross(w, Iw) + np.cross(ci, force[:, i])
+
+    tau = np.zeros((N, n))
+    f_out = np.zeros((N, 3))  # what link i + 1 takes from link i
+    m_out = np.zeros((N, 3))  # its moment about joint i + 1's point
+    for i in range(n - 1, -1, -1):
+        if i < n - 1:
+            m_out = m_out + np.cross(p[:, i + 1] - p[:, i], f_out)
+        f_out = force[:, i] + f_out
+        m_out = moment[:, i] + m_out
+        along = f_out if joints[i].kind == "prismatic" else m_out
+        tau[:, i] = np.einsum("ka,ka->k", z[:, i], along)
+    if armature:
+        arm = np.array([0.0 if s is None else s.armature for s in robot.servos])
+        tau = tau + arm * qdda
+    return tau.reshape(lead + (n,))
+
+
+def gravity_torques(robot: Robot, q: object, *, payload: float | None = None) -> Array:
+    """``(..., n)``: the torques that hold the arm still at ``q`` against gravity (N m)."""
+    qa = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
+    zero = np.zeros(qa.shape)
+    return inverse_dynamics(robot, qa, zero, zero, payload=payload, armature=False)
