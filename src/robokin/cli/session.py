@@ -46,8 +46,11 @@ class Session:
         baud: int | None = None,
         watch: bool = False,
         raise_limits: bool = False,
+        sim: str | None = None,
     ) -> None:
         self.robot = robot
+        #: sim: the servos' model (``--sim servo|ideal``; default the simulator's)
+        self.sim = sim
         self.backend_name = backend
         self.realtime = realtime
         self.port = port
@@ -75,8 +78,9 @@ class Session:
             "--port": self.port is not None,
             "--baud": self.baud is not None,
             "--raise-limits": self.raise_limits,
+            "--sim": self.sim is not None,
         }
-        accepted = {"sim": ("--realtime",), "dynamixel": ("--port", "--baud", "--raise-limits")}.get(
+        accepted = {"sim": ("--realtime", "--sim"), "dynamixel": ("--port", "--baud", "--raise-limits")}.get(
             self.backend_name, ()
         )
         for flag, used in given.items():
@@ -84,6 +88,8 @@ class Session:
                 raise InputError(f"{flag} does not apply to the {self.backend_name} backend")
         if self.realtime:
             options["realtime"] = True
+        if self.sim is not None:
+            options["mode"] = self.sim
         if self.port is not None:
             options["port"] = self.port
         if self.baud is not None:
@@ -151,6 +157,7 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
         baud=None if baud is None else parse_baud(baud),
         watch=getattr(args, "watch", False),
         raise_limits=getattr(args, "raise_limits", False),
+        sim=getattr(args, "sim", None),
     )
     try:
         yield session
@@ -190,6 +197,12 @@ def add_backend_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--realtime", action="store_true", help="sim: run physics at wall-clock speed, not as fast as it can"
+    )
+    p.add_argument(
+        "--sim",
+        choices=("servo", "ideal"),
+        help="sim: the servos' model: 'servo' (the robot file's XM430s: torque-speed line, no gravity "
+        "compensation, the arm sags) or 'ideal' (stiff, gravity-compensated, no torque limit; for teaching)",
     )
     p.add_argument("--port", help="dynamixel: the serial device (default: the robot file's, else /dev/ttyUSB0)")
     p.add_argument("--baud", metavar="BPS", help="dynamixel: the bus speed (default: the robot file's)")
