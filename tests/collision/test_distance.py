@@ -585,3 +585,71 @@ def test_parallel_coaxial_and_nearly_parallel_cylinders_give_the_exact_gap():
     )
     got4 = pair_distance("cylinder", ha, Ta, "box", hx, Tx).distance
     assert np.abs(got4 - gap).max() <= 1e-12
+
+
+def _directions(n: int) -> np.ndarray:
+    """``n`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = np.pi * (1.0 + 5.0**0.5) * i
+    rho = np.sqrt(1.0 - z * z)
+    return np.stack((rho * np.cos(phi), rho * np.sin(phi), z), axis=1)
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), CYLINDER_PAIRS, ids=[f"{a}-{b}" for a, b in CYLINDER_PAIRS])
+def test_cylinder_penetration_depths_are_no_deeper_than_the_least_overlap_over_many_directions(kind_a, kind_b):
+    """The depth is the least overlap over all directions: the curved families' minima, searched
+    from samples and refined, are at least as shallow as the least over 4000 directions."""
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=1500, seed=21)
+    got = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb).distance
+    pen = np.flatnonzero(got < 0)[:300]
+    assert pen.size >= 200
+    best = np.full(pen.size, -np.inf)
+    for u in np.array_split(_directions(4000), 8):
+        uu = np.broadcast_to(u[None], (pen.size,) + u.shape)
+        for k in range(u.shape[0]):
+            sep_k = separation(kind_a, ha[pen], Ta[pen], kind_b, hb[pen], Tb[pen], uu[:, k])
+            sep_k = np.maximum(sep_k, separation(kind_a, ha[pen], Ta[pen], kind_b, hb[pen], Tb[pen], -uu[:, k]))
+            best = np.maximum(best, sep_k)
+    # the signed distance is the largest separation over directions: never below the sampled one
+    assert np.all(got[pen] >= best - 1e-9)
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), CYLINDER_PAIRS, ids=[f"{a}-{b}" for a, b in CYLINDER_PAIRS])
+def test_cylinder_pairs_overlapping_deeply_agree_with_coal_and_their_points_lie_on_the_surfaces(kind_a, kind_b):
+    """B's centre near A's (an axis through the other shape): the separated features are skipped."""
+    rng = np.random.default_rng(22)
+    n = 400
+    ha, hb = halves(rng, kind_a, n), halves(rng, kind_b, n)
+    Ta = np.tile(np.eye(4), (n, 1, 1))
+    Tb = np.tile(np.eye(4), (n, 1, 1))
+    Ta[:, :3, :3], Tb[:, :3, :3] = rotations(rng, n), rotations(rng, n)
+    Ta[:, :3, 3] = rng.uniform(-0.2, 0.2, (n, 3))
+    Tb[:, :3, 3] = Ta[:, :3, 3] + rng.uniform(-0.3, 0.3, (n, 3)) * np.minimum(ha[:, :1], hb[:, :1])
+    r = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    ref = coal_distances(kind_a, ha, Ta, kind_b, hb, Tb)
+    assert np.all(r.distance < 0)
+    assert np.abs(r.distance - ref).max() <= TENTH_MM
+    assert np.abs(np.linalg.norm(r.point_a - r.point_b, axis=1) - np.abs(r.distance)).max() <= 1e-9
+    assert np.abs(sdf(kind_a, ha, Ta, r.point_a)).max() <= 1e-6
+    assert np.abs(sdf(kind_b, hb, Tb, r.point_b)).max() <= 1e-6
+
+
+def test_parallel_overlapping_cylinders_give_the_exact_depth():
+    """Parallel axes (coaxial, side by side; each circle of normals then flat or kinked at the
+    fixed axes): the Minkowski difference is a cylinder, so the depth is closed form."""
+    rng = np.random.default_rng(23)
+    n = 400
+    ha, hb = halves(rng, "cylinder", n), halves(rng, "cylinder", n)
+    Ta = np.tile(np.eye(4), (n, 1, 1))
+    Ta[:, :3, :3] = rotations(rng, n)
+    Tb = Ta.copy()
+    Tb[:, :3, :3] = Ta[:, :3, :3] @ np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]])  # flipped: still parallel
+    x, z = Ta[:, :3, 0], Ta[:, :3, 2]
+    rho = np.where(np.arange(n) % 3 == 0, 0.0, rng.uniform(0.0, 0.95, n) * (ha[:, 0] + hb[:, 0]))
+    dz = rng.uniform(-0.95, 0.95, n) * (ha[:, 1] + hb[:, 1])
+    Tb[:, :3, 3] = Ta[:, :3, 3] + x * rho[:, None] + z * dz[:, None]
+    depth = np.minimum(ha[:, 0] + hb[:, 0] - rho, ha[:, 1] + hb[:, 1] - np.abs(dz))
+    r = pair_distance("cylinder", ha, Ta, "cylinder", hb, Tb)
+    assert np.abs(r.distance + depth).max() <= 1e-9
+    assert np.abs(np.linalg.norm(r.point_a - r.point_b, axis=1) - depth).max() <= 1e-9

@@ -32,6 +32,12 @@ When the cores overlap, the witness points come from the separated algorithm run
 shape B moved out along the separating direction by the depth: the two then touch, and their touching
 point, moved back, gives both points.
 
+The cylinders' curved families of normals are great circles of directions (those perpendicular to
+a cylinder's axis, a segment's or a box's edge); every local minimum the samples show is refined,
+and starts that cannot beat the least overlap found so far (by the overlap's Lipschitz bound) are
+dropped as the brackets shrink. Pairs whose cores surely overlap (a point of one axis inside the
+other shape) go to the penetration path without the separated features.
+
 Internally vectors are stored component first, ``(3, N)``, and rotations ``(3, 3, N)``, so every
 operation is plain arithmetic on contiguous arrays.
 """
@@ -65,8 +71,7 @@ _CHUNK = 8192
 _CIRCLE_SAMPLES = 16
 #: angles sampled on each rim of two cylinders for their rim-rim axes (over half a turn)
 _SAMPLES = 8
-#: the curved families' minima: points scored per round and the final bracket (rad)
-_ZOOM_POINTS = 9
+#: the curved families' minima: the final bracket (rad)
 _ZOOM_TOL = 5e-7
 #: Newton steps of the segment - cylinder minimisation
 _NEWTON_ITERS = 14
@@ -1153,21 +1158,24 @@ def _circle_value(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
     return tot
 
 
-def _circle_slope(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
-    """The derivative in the angle of :func:`_circle_value` (where it is smooth), as it."""
+def _circle_value_slope(coef: Array, nl: int, ns: int, c: Array, s: Array) -> tuple[Array, Array]:
+    """:func:`_circle_value` and its derivative in the angle (where it is smooth), as it."""
     cf = coef if c.ndim == 1 else coef[:, None]
     lin = cf[0 : 2 * nl : 2] * c + cf[1 : 2 * nl : 2] * s
     dlin = cf[1 : 2 * nl : 2] * c - cf[0 : 2 * nl : 2] * s
     dl = cf[2 * nl] * c + cf[2 * nl + 1] * s
     ddl = cf[2 * nl + 1] * c - cf[2 * nl] * s
-    tot: Array = (np.sign(lin) * dlin).sum(axis=0) - np.sign(dl) * ddl
+    sg, sd = np.sign(lin), np.sign(dl)
+    val: Array = (sg * lin).sum(axis=0) - sd * dl
+    slope: Array = (sg * dlin).sum(axis=0) - sd * ddl
     for m in range(ns):
         o = 2 * nl + 2 + 3 * m
         ax = cf[o + 1] * c + cf[o + 2] * s
         dax = cf[o + 2] * c - cf[o + 1] * s
         root = np.sqrt(np.maximum(1.0 - ax * ax, 0.0))
-        tot -= cf[o] * ax * dax / np.where(root > 1e-300, root, 1.0)
-    return tot
+        val += cf[o] * root
+        slope -= cf[o] * ax * dax / np.where(root > 1e-300, root, 1.0)
+    return val, slope
 
 
 def _circle_min(coef: Array, nl: int, ns: int, lip: Array, best: Array, F: int) -> tuple[Array, Array, Array, Array]:
@@ -1194,8 +1202,7 @@ def _circle_min(coef: Array, nl: int, ns: int, lip: Array, best: Array, F: int) 
     step = np.pi / S
     grid = np.arange(S) * step
     gcos, gsin = np.cos(grid)[:, None], np.sin(grid)[:, None]
-    vals = _circle_value(coef, nl, ns, gcos, gsin)  # (S, M)
-    sl = _circle_slope(coef, nl, ns, gcos, gsin)
+    vals, sl = _circle_value_slope(coef, nl, ns, gcos, gsin)  # (S, M)
     lipm = np.tile(lip, F)
     # a circle without a strict local minimum (flat) still counts with its first sample
     v0 = vals[0].reshape(F, N).min(axis=0)
@@ -1295,8 +1302,9 @@ def _cyl_depth(A: _Core, B: _Core) -> tuple[Array, Array]:
     """Penetration depth and axis of overlapping cores, at least one a cylinder: ``(depth, u)``.
 
     The least overlap over the fixed axes (the cylinders' axes, box faces, crosses of straight
-    edges) and over the curved families, all sampled at once then refined together by
-    :func:`_zoom_min`; for two cylinders also rim-rim axes near the best sampled ones (:func:`_rim_rim`).
+    edges) and over the curved families, great circles of axes (:func:`_cyl_circles`), all sampled
+    at once then refined together by :func:`_circle_min`; for two cylinders also rim-rim axes near
+    the best sampled ones (:func:`_rim_rim`).
     Every candidate axis is scored by the exact overlap along it, so the depth is never below the
     truth.
     """
