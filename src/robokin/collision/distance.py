@@ -534,11 +534,19 @@ def _box_box(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
     N = t.shape[1]
     n = np.arange(N)
     ov_face, ov_cross, L = _bb_sat(t, C, ha, hb)
-    d, pa, pb = _bb_sep(t, C, ha, hb, ov_cross, L)
     ov = np.concatenate((ov_face, ov_cross))
     kmin = np.argmin(ov, axis=0)
     depth = ov[kmin, n]
-    d = np.where(depth > 0.0, 0.0, d)
+    # the gap only where no axis overlaps (elsewhere the boxes overlap: 0)
+    apart = np.flatnonzero(depth <= 0.0)
+    d, pa, pb = np.zeros(N), np.zeros((3, N)), np.zeros((3, N))
+    if apart.size == N:
+        d, pa, pb = _bb_sep(t, C, ha, hb, ov_cross, L)
+    elif apart.size:
+        ta, Ca = t[:, apart], C[:, :, apart]
+        d[apart], pa[:, apart], pb[:, apart] = _bb_sep(
+            ta, Ca, ha[:, apart], hb[:, apart], ov_cross[:, apart], L[:, :, apart]
+        )
     nl = (pb - pa) / np.where(d > _TOUCH, d, 1.0)
     touch = np.flatnonzero(d <= _TOUCH)
     if touch.size:
@@ -1149,8 +1157,9 @@ def _circle_value(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
     """The cores' overlap along the axes of cosine and sine ``c, s`` on the circles of ``coef``
     (T, M) (:func:`_circle_coefs`): ``c, s`` (M,) or (K, 1), the result (M,) or (K, M)."""
     cf = coef if c.ndim == 1 else coef[:, None]
-    lin = cf[0 : 2 * nl : 2] * c + cf[1 : 2 * nl : 2] * s
-    tot: Array = np.abs(lin).sum(axis=0) - np.abs(cf[2 * nl] * c + cf[2 * nl + 1] * s)
+    tot: Array = -np.abs(cf[2 * nl] * c + cf[2 * nl + 1] * s)
+    for i in range(nl):  # explicit sums: a reduction over a short axis costs more
+        tot += np.abs(cf[2 * i] * c + cf[2 * i + 1] * s)
     for m in range(ns):
         o = 2 * nl + 2 + 3 * m
         ax = cf[o + 1] * c + cf[o + 2] * s
@@ -1161,13 +1170,15 @@ def _circle_value(coef: Array, nl: int, ns: int, c: Array, s: Array) -> Array:
 def _circle_value_slope(coef: Array, nl: int, ns: int, c: Array, s: Array) -> tuple[Array, Array]:
     """:func:`_circle_value` and its derivative in the angle (where it is smooth), as it."""
     cf = coef if c.ndim == 1 else coef[:, None]
-    lin = cf[0 : 2 * nl : 2] * c + cf[1 : 2 * nl : 2] * s
-    dlin = cf[1 : 2 * nl : 2] * c - cf[0 : 2 * nl : 2] * s
     dl = cf[2 * nl] * c + cf[2 * nl + 1] * s
-    ddl = cf[2 * nl + 1] * c - cf[2 * nl] * s
-    sg, sd = np.sign(lin), np.sign(dl)
-    val: Array = (sg * lin).sum(axis=0) - sd * dl
-    slope: Array = (sg * dlin).sum(axis=0) - sd * ddl
+    sd = np.sign(dl)
+    val: Array = -sd * dl
+    slope: Array = -sd * (cf[2 * nl + 1] * c - cf[2 * nl] * s)
+    for i in range(nl):
+        lin = cf[2 * i] * c + cf[2 * i + 1] * s
+        sg = np.sign(lin)
+        val += sg * lin
+        slope += sg * (cf[2 * i + 1] * c - cf[2 * i] * s)
     for m in range(ns):
         o = 2 * nl + 2 + 3 * m
         ax = cf[o + 1] * c + cf[o + 2] * s
