@@ -100,3 +100,42 @@ class CollisionError(RobokinError):
             "depth": max(0.0, -self.distance),
             "margin": self.margin,
         }
+
+
+class TorqueError(RobokinError):
+    """A planned motion needs more torque from a joint's servo than it has at that speed (with the
+    margin of :data:`robokin.motion.torque.TORQUE_MARGIN`): the payload is too heavy or the move too
+    fast. Exit code 10; nothing moves.
+
+    Attributes (for JSON output): ``joint``, ``time`` (s into the move), ``needed`` and
+    ``available`` (N m: what the joint needs then, and what the servo may give at that speed),
+    ``speed`` (rad/s), ``payload`` (kg).
+    """
+
+    exit_code = 10
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        joint: str = "",
+        time: float = 0.0,
+        needed: float = 0.0,
+        available: float = 0.0,
+        speed: float = 0.0,
+        payload: float = 0.0,
+    ) -> None:
+        super().__init__(message)
+        self.joint, self.time, self.needed, self.available = joint, time, needed, available
+        self.speed, self.payload = speed, payload
+
+    def fields(self) -> dict[str, object]:
+        """What ``--json`` prints: the joint, when, the torque it needs and has (N m), its speed, the payload."""
+        return {
+            "joint": self.joint,
+            "time": self.time,
+            "needed": self.needed,
+            "available": self.available,
+            "speed": self.speed,
+            "payload": self.payload,
+        }

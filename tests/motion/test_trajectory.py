@@ -88,7 +88,8 @@ def test_every_joint_moves_along_the_same_straight_segment_and_arrives_together(
 @pytest.mark.parametrize("profile", PROFILES)
 def test_random_moves_keep_every_joint_within_its_velocity_and_acceleration_limits_and_use_them(omx, ur5e, profile):
     rng = np.random.default_rng(11)
-    for robot in (omx, ur5e.with_scene(Scene(table=False))):
+    # the OMX without its servos: with them, a sweep near their no-load speed is slowed down (below)
+    for robot in (unservoed(omx), ur5e.with_scene(Scene(table=False))):
         planned = 0
         while planned < 12:
             start, goal = robot.random_configurations(2, rng)
@@ -110,9 +111,29 @@ def test_velocities_are_the_time_derivative_of_the_positions(omx):
 
 
 def test_a_long_trapezoidal_move_cruises_at_the_velocity_limit(omx):
-    traj = plan_joint_move(omx, [-3.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0], profile="trapezoid")
+    traj = plan_joint_move(unservoed(omx), [-3.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0], profile="trapezoid")
     assert np.max(traj.qd[:, 0]) == pytest.approx(omx.velocity_limits[0])
     assert traj.duration == pytest.approx(6.0 / 4.8 + 4.8 / 8.0)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_a_sweep_the_servos_cannot_drive_at_the_velocity_limit_is_slowed_until_they_can(omx, profile):
+    # 4.8 rad/s is 99.6 % of the XM430's no-load speed: it has 0.015 N m left there, and joint 1
+    # needs its friction (0.1 N m) at least
+    traj = plan_joint_move(omx, [-3.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0], profile=profile)
+    fastest = plan_joint_move(unservoed(omx), [-3.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0], profile=profile)
+    assert fastest.duration < traj.duration < 2.0 * fastest.duration
+    assert np.max(np.abs(traj.qd[:, 0])) < 0.95 * omx.velocity_limits[0]
+    from robokin.motion.torque import torque_problem
+
+    assert torque_problem(omx, traj) is None and torque_problem(omx, fastest) is not None
+
+
+def unservoed(robot: robokin.Robot) -> robokin.Robot:
+    """``robot`` with its servos unknown: no torque check, so plans use the joint limits fully."""
+    import dataclasses
+
+    return dataclasses.replace(robot, servos=())
 
 
 def test_a_given_duration_is_honoured(omx):

@@ -118,7 +118,9 @@ def validate_trajectory(
     Checks, in order: shapes and finite values (:class:`InputError`); the first sample is within
     :data:`START_TOLERANCE` of ``start`` (the arm's joints, when given; :class:`InputError`);
     every position within its limits, every velocity within its limit, no step between samples
-    faster than the velocity limit, and rest at both ends (:class:`JointLimitError`); then clear of
+    faster than the velocity limit, and rest at both ends (:class:`JointLimitError`); then, for
+    joints with a known servo, the torque each needs within what its servo has at that speed, with
+    ``robot.payload`` (:class:`~robokin.errors.TorqueError`, :mod:`robokin.motion.torque`); then clear of
     the table, the obstacles of ``robot.world`` and the arm itself by the scene's margin all along,
     with the gripper ``opening`` (m; default fully open) (:class:`~robokin.errors.CollisionError`,
     :mod:`robokin.collision.check`). Messages name the joint or the two bodies, the time and the value.
@@ -159,6 +161,9 @@ def validate_trajectory(
     for k, where in ((0, "start"), (-1, "end")):
         if np.max(np.abs(qd[k])) > REST:
             raise JointLimitError(f"a trajectory must {where} at rest, but its velocities there are {qd[k].tolist()}")
+    from robokin.motion.torque import check_torque
+
+    check_torque(robot, traj)
     from robokin.collision.check import check_trajectory
 
     check_trajectory(robot, traj, opening=opening)

@@ -18,11 +18,16 @@ from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion import profile as prof
 from robokin.motion.limits import goal_configuration, start_configuration, validate_trajectory
+from robokin.motion.torque import torque_problem
 
 #: samples per second of a planned trajectory, unless the caller asks for another rate
 DEFAULT_RATE = 100.0
 #: joint displacements below this (rad or m) do not move
 STILL = 1e-12
+#: a move planned at its fastest that needs more torque than a servo has (a long sweep cruising near
+#: the servos' no-load speed) is slowed down by this factor at a time, at most RETIME_STEPS times
+RETIME_FACTOR = 1.15
+RETIME_STEPS = 25
 
 
 class Trajectory(NamedTuple):
@@ -144,6 +149,11 @@ def plan_joint_move(
     rate : float
         Samples per second.
 
+    Without a ``duration``, a move whose fastest timing needs more torque than a joint's servo has
+    (:mod:`robokin.motion.torque`: a long sweep near the servos' no-load speed) is slowed down,
+    :data:`RETIME_FACTOR` at a time, until it does not; one that still does (a payload too heavy to
+    hold) is refused by the check.
+
     Returns
     -------
     Trajectory
@@ -175,10 +185,21 @@ def plan_joint_move(
         need_a = scaling.peak_acceleration * span / robot.acceleration_limits
         if max(np.max(need_v), np.max(need_a)) > 1.0 + 1e-9:
             raise too_fast(robot, wanted, need_v, need_a, fastest.duration)
-    t = prof.sample_times(scaling.duration, hz)
-    s, sd, _ = scaling.evaluate(t)
-    q = q0 + s[:, None] * delta
-    q[-1] = q1
-    traj = Trajectory(t, q, sd[:, None] * delta)
+    traj = _sampled(scaling, hz, q0, q1)
+    if wanted is None:  # the fastest move within the limits, slowed down until the servos can drive it
+        for _ in range(RETIME_STEPS):
+            longer = traj.duration * RETIME_FACTOR
+            if torque_problem(robot, traj) is None or longer > prof.MAX_DURATION:
+                break
+            traj = _sampled(prof.with_duration(shape, longer, a), hz, q0, q1)
     validate_trajectory(robot, traj, start=q0)
     return traj
+
+
+def _sampled(scaling: prof.TimeScaling, rate: float, q0: Array, q1: Array) -> Trajectory:
+    t = prof.sample_times(scaling.duration, rate)
+    s, sd, _ = scaling.evaluate(t)
+    delta = q1 - q0
+    q = q0 + s[:, None] * delta
+    q[-1] = q1
+    return Trajectory(t, q, sd[:, None] * delta)

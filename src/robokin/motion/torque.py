@@ -1,0 +1,142 @@
+"""The torque check of a motion, and the sag of an arm at rest (pure NumPy).
+
+A joint's servo can give, at speed ``w``, the torque of its torque-speed line (:class:`robokin.model.Servo`):
+``stall_torque - back_emf * w`` in the direction it turns (driving), ``stall_torque + back_emf * |w|``
+against it (braking), never below 0. :func:`check_torque` asks, at every sample of a trajectory,
+for the torque each joint needs (:func:`robokin.dynamics.inverse_dynamics` with the robot's
+payload and the rotors' armature, plus the servo's Coulomb friction and damping while it moves)
+and refuses the motion with a :class:`~robokin.errors.TorqueError` when it is more than
+:data:`TORQUE_MARGIN` of what the servo has there. Joints without a known servo are not checked.
+
+The accelerations are the trajectory's velocities differentiated in time (second-order central
+differences, :func:`numpy.gradient`): the planners sample positions and velocities from their time
+scaling, so this is the scaling's own acceleration to O(dt^2) where it is smooth.
+
+:func:`predicted_sag` is where the arm settles under gravity when each servo is a spring of its
+:attr:`~robokin.model.Servo.stiffness` about the goal (no integral term): ``K dq = -g(q + dq)``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robokin import validate
+from robokin.dynamics import gravity_torques, inverse_dynamics
+from robokin.errors import InputError, TorqueError
+from robokin.geometry import Array
+from robokin.model import Robot
+
+if TYPE_CHECKING:
+    from robokin.motion.trajectory import Trajectory
+
+#: the share of a servo's torque a plan may use: the rest covers what the model leaves out (the
+#: supply sagging under load, a warm motor's weaker magnet, the gears' friction varying, the
+#: servo's own tracking error) and keeps the servo out of its overload protection
+TORQUE_MARGIN = 0.8
+#: below this speed (rad/s or m/s) a joint is at rest: no friction is counted (it holds, not slides)
+RESTING = 1e-9
+#: fixed-point steps of :func:`predicted_sag` (each shrinks the error by about the gravity
+#: stiffness over the servo stiffness, 0.03 on the OMX: 8 steps leave under 1e-10 rad)
+SAG_ITERATIONS = 8
+
+
+def accelerations(traj: Trajectory) -> Array:
+    """``(K, n)`` joint accelerations along ``traj``: its velocities differentiated in time."""
+    t, qd = np.asarray(traj.t, dtype=float), np.asarray(traj.qd, dtype=float)
+    if len(t) < 2:
+        return np.zeros_like(qd)
+    out: Array = np.gradient(qd, t, axis=0, edge_order=2 if len(t) > 2 else 1)
+    return out
+
+
+def servo_torques(robot: Robot, speed: Array, direction: Array) -> tuple[Array, NDArray[np.bool_]]:
+    """``(K, n)`` the torque each known servo can give at ``speed`` in the sign of ``direction``
+    (the torque-speed line, braking above the stall torque), and a mask of the known ones."""
+    n = robot.dof
+    known = np.array([s is not None for s in robot.servos])
+    stall = np.array([s.stall_torque if s is not None else 0.0 for s in robot.servos])
+    emf = np.array([s.back_emf if s is not None else 0.0 for s in robot.servos])
+    driving = np.where(np.sign(direction) * np.sign(speed) < 0.0, -1.0, 1.0)  # -1: braking
+    out: Array = np.clip(stall - driving * emf * np.abs(speed), 0.0, None)
+    mask: NDArray[np.bool_] = np.broadcast_to(known, out.shape[:-1] + (n,))
+    return out, mask
+
+
+def needed_torques(robot: Robot, traj: Trajectory) -> Array:
+    """``(K, n)`` the torque each joint's servo must give along ``traj`` (N m): rigid bodies with the
+    payload and the armature, plus each servo's friction and damping where the joint moves."""
+    q, qd = np.asarray(traj.q, dtype=float), np.asarray(traj.qd, dtype=float)
+    tau = inverse_dynamics(robot, q, qd, accelerations(traj))
+    friction = np.array([s.friction if s is not None else 0.0 for s in robot.servos])
+    damping = np.array([s.damping if s is not None else 0.0 for s in robot.servos])
+    moving = np.abs(qd) > RESTING
+    out: Array = tau + np.where(moving, friction * np.sign(qd), 0.0) + damping * qd
+    return out
+
+
+def check_torque(robot: Robot, traj: Trajectory) -> None:
+    """Raise :class:`~robokin.errors.TorqueError` if a joint with a known servo needs more than
+    :data:`TORQUE_MARGIN` of its servo's torque at some sample of ``traj``; nothing when the robot
+    has no servos or no inertials (the torques are unknown then)."""
+    problem = torque_problem(robot, traj)
+    if problem is not None:
+        raise problem
+
+
+def torque_problem(robot: Robot, traj: Trajectory) -> TorqueError | None:
+    """What :func:`check_torque` would raise, or None."""
+    if not robot.inertials and robot.payload == 0.0:
+        return None
+    if all(s is None for s in robot.servos):
+        return None
+    qd = np.asarray(traj.qd, dtype=float)
+    need = needed_torques(robot, traj)
+    have, known = servo_torques(robot, qd, need)
+    allowed = TORQUE_MARGIN * have
+    over = known & (np.abs(need) > allowed)
+    if not np.any(over):
+        return None
+    ratio = np.where(over, np.abs(need) / np.maximum(allowed, 1e-300), 0.0)
+    worst = np.unravel_index(int(np.argmax(ratio)), ratio.shape)  # the worst moment of the worst joint
+    k, i = int(worst[0]), int(worst[1])
+    joint = robot.chain.joints[i]
+    servo = robot.servos[i]
+    assert servo is not None
+    t = float(np.asarray(traj.t)[k])
+    unit = "rad/s" if joint.kind == "revolute" else "m/s"
+    speed = float(qd[k, i])
+    load = f" with {robot.payload:g} kg at the tool" if robot.payload > 0.0 else ""
+    return TorqueError(
+        f"{joint.name} would need {abs(need[k, i]):.2f} N m at {t:.2f} s into the move{load}, but its "
+        f"{servo.model} has {allowed[k, i]:.2f} N m to give at {abs(speed):.2f} {unit} "
+        f"({TORQUE_MARGIN:.0%} of {have[k, i]:.2f} N m); carry less or move slower",
+        joint=joint.name,
+        time=t,
+        needed=float(abs(need[k, i])),
+        available=float(allowed[k, i]),
+        speed=speed,
+        payload=robot.payload,
+    )
+
+
+def predicted_sag(robot: Robot, q: object) -> Array:
+    """``(n,)`` how far (rad or m) each joint settles from ``q`` at rest under gravity and the
+    payload, its servo a spring of :attr:`~robokin.model.Servo.stiffness` (0 where the servo is
+    unknown, and for a servo with an integral term, which settles on the goal; NaN for one with no
+    gains at all): the fixed point of ``dq = -g(q + dq) / K`` (:data:`SAG_ITERATIONS` steps from 0)."""
+    v = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
+    if v.ndim != 1:
+        raise InputError(f"predicted_sag takes one configuration of {robot.dof} values, got shape {v.shape}")
+    stiffness = np.array([np.inf if s is None or s.i_gain > 0 else s.stiffness for s in robot.servos])
+    dq = np.zeros(robot.dof)
+    if not robot.inertials and robot.payload == 0.0:
+        return dq
+    limp = stiffness <= 0.0
+    spring = np.where(limp, 1.0, stiffness)
+    for _ in range(SAG_ITERATIONS):
+        dq = np.where(limp, 0.0, -gravity_torques(robot, v + dq) / spring)
+    out: Array = np.where(limp, np.nan, dq)
+    return out
