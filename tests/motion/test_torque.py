@@ -29,7 +29,7 @@ def test_a_payload_joint2_cannot_hold_out_flat_is_refused_with_numbers_checkable
     own = -float(gravity_torques(omx, np.zeros(4))[1])  # the arm's own weight about joint 2 at q = 0
     assert 0.4 < own < 0.8
     heavy = omx.with_payload(1.2)
-    need = own + 1.2 * G * R2  # 3.80 N m, more than 0.8 x 4.1 = 3.28 N m
+    need = own + 1.2 * G * R2  # 3.66 N m, more than 0.8 x 4.1 = 3.28 N m
     with pytest.raises(TorqueError) as e:
         validate_trajectory(heavy, still(np.zeros(4)))
     text = str(e.value)
