@@ -19,6 +19,7 @@ from robokin.errors import (
     JointLimitError,
     RobokinError,
     RobotFileError,
+    TorqueError,
     UnknownRobotError,
     UnreachableError,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "RobotFileError",
     "Scene",
     "Shape",
+    "TorqueError",
     "UnknownRobotError",
     "UnreachableError",
     "Violation",

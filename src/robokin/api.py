@@ -287,6 +287,7 @@ def connect(
     *,
     tool: str | None = None,
     base: ArrayLike | None = None,
+    payload: float | None = None,
     **options: Any,
 ) -> Arm:
     """Connect to an arm.
@@ -299,6 +300,12 @@ def connect(
         A robot, or a built-in name or robot file for :func:`robokin.load`.
     tool, base
         For :func:`robokin.load` when ``robot`` is a name.
+    payload : float, optional
+        The mass (kg) held in the gripper, carried at the tool point (:meth:`Robot.with_payload`:
+        0 to :data:`robokin.model.MAX_PAYLOAD`, else an :class:`~robokin.InputError` before the
+        backend opens). Every move is planned and torque-checked with it (a
+        :class:`~robokin.TorqueError` when a servo cannot carry it) and the simulator carries it as a
+        point mass at the tool. None (the default) keeps ``robot``'s own payload (0 for a name).
     **options
         Given to the backend's constructor (e.g. ``port=`` for servos, ``realtime=True`` or
         ``state_dir=`` for the simulator). ``scene`` is the world motions are checked against and
@@ -315,6 +322,8 @@ def connect(
     from robokin.loader import load
 
     arm = robot if isinstance(robot, Robot) else load(robot, tool=tool, base=base)
+    if payload is not None:
+        arm = arm.with_payload(payload)
     scene = options.get("scene")
     if isinstance(scene, Scene):
         arm = arm.with_scene(options.pop("scene"))

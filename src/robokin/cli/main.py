@@ -91,7 +91,15 @@ COMMANDS: dict[str, Register] = {
     "ros": _ros,
 }
 #: global options and how many values each takes
-_GLOBAL_OPTIONS = {"--robot": 1, "--tool": 1, "--base": 3, "--scene": 1, "--clearance": 1, "--no-table": 0}
+_GLOBAL_OPTIONS = {
+    "--robot": 1,
+    "--tool": 1,
+    "--base": 3,
+    "--scene": 1,
+    "--clearance": 1,
+    "--no-table": 0,
+    "--payload": 1,
+}
 
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
@@ -182,6 +190,13 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         metavar="MM",
         default=None,
         help="keep every part of the arm this far from the table, obstacles and itself (mm; default 5)",
+    )
+    parser.add_argument(
+        "--payload",
+        metavar="KG",
+        default=None,
+        help="the mass held in the gripper (kg; default 0): motions are planned and torque-checked carrying it "
+        "at the tool point, and the simulator carries it there",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True

@@ -186,10 +186,11 @@ def run_plan(
         with _progress_bar(traj.duration > 0 and not args.json) as progress:
             result = backend.execute(traj, progress=progress, cancel=cancel)
     end = backend.tool_pose()
+    sag = reports.predicted_sag(robot, plan.goal)  # at the goal, the servos' stiffness against gravity
     if args.json:
-        output.emit_json(reports.move_json(robot, backend, plan, result, end, target))
+        output.emit_json(reports.move_json(robot, backend, plan, result, end, target, sag))
     else:
-        reports.print_move(robot, backend, plan, result, end, deg, getattr(args, "mm", False))
+        reports.print_move(robot, backend, plan, result, end, deg, getattr(args, "mm", False), sag)
     return 0 if result.completed else EXIT_INTERRUPTED
 
 

@@ -168,14 +168,30 @@ def unit_hints(robot: Robot, point: Sequence[float], mm: bool) -> Iterator[None]
 
 
 def robot_from(args: argparse.Namespace) -> Robot:
-    """The robot chosen by the global ``--robot``, ``--tool`` and ``--base`` options."""
+    """The robot chosen by the global ``--robot``, ``--tool`` and ``--base`` options, in the world of
+    :func:`scene_from`, carrying the ``--payload`` of :func:`payload_from`."""
     from robokin.loader import load
 
     base = None
     if args.base is not None:
         base = numbers(args.base, ("base x", "base y", "base z"), "metres")
+    payload = payload_from(args)  # checked before the robot file is read: a typo costs nothing
     robot = load(args.robot, tool=args.tool, base=base)
-    return robot.with_scene(scene_from(args))
+    return robot.with_scene(scene_from(args)).with_payload(payload)
+
+
+def payload_from(args: argparse.Namespace) -> float:
+    """The global ``--payload KG`` (the mass held in the gripper, carried at the tool point), 0
+    when not given; InputError for a word that is not a number, a negative or a too large mass."""
+    from robokin.model import MAX_PAYLOAD
+
+    text = getattr(args, "payload", None)
+    if text is None:
+        return 0.0
+    kg = number(text, "--payload")
+    if not 0.0 <= kg <= MAX_PAYLOAD:
+        raise InputError(f"--payload is from 0 to {MAX_PAYLOAD:g} kg (the mass held in the gripper), got {shown(text)}")
+    return kg + 0.0  # -0 is 0
 
 
 def scene_from(args: argparse.Namespace) -> Scene | None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from robokin.cli import output
 
@@ -38,6 +38,63 @@ def pose_errors(plan: MotionPlan, end: Array) -> tuple[float, float]:
     return dp, math.acos(min(1.0, max(-1.0, cos)))
 
 
+class Sag(NamedTuple):
+    """Where the arm is predicted to settle at rest about a goal (:func:`predicted_sag`)."""
+
+    #: (n,) rad or m from the goal: :func:`robokin.motion.torque.predicted_sag`
+    dq: Array
+    #: m the tool point ends lower than at the goal (negative: higher)
+    drop: float
+    #: kg at the tool (the robot's payload)
+    payload: float
+    #: every servo without an integral term (P-only control: the sag stays)
+    p_only: bool
+
+
+def predicted_sag(robot: Robot, q: Array) -> Sag | None:
+    """The steady-state sag at ``q`` the servos' stiffness gives under gravity and the payload, and
+    how much lower the tool ends; None when some joint has no known servo, the arm's masses are
+    unknown (no inertials, no payload) or a servo has no gains (it would not hold at all)."""
+    import numpy as np
+
+    from robokin.motion import torque
+
+    if any(s is None for s in robot.servos) or (not robot.inertials and robot.payload == 0.0):
+        return None
+    goal = np.asarray(q, dtype=float)
+    dq = torque.predicted_sag(robot, goal)
+    if not np.all(np.isfinite(dq)):
+        return None
+    drop = float(robot.fk(goal)[2, 3] - robot.fk(goal + dq)[2, 3])
+    p_only = all(s is not None and s.i_gain == 0 for s in robot.servos)
+    return Sag(dq, drop, robot.payload, p_only)
+
+
+def sag_text(sag: Sag, deg: bool) -> str:
+    """ "predicted sag  (0.00°, 1.37°, 1.09°, 0.20°) under gravity ...; the tool about 11.8 mm lower":
+    the joints as the joints line shows them (degrees with ``deg``, else radians)."""
+    if deg:
+        q = "(" + ", ".join(f"{round(math.degrees(float(v)), 2) + 0.0:.2f}°" for v in sag.dq) + ")"
+    else:
+        q = "(" + ", ".join(f"{round(float(v), 4) + 0.0:.4f}" for v in sag.dq) + ") rad"
+    load = f" and the {sag.payload:g} kg payload" if sag.payload > 0.0 else ""
+    how = (
+        "the servos' P-gain stiffness, no integral term"
+        if sag.p_only
+        else "the servos' P-gain stiffness; a joint with an integral term settles on its goal"
+    )
+    mm = round(abs(sag.drop) * 1000.0, 1) + 0.0
+    way = "lower" if sag.drop >= 0.0 or mm == 0.0 else "higher"
+    return f"predicted sag  {q} under gravity{load} ({how}); the tool about {mm:.1f} mm {way}"
+
+
+def sag_json(sag: Sag | None) -> dict[str, Any]:
+    """``predicted_sag`` (rad or m per joint) and ``predicted_tool_drop`` (m), None when unknown."""
+    if sag is None:
+        return {"predicted_sag": None, "predicted_tool_drop": None}
+    return {"predicted_sag": [float(v) + 0.0 for v in sag.dq], "predicted_tool_drop": sag.drop}
+
+
 def move_json(
     robot: Robot,
     backend: Backend,
@@ -45,6 +102,7 @@ def move_json(
     result: Execution,
     end: Array,
     target: tuple[list[float], float] | None,
+    sag: Sag | None = None,
 ) -> dict[str, Any]:
     dp, dr = pose_errors(plan, end)
     return {
@@ -61,11 +119,19 @@ def move_json(
         "tool_pose_source": backend.tool_pose_source,
         "error": {"position": dp, "rotation": dr},
         "real_time_factor": result.real_time_factor,
+        **sag_json(sag),
     }
 
 
 def print_move(
-    robot: Robot, backend: Backend, plan: MotionPlan, result: Execution, end: Array, deg: bool, mm: bool = False
+    robot: Robot,
+    backend: Backend,
+    plan: MotionPlan,
+    result: Execution,
+    end: Array,
+    deg: bool,
+    mm: bool = False,
+    sag: Sag | None = None,
 ) -> None:
     dp, dr = pose_errors(plan, end)
     if not result.completed:
@@ -76,6 +142,8 @@ def print_move(
         print(f"target    {where}   error {dp * 1000:.3f} mm, {math.degrees(dr):.3f}°")
     pitch = f", pitch {degrees(float(robot.pitch(result.q)))}" if robot.has_closed_form else ""
     print(f"joints    {shown_q(result.q, deg)}{pitch}")
+    if sag is not None:
+        print(sag_text(sag, deg))
     if backend.name == "sim" and result.motion_time > 0:
         rtf = result.real_time_factor
         print(f"simulated {result.motion_time:.2f} s in {result.wall_time:.3f} s ({rtf:.0f}x real time)")
