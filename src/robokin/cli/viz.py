@@ -24,12 +24,20 @@ def register(sub: Any) -> None:
     p.add_argument("--dpi", default="100", help="pixels per inch (default 100: 1200 x 620 pixels)")
     p.set_defaults(run=cmd_plot)
 
-    p = sub.add_parser("workspace", help="picture of where the tool can reach, within and ignoring the joint limits")
+    p = sub.add_parser(
+        "workspace",
+        help="picture of where the tool can reach: clear of collisions, within and ignoring the joint limits",
+    )
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="picture to write (.png, .svg, .pdf, ...)")
     p.add_argument("--pitch", default=None, help="tool pitch to map (radians, or degrees with --deg); default: any")
     p.add_argument("--deg", action="store_true", help="--pitch is in degrees")
     p.add_argument("--samples", default="1000000", help="IK targets or random configurations to try (default 1e6)")
     p.add_argument("--dpi", default="100", help="pixels per inch (default 100: 1200 x 640 pixels)")
+    p.add_argument(
+        "--no-collisions",
+        action="store_true",
+        help="skip the collision check (faster; within the limits is then one colour, clear or not)",
+    )
     p.set_defaults(run=cmd_workspace)
 
     p = sub.add_parser("view", help="live 3D viewer in the browser: sliders, a target gizmo and every IK branch")
@@ -87,7 +95,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
 
     output_path(args.output, STILL_SUFFIXES)
     t0 = time.perf_counter()
-    ws = workspace_map(robot, pitch=pitch, samples=samples)
+    ws = workspace_map(robot, pitch=pitch, samples=samples, collisions=not args.no_collisions)
     fig = plot_workspace(robot, args.output, dpi=dpi, data=ws)
     print(ws.summary())
     _wrote(args.output, fig, time.perf_counter() - t0)
