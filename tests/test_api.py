@@ -102,3 +102,27 @@ def test_import_robokin_and_connect_stay_free_of_mujoco_and_matplotlib():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_connect_takes_the_payload_held_in_the_gripper_and_the_torque_check_uses_it(omx, tmp_path):
+    from robokin.errors import TorqueError
+
+    assert robokin.TorqueError is TorqueError and "TorqueError" in robokin.__all__
+    assert issubclass(robokin.TorqueError, robokin.RobokinError) and TorqueError.exit_code == 10
+    for bad in (-1.0, float("nan"), 1e9, "0.3", True):
+        with pytest.raises(robokin.InputError, match="a payload"):
+            robokin.connect("sim", omx, state_dir=tmp_path, payload=bad)
+    assert not list(tmp_path.iterdir())  # refused before the simulator opened
+    with robokin.connect("sim", "omx", state_dir=tmp_path, payload=1.2) as heavy:
+        assert heavy.robot.payload == 1.2 and heavy.backend.robot.payload == 1.2
+        before = heavy.joints
+        # 1.2 kg out flat: joint 2 needs about 3.7 N m, more than 80% of its servo's 4.1 N m
+        with pytest.raises(robokin.TorqueError, match=r"^joint2 would need .* with 1\.2 kg at the tool") as e:
+            heavy.move_joints([0, 0, 0, 0])
+        assert e.value.payload == 1.2 and e.value.joint == "joint2" and e.value.needed > e.value.available
+        np.testing.assert_allclose(heavy.joints, before)  # nothing moved
+    with robokin.connect("sim", omx.with_payload(0.25), state_dir=tmp_path) as kept:
+        assert kept.robot.payload == 0.25  # None keeps the robot's own
+        kept.plan_to([0.2, 0.0, 0.1], DOWN)  # 250 g: a normal move plans
+    with robokin.connect("sim", omx.with_payload(0.25), state_dir=tmp_path, payload=0) as empty:
+        assert empty.robot.payload == 0.0
