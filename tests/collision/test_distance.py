@@ -653,3 +653,17 @@ def test_parallel_overlapping_cylinders_give_the_exact_depth():
     r = pair_distance("cylinder", ha, Ta, "cylinder", hb, Tb)
     assert np.abs(r.distance + depth).max() <= 1e-9
     assert np.abs(np.linalg.norm(r.point_a - r.point_b, axis=1) - depth).max() <= 1e-9
+
+
+@pytest.mark.parametrize(("kind_a", "kind_b"), CYLINDER_PAIRS, ids=[f"{a}-{b}" for a, b in CYLINDER_PAIRS])
+def test_a_large_batch_gives_what_small_batches_give(kind_a, kind_b):
+    """The iterative cylinder searches drop converged or hopeless entries per pair: a pair's result
+    does not depend on what else is in the batch (3000 pairs at once, or 50 at a time)."""
+    ha, Ta, hb, Tb = problems(kind_a, kind_b, n=3000, seed=24)
+    big = pair_distance(kind_a, ha, Ta, kind_b, hb, Tb)
+    for i in range(0, 3000, 50):
+        s = slice(i, i + 50)
+        small = pair_distance(kind_a, ha[s], Ta[s], kind_b, hb[s], Tb[s])
+        assert np.abs(small.distance - big.distance[s]).max() <= 1e-12
+        assert np.abs(small.point_a - big.point_a[s]).max() <= 1e-12
+        assert np.abs(small.point_b - big.point_b[s]).max() <= 1e-12
