@@ -243,3 +243,39 @@ def test_the_picture_shows_the_collision_colour_and_says_what_was_checked(omx, m
         t.get_text() for g in fig.legends for t in g.get_texts()
     )
     assert "every way there collides" in text and "collisions checked" in text
+
+
+def test_a_grid_finer_than_the_collision_budget_takes_a_coarser_collision_layer(omx):
+    from robokin.viz.workspace import COLLISION_CELLS
+
+    ws = workspace_map(omx, pitch=math.pi / 2, samples=3 * COLLISION_CELLS)
+    old = workspace_map(omx, pitch=math.pi / 2, samples=3 * COLLISION_CELLS, collisions=False)
+    assert ws.collision_cell > 1.5 * ws.cell
+    np.testing.assert_array_equal(ws.side >= 2, old.side == 2)
+    _, z = centres(ws)
+    assert np.any(ws.side == 3) and not np.any((z < 0.0) & (ws.side == 3))
+    assert 0.0 < ws.volume_clear < ws.volume == old.volume
+    assert "collision layer on a" in ws.summary()
+    # the coarse layer's own map, at the fine map's clear cells, is clear there too
+    coarse = workspace_map(omx, pitch=math.pi / 2, samples=COLLISION_CELLS)
+    x, z = centres(ws)
+    rows, cols = np.nonzero(ws.side == 3)
+    ci = np.clip(
+        np.floor(
+            (z[rows, cols] - coarse.side_extent[2])
+            / (coarse.side_extent[3] - coarse.side_extent[2])
+            * coarse.side.shape[0]
+        ).astype(int),
+        0,
+        coarse.side.shape[0] - 1,
+    )
+    cj = np.clip(
+        np.floor(
+            (x[rows, cols] - coarse.side_extent[0])
+            / (coarse.side_extent[1] - coarse.side_extent[0])
+            * coarse.side.shape[1]
+        ).astype(int),
+        0,
+        coarse.side.shape[1] - 1,
+    )
+    assert np.all(coarse.side[ci, cj] == 3)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -67,6 +67,9 @@ YAW_DIRECTIONS = 72
 #: closed form, away from the side view's two directions: candidates (pitches x branches, spread over
 #: the pitches) tried per cell in a direction where an obstacle or the base may be in the way
 TURN_TRIES = 12
+#: closed form: the most cells of the arm's plane searched for collisions; a finer grid (one pitch
+#: with many samples) takes the collision layer of a grid this size, cell by cell
+COLLISION_CELLS = 12_000
 #: FK path: the samples within limits the collision layer is mapped from, at most (on its own cells)
 FK_COLLISION_SAMPLES = 100_000
 #: the colour of cells reachable within the limits only in collision
@@ -116,6 +119,10 @@ class WorkspaceMap:
         FK: how many of the samples within limits the collision layer was mapped from (on cells
         sized for them, about 8 a cell; the limits layer's cells take the code of the one their
         centre is in); 0 on the closed-form path (every cell is searched).
+    collision_cell : float
+        Closed form, when the grid is finer than :data:`COLLISION_CELLS`: the cell size (m) of the
+        collision layer (a cell within limits is clear when that layer's cell its centre is in is;
+        ``side_solutions`` are then all NaN); 0: the collision layer is the grid itself.
     yaw_directions : int
         Closed form: in how many directions the pairs that depend on joint 1's angle were checked
         (0: none needed it, or FK).
@@ -143,6 +150,7 @@ class WorkspaceMap:
     collision_checks: int = 0
     yaw_directions: int = 0
     collision_samples: int = 0
+    collision_cell: float = 0.0
     side_solutions: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     @property
@@ -177,6 +185,11 @@ class WorkspaceMap:
                 lines.append(
                     f"obstacles and the base's shapes, where bounds were not enough: checked every"
                     f" {360.0 / self.yaw_directions:g}° of joint 1 (side view exact; top view, volumes: the nearest)"
+                )
+            if self.collision_cell:
+                lines.append(
+                    f"collision layer on a {self.collision_cell * 1000:.1f} mm grid"
+                    " (a finer cell takes the code of the one it is in)"
                 )
             if self.collision_samples and self.collision_samples < self.samples:
                 lines.append(
@@ -635,6 +648,34 @@ def _closed_form(robot: Robot, pitch: float | None, samples: int, collisions: bo
     )
 
 
+def _coarse_collisions(fine: WorkspaceMap, coarse: WorkspaceMap) -> WorkspaceMap:
+    """``fine`` (mapped without collisions) with the collision layer of ``coarse`` (the same arm on
+    a coarser grid): a fine cell within limits is clear when the coarse cell its centre is in is."""
+
+    def layer(img: NDArray[np.int8], ext: tuple[float, float, float, float], ref: NDArray[np.int8]) -> Mask:
+        rows, cols = img.shape
+        crow, ccol = ref.shape
+        x = ext[0] + (np.arange(cols) + 0.5) * (ext[1] - ext[0]) / cols
+        y = ext[2] + (np.arange(rows) + 0.5) * (ext[3] - ext[2]) / rows
+        out: Mask = (ref == 3)[_bins(y, ext[2], ext[3], crow)][:, _bins(x, ext[0], ext[1], ccol)]
+        return out
+
+    side = _code(fine.side == 2, fine.side >= 1, layer(fine.side, fine.side_extent, coarse.side))
+    top = _code(fine.top == 2, fine.top >= 1, layer(fine.top, fine.top_extent, coarse.top))
+    share = coarse.volume_clear / coarse.volume if coarse.volume > 0.0 else 0.0
+    return replace(
+        fine,
+        side=side,
+        top=top,
+        volume_clear=fine.volume * share,
+        collisions=coarse.collisions,
+        collision_checks=coarse.collision_checks,
+        yaw_directions=coarse.yaw_directions,
+        collision_cell=coarse.cell,
+        side_solutions=np.full(fine.side.shape + (coarse.side_solutions.shape[-1],), np.nan),
+    )
+
+
 def _positions(robot: Robot, q: Array) -> Array:
     return np.concatenate([robot.fk(q[a : a + _CHUNK])[:, :3, 3] for a in range(0, len(q), _CHUNK)])
 
@@ -807,7 +848,12 @@ def workspace_map(
         raise InputError(f"collisions must be True or False, got {collisions!r}")
     if robot.has_closed_form:
         w = None if pitch is None else validate.finite_scalar(pitch, "pitch")
-        return _closed_form(robot, w, int(samples), collisions)
+        steps = 1 if w is not None else PITCH_STEPS
+        if not collisions or int(samples) // steps <= COLLISION_CELLS:
+            return _closed_form(robot, w, int(samples), collisions)
+        return _coarse_collisions(
+            _closed_form(robot, w, int(samples), False), _closed_form(robot, w, COLLISION_CELLS * steps, True)
+        )
     if pitch is not None:
         robot.ik([0.0, 0.0, 0.0], 0.0)  # raises the one-sentence "no closed-form IK" error
     return _sampled(robot, int(samples), seed, collisions)
