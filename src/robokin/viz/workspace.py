@@ -917,7 +917,9 @@ def plot_workspace(
     )
     cmap = ListedColormap(colours)
     fig = new_figure(12.0, 6.4, dpi)
-    gs = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.0), left=0.06, right=0.98, top=0.83, bottom=0.25, wspace=0.18)
+    gs = fig.add_gridspec(
+        1, 2, width_ratios=(1.0, 1.0), left=0.06, right=0.98, top=0.83, bottom=0.29 if ws.checked else 0.25, wspace=0.18
+    )
     closed = ws.method.startswith("closed")
     home = robot.poses.get("home", np.zeros(robot.dof))
     views = (
