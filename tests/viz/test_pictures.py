@@ -124,7 +124,7 @@ def test_workspace_at_a_pitch_matches_the_geometry_and_the_ik(omx, tmp_path):
     shifted down by the last link: its volume is 4/3 pi (Ro^3 - Ri^3), Ro = L2 + L3, Ri = |L2 - L3|;
     and each cell agrees with robot.ik at the cell's centre."""
     arm = omx.planar
-    ws = workspace_map(omx, pitch=math.pi / 2, samples=300_000)
+    ws = workspace_map(omx, pitch=math.pi / 2, samples=300_000, collisions=False)
     Ro, Ri = arm.L2 + arm.L3, abs(arm.L2 - arm.L3)
     assert ws.volume_ignoring == pytest.approx(4 / 3 * math.pi * (Ro**3 - Ri**3), rel=0.02)
     assert 0.0 < ws.volume < ws.volume_ignoring
@@ -176,7 +176,7 @@ def test_workspace_of_an_arm_without_closed_form_samples_fk(ur5e):
     assert ws.method.startswith("FK")
     reach = 0.425 + 0.3922 + 0.1333 + 0.0996  # a bound: the UR5e's horizontal link lengths
     assert 0.8 * reach < ws.max_reach < reach + 0.1
-    assert ws.volume > 0.0 and set(np.unique(ws.side)) <= {0, 1, 2}
+    assert ws.volume > 0.0 and set(np.unique(ws.side)) <= {0, 1, 2, 3}
     with pytest.raises(robokin.RobokinError, match="no closed-form IK"):
         workspace_map(ur5e, pitch=0.0)
 
