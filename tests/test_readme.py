@@ -58,6 +58,7 @@ REFUSED = {
     "robokin --no-table joints 0 1.5 1.4 1.9": (9, "mm into gripper_"),  # which parts depends on where the arm was
     "robokin move 0.25 0 0 90 --deg --line": (9, "finger_left would go 20.7 mm into the table"),
     "robokin --scene examples/desk.toml ik 0.1 0.2 0.05 90 --deg --all": (9, "mm into mug"),
+    "robokin --payload 1.2 joints 0 0 0 0": (10, "just to hold the arm"),
 }
 
 

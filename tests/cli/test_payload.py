@@ -74,9 +74,9 @@ def test_a_payload_the_shoulder_cannot_hold_out_level_is_refused_with_exit_code_
     assert r.returncode == 10, (r.returncode, r.stderr)
     assert r.stdout == "" and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert re.fullmatch(
-        r"robokin: error: joint2 would need \d+\.\d\d N m at \d+\.\d\d s into the move with 1\.2 kg at the tool, "
-        r"but its XM430-W350 has \d+\.\d\d N m to give at \d+\.\d\d rad/s \(80% of \d+\.\d\d N m\); "
-        r"carry less or move slower\n",
+        r"robokin: error: joint2 would need \d+\.\d\d N m just to hold the arm "
+        r"(\d+\.\d\d s into the move|at the goal|at the start) with 1\.2 kg at the tool, "
+        r"but its XM430-W350 has \d+\.\d\d N m at rest \(80% of \d+\.\d\d N m\); carry less\n",
         r.stderr,
     ), r.stderr
     assert run.state_file.read_bytes() == before  # nothing moved

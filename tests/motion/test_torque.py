@@ -34,7 +34,7 @@ def test_a_payload_joint2_cannot_hold_out_flat_is_refused_with_numbers_checkable
         validate_trajectory(heavy, still(np.zeros(4)))
     text = str(e.value)
     assert text == (
-        f"joint2 would need {need:.2f} N m at 0.00 s into the move with 1.2 kg at the tool, but its XM430-W350 "
+        f"joint2 would need {need:.2f} N m to hold the arm there with 1.2 kg at the tool, but its XM430-W350 "
         f"has 3.28 N m to give at 0.00 rad/s (80% of 4.10 N m); carry less or move slower"
     )
     assert e.value.exit_code == 10 and "\n" not in text

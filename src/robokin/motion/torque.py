@@ -86,8 +86,11 @@ def check_torque(robot: Robot, traj: Trajectory) -> None:
         raise problem
 
 
-def torque_problem(robot: Robot, traj: Trajectory) -> TorqueError | None:
-    """What :func:`check_torque` would raise, or None."""
+def torque_problem(robot: Robot, traj: Trajectory, *, holding: bool = False) -> TorqueError | None:
+    """What :func:`check_torque` would raise, or None; ``holding``: the servos only holding the
+    arm still at each configuration of ``traj`` (gravity and the payload alone)."""
+    if holding:
+        traj = traj._replace(qd=np.zeros_like(np.asarray(traj.qd, dtype=float)))
     if not robot.inertials and robot.payload == 0.0:
         return None
     if all(s is None for s in robot.servos):
@@ -109,10 +112,26 @@ def torque_problem(robot: Robot, traj: Trajectory) -> TorqueError | None:
     unit = "rad/s" if joint.kind == "revolute" else "m/s"
     speed = float(qd[k, i])
     load = f" with {robot.payload:g} kg at the tool" if robot.payload > 0.0 else ""
+    last = len(np.asarray(traj.t)) - 1
+    if last == 0:
+        when = "to hold the arm there"
+    else:
+        when = "at the goal" if k == last else "at the start" if k == 0 else f"at {t:.2f} s into the move"
+    if holding:
+        spot = when if k in (0, last) else f"{t:.2f} s into the move"
+        text = (
+            f"{joint.name} would need {abs(need[k, i]):.2f} N m just to hold the arm "
+            f"{spot}{load}, but its {servo.model} "
+            f"has {allowed[k, i]:.2f} N m at rest ({TORQUE_MARGIN:.0%} of {have[k, i]:.2f} N m); carry less"
+        )
+    else:
+        text = (
+            f"{joint.name} would need {abs(need[k, i]):.2f} N m {when}{load}, but its "
+            f"{servo.model} has {allowed[k, i]:.2f} N m to give at {abs(speed):.2f} {unit} "
+            f"({TORQUE_MARGIN:.0%} of {have[k, i]:.2f} N m); carry less or move slower"
+        )
     return TorqueError(
-        f"{joint.name} would need {abs(need[k, i]):.2f} N m at {t:.2f} s into the move{load}, but its "
-        f"{servo.model} has {allowed[k, i]:.2f} N m to give at {abs(speed):.2f} {unit} "
-        f"({TORQUE_MARGIN:.0%} of {have[k, i]:.2f} N m); carry less or move slower",
+        text,
         joint=joint.name,
         time=t,
         needed=float(abs(need[k, i])),

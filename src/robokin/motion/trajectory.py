@@ -186,6 +186,9 @@ def plan_joint_move(
         if max(np.max(need_v), np.max(need_a)) > 1.0 + 1e-9:
             raise too_fast(robot, wanted, need_v, need_a, fastest.duration)
     traj = _sampled(scaling, hz, q0, q1)
+    holding = torque_problem(robot, traj, holding=True)
+    if holding is not None:  # a servo cannot even hold the arm somewhere along the way: no timing helps
+        raise holding
     if wanted is None:  # the fastest move within the limits, slowed down until the servos can drive it
         for _ in range(RETIME_STEPS):
             longer = traj.duration * RETIME_FACTOR
