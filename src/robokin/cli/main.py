@@ -2,7 +2,8 @@
 
 Exit codes (also in the README): 0 success; 1 internal error; 2 bad input or usage; 3 target
 unreachable; 4 joint limit; 5 robot file or unknown robot; 6 backend failure; 7 an optional extra
-is missing; 8 not supported by this robot or backend; 130 interrupted (Ctrl-C); 143 terminated
+is missing; 8 not supported by this robot or backend; 9 collision; 10 a servo cannot give the
+torque; 130 interrupted (Ctrl-C); 143 terminated
 (SIGTERM: a move stops and holds, as with Ctrl-C).
 
 ``robokin`` alone prints the help and exits 0, as ``--help`` does (and as pip, docker, kubectl
