@@ -37,7 +37,7 @@ def test_the_urdf_carries_robotis_inertials():
 
 
 def test_rnea_agrees_with_pinocchio_on_thousands_of_motions():
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin  # the test extra installs it
     robot = robokin.load(URDF)
     model = pin.buildModelFromUrdf(str(URDF))
     data = model.createData()
@@ -51,7 +51,7 @@ def test_rnea_agrees_with_pinocchio_on_thousands_of_motions():
 
 
 def test_the_robot_file_and_a_payload_agree_with_pinocchio():
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin  # the test extra installs it
     omx = robokin.load("omx")  # its own frames (base 17 mm up) and the fingers lumped into joint4
     model = pin.buildModelFromUrdf(str(URDF))
     tool = np.array([0.126, 0.0, 0.0])
@@ -128,8 +128,9 @@ def _without_fingers(robot: robokin.Robot) -> robokin.Robot:
 
 @pytest.mark.parametrize("servos", [False, True])
 def test_rnea_agrees_with_mujoco_inverse_on_robokins_mjcf(servos):
-    """Holds once robokin.backends.mjcf writes each link's <inertial> from robot.inertials."""
-    mujoco = pytest.importorskip("mujoco")
+    """robokin.backends.mjcf writes each link's <inertial> from robot.inertials: MuJoCo agrees."""
+    import mujoco  # the test extra installs it
+
     from robokin.backends.mjcf import mjcf
 
     omx = _without_fingers(robokin.load("omx"))
