@@ -38,6 +38,7 @@ def test_the_urdf_carries_robotis_inertials():
 
 def test_rnea_agrees_with_pinocchio_on_thousands_of_motions():
     import pinocchio as pin  # the test extra installs it
+
     robot = robokin.load(URDF)
     model = pin.buildModelFromUrdf(str(URDF))
     data = model.createData()
@@ -52,6 +53,7 @@ def test_rnea_agrees_with_pinocchio_on_thousands_of_motions():
 
 def test_the_robot_file_and_a_payload_agree_with_pinocchio():
     import pinocchio as pin  # the test extra installs it
+
     omx = robokin.load("omx")  # its own frames (base 17 mm up) and the fingers lumped into joint4
     model = pin.buildModelFromUrdf(str(URDF))
     tool = np.array([0.126, 0.0, 0.0])
