@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import importlib.util
 import io
 import json
 import math
@@ -1184,10 +1183,34 @@ def _fds() -> int:
     return len(os.listdir("/proc/self/fd"))
 
 
-ROS_INSTALLED = importlib.util.find_spec("rclpy") is not None or importlib.util.find_spec("rospy") is not None
+#: the ROS client libraries these tests hide, so that `sim serve` meets a machine without ROS
+#: wherever they run (tests/ros serves for real)
+ROS_MODULES = ("rclpy", "rospy")
 
 
-@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve (tests/ros)")
+@contextlib.contextmanager
+def _without_ros() -> Iterator[None]:
+    """In this process, ``import rclpy`` / ``import rospy`` fail as if not installed."""
+    saved = {m: sys.modules.get(m) for m in ROS_MODULES}
+    sys.modules.update(dict.fromkeys(ROS_MODULES))  # None: Python's own "not importable" marker
+    try:
+        yield
+    finally:
+        for m, mod in saved.items():
+            if mod is None:
+                sys.modules.pop(m, None)
+            else:
+                sys.modules[m] = mod
+
+
+def _ros_hidden_path(root: Path) -> str:
+    """A directory to put first on a child process's PYTHONPATH in which importing the ROS client
+    libraries fails as if they were not installed."""
+    for m in ROS_MODULES:
+        (root / f"{m}.py").write_text(f"raise ModuleNotFoundError('No module named {m}', name={m!r})\n")
+    return str(root)
+
+
 @_settings(80)
 @given(argv=serve_argv())
 def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_running(
@@ -1195,7 +1218,8 @@ def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_runn
 ) -> None:
     threads, fds = set(threading.enumerate()), _fds()
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    run = check("sim serve", argv, state_dir)
+    with _without_ros():
+        run = check("sim serve", argv, state_dir)
     assert run.code != 0 or "-h" in argv or "--help" in argv, (argv, run.out)
     ns = _parses(argv)
     if ns is not None and ns.ros is not None and run.code == 7:  # every check passed: ROS itself is missing
@@ -1205,11 +1229,11 @@ def test_fuzz_sim_serve_without_ros_says_what_to_install_and_leaves_nothing_runn
     assert {sig: signal.getsignal(sig) for sig in handlers} == handlers
 
 
-@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve")
 def test_a_refused_sim_serve_writes_no_state_file(state_dir: Path) -> None:
     """Once a bug (src/robokin/servers/simulator.py): a `sim serve` that could not start (ROS missing)
     saved its never-started arm, leaving a new state file behind."""
-    run = invoke(["sim", "serve", "--ros2"])
+    with _without_ros():
+        run = invoke(["sim", "serve", "--ros2"])
     written = sorted(p.name for p in state_dir.glob("sim-*.json"))
     _reliability.fuzzed("sim serve", tracebacks=int(not ERROR_LINE.match(run.err)))
     assert run.code == 7 and ERROR_LINE.match(run.err), run
@@ -1229,16 +1253,18 @@ SUBPROCESS_CASES = [
 ]
 
 
-@pytest.mark.skipif(ROS_INSTALLED, reason="ROS is installed here: sim serve would serve")
 def test_fuzz_sample_through_real_processes(tmp_path: Path, files: dict[str, str]) -> None:
     """Real processes print warnings and tracebacks where in-process runs may hide them, and must
     end: each runs in a session of its own, which must be empty once it exits."""
     procs = []
+    hidden = tmp_path / "no-ros"
+    hidden.mkdir()
+    path = os.pathsep.join(p for p in (_ros_hidden_path(hidden), os.environ.get("PYTHONPATH", "")) if p)
     for i, (argv, stdin, _) in enumerate(SUBPROCESS_CASES):
         d = tmp_path / f"state{i}"
         d.mkdir()
         _place(d)
-        env = dict(os.environ, COLUMNS="120", ROBOKIN_STATE_DIR=str(d))
+        env = dict(os.environ, COLUMNS="120", ROBOKIN_STATE_DIR=str(d), PYTHONPATH=path)
         env.pop("ROBOKIN_DEBUG", None)
         p = subprocess.Popen([sys.executable, "-m", "robokin", *_fill(argv, files)], stdin=subprocess.PIPE,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
