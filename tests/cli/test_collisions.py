@@ -4,29 +4,13 @@ moving, JSON carrying the same fields, scene files and the clearance option."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.slow
 
-EXE = [sys.executable, "-m", "robokin"]
 DESK = Path(__file__).resolve().parents[2] / "examples" / "desk.toml"
-
-
-@pytest.fixture
-def run(tmp_path):
-    env = dict(os.environ, COLUMNS="160", ROBOKIN_STATE_DIR=str(tmp_path))
-    env.pop("ROBOKIN_DEBUG", None)
-
-    def go(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([*EXE, *args], capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
-
-    go.state_file = tmp_path / "sim-omx.json"  # type: ignore[attr-defined]
-    return go
 
 
 @pytest.mark.parametrize(

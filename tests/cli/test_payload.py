@@ -10,10 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -23,7 +20,6 @@ from robokin.cli import parse, reports
 from robokin.dynamics import gravity_torques
 from robokin.motion.torque import predicted_sag
 
-EXE = [sys.executable, "-m", "robokin"]
 G = 9.81
 #: q = 0: the tool is 0.024 + 0.124 + 0.126 m in front of joint 2's axis
 R2 = 0.274
@@ -37,18 +33,6 @@ SAG_LINE = re.compile(
 @pytest.fixture(scope="module")
 def omx() -> robokin.Robot:
     return robokin.load("omx")
-
-
-@pytest.fixture
-def run(tmp_path):
-    env = dict(os.environ, COLUMNS="200", ROBOKIN_STATE_DIR=str(tmp_path))
-    env.pop("ROBOKIN_DEBUG", None)
-
-    def go(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([*EXE, *args], capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
-
-    go.state_file = tmp_path / "sim-omx.json"  # type: ignore[attr-defined]
-    return go
 
 
 def _sag_line(stdout: str) -> re.Match[str]:
