@@ -14,6 +14,7 @@ servos known (``robot.servos``), each joint also needs ``armature * qdd`` to tur
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -72,16 +73,21 @@ def link_bodies(robot: Robot, payload: float | None = None) -> Bodies:
         parts[-1].append((m_pay, _tool_in_last(robot), np.zeros((3, 3))))
     mass, com, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
     for i, bodies in enumerate(parts):
-        if not bodies:
-            continue
-        m = sum(b[0] for b in bodies)
-        c = sum(b[0] * b[1] for b in bodies) / m
-        total = np.zeros((3, 3))
-        for mk, ck, Ik in bodies:  # each about the common centre of mass (parallel axes)
-            d = ck - c
-            total += Ik + mk * (float(d @ d) * np.eye(3) - np.outer(d, d))
-        mass[i], com[i], inertia[i] = m, c, total
+        if bodies:
+            mass[i], com[i], inertia[i] = combined(bodies)
     return Bodies(mass, com, inertia)
+
+
+def combined(parts: Sequence[tuple[float, Array, Array]]) -> tuple[float, Array, Array]:
+    """One rigid body's ``(mass, com (3,), inertia (3, 3) about the com)`` from parts ``(mass, com,
+    inertia about its own com)`` in one frame: each moved to the common centre of mass (parallel axes)."""
+    m = sum(b[0] for b in parts)
+    c: Array = sum((b[0] * b[1] for b in parts), np.zeros(3)) / m
+    total = np.zeros((3, 3))
+    for mk, ck, Ik in parts:
+        d = ck - c
+        total += Ik + mk * (float(d @ d) * np.eye(3) - np.outer(d, d))
+    return m, c, total
 
 
 def _motion(robot: Robot, q: object, qd: object, qdd: object) -> tuple[Array, Array, Array, tuple[int, ...]]:

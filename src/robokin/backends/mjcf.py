@@ -51,6 +51,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from robokin.dynamics import combined
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Gripper, Inertial, Robot, Servo
@@ -150,19 +151,10 @@ def _link_mass(body: ET.Element, to: Array, r: float) -> None:
         _mass(body, type="capsule", fromto=_num([0.0, 0.0, 0.0, *to]), size=_num([r]))
 
 
-def combined_inertial(parts: Sequence[Inertial]) -> tuple[float, Array, Array]:
-    """One body's ``(mass, com (3,), inertia (3, 3) about the com)`` from several in one frame."""
-    mass = sum(p.mass for p in parts)
-    com = sum((p.mass * np.asarray(p.com, dtype=float) for p in parts), np.zeros(3)) / mass
-    inertia = np.zeros((3, 3))
-    for p in parts:  # parallel axes: each part's inertia moved to the common centre of mass
-        r = np.asarray(p.com, dtype=float) - com
-        inertia += np.asarray(p.inertia, dtype=float) + p.mass * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
-    return mass, com, inertia
-
-
 def _inertial(body: ET.Element, parts: Sequence[Inertial]) -> None:
-    mass, com, J = combined_inertial(parts)
+    mass, com, J = combined(
+        [(p.mass, np.asarray(p.com, dtype=float), np.asarray(p.inertia, dtype=float)) for p in parts]
+    )
     ET.SubElement(
         body,
         "inertial",
