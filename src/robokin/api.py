@@ -123,6 +123,13 @@ class Arm:
         return self.backend.read_joints()
 
     @property
+    def commanded(self) -> Array:
+        """``(n,)`` the joints the arm holds: where its servos were last sent, where every plan
+        starts (:meth:`robokin.backends.base.Backend.commanded_joints`; a servo holding the arm
+        against gravity rests short of it by its sag)."""
+        return self.backend.commanded_joints()
+
+    @property
     def tool_pose(self) -> Array:
         """``(4, 4)`` ``T_world_tool`` now, from the backend (MuJoCo's tool site on the simulator)."""
         return self.backend.tool_pose()
@@ -158,7 +165,7 @@ class Arm:
         """The validated plan of :meth:`move_to`, without moving."""
         from robokin.motion.plan import plan_pose_move
 
-        return plan_pose_move(self.robot, self.joints, xyz, pitch, line=line, duration=duration, profile=profile)
+        return plan_pose_move(self.robot, self.commanded, xyz, pitch, line=line, duration=duration, profile=profile)
 
     def move_to(
         self, xyz: object, pitch: float, *, line: bool = False, duration: float | None = None, profile: str = "quintic"
@@ -181,7 +188,7 @@ class Arm:
         """A straight joint-space move to ``q`` (rad or m, within the limits)."""
         from robokin.motion.plan import plan_joints
 
-        return self.run(plan_joints(self.robot, self.joints, q, duration=duration, profile=profile))
+        return self.run(plan_joints(self.robot, self.commanded, q, duration=duration, profile=profile))
 
     def home(self, pose: str = "home", *, duration: float | None = None, profile: str = "quintic") -> MoveResult:
         """A joint move to a named pose of the robot file (default ``home``)."""
@@ -211,7 +218,7 @@ class Arm:
         from robokin.tasks.draw import plan_drawing
 
         validate.keywords(plan_drawing, options, "draw", given=("robot", "start", "shape", "centre", "size"))
-        return plan_drawing(self.robot, self.joints, shape, centre, size, **options)
+        return plan_drawing(self.robot, self.commanded, shape, centre, size, **options)
 
     def draw(self, shape: str, centre: object, size: float, **options: Any) -> DrawResult:
         """Draw ``shape`` (``line``, ``circle``, ``square``, ``rhombus``, ``heart`` or ``polyline``
@@ -258,7 +265,7 @@ class Arm:
         from robokin.tasks.teachfile import read_teach_file
 
         validate.keywords(plan_replay, options, "replay", given=("robot", "start", "taught"))
-        return plan_replay(self.robot, self.joints, read_teach_file(path, self.robot), **options)
+        return plan_replay(self.robot, self.commanded, read_teach_file(path, self.robot), **options)
 
     def replay(self, path: str | os.PathLike[str], **options: Any) -> list[MoveResult]:
         """Move through the waypoints of a teach file (docs/teach-files.md): a smooth motion

@@ -128,6 +128,18 @@ class Backend(ABC):
         self._require_open()
         return np.array(self._read_joints(), dtype=float)
 
+    def commanded_joints(self) -> Array:
+        """``(n,)`` the joints the arm is holding: where its servos were last sent, where every
+        plan starts (:meth:`execute` checks that it does).
+
+        A position servo holding the arm against gravity rests short of its goal by the sag its
+        stiffness allows. A plan that started from the measured joints would send the servos that
+        sagged position as their new goal, and the arm would sink a little further at every
+        command. A backend that cannot tell (or whose servos are limp) returns the measured joints.
+        """
+        self._require_open()
+        return np.array(self._commanded_joints(), dtype=float)
+
     def execute(
         self,
         trajectory: Trajectory,
@@ -137,13 +149,13 @@ class Backend(ABC):
     ) -> Execution:
         """Run ``trajectory`` and return when it has ended, been cancelled or been stopped.
 
-        The trajectory is validated first against the robot's limits and the present joints
-        (:func:`~robokin.motion.limits.validate_trajectory`); on any problem this raises and
-        nothing moves. Setting ``cancel`` (or calling :meth:`stop` from another thread) ends the
+        The trajectory is validated first against the robot's limits and the joints the arm holds
+        (:meth:`commanded_joints`, :func:`~robokin.motion.limits.validate_trajectory`); on any
+        problem this raises and nothing moves. Setting ``cancel`` (or calling :meth:`stop` from another thread) ends the
         move early with the arm holding where it is.
         """
         self._require_open()
-        validate_trajectory(self.robot, trajectory, start=self._read_joints(), opening=self._opening())
+        validate_trajectory(self.robot, trajectory, start=self._commanded_joints(), opening=self._opening())
         self._stop.clear()
         stop = cancel if cancel is not None else threading.Event()
         t0 = time.perf_counter()
@@ -219,6 +231,10 @@ class Backend(ABC):
 
     @abstractmethod
     def _read_joints(self) -> Array: ...
+
+    def _commanded_joints(self) -> Array:
+        """Where the servos were last sent (see :meth:`commanded_joints`); by default the measured joints."""
+        return self._read_joints()
 
     @abstractmethod
     def _execute(

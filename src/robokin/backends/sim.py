@@ -77,6 +77,13 @@ Scene = Callable[[Robot, str], str]
 #: position (3,) in the world (m) at that time
 Recorder = Callable[[float, Array], None]
 
+#: called as ``observer(t)`` after every physics step the backend takes (a move, the settling after
+#: it, a gripper command), with ``t`` the simulated time (s, MuJoCo's ``data.time``); it reads what
+#: it wants from :attr:`SimBackend.model` and :attr:`SimBackend.data` (``qpos`` is the state after
+#: the step, ``actuator_force`` the step's forces; kinematics such as ``xpos`` are those at the
+#: step's start until ``mj_kinematics`` is called) and must not change them
+Observer = Callable[[float], None]
+
 
 #: what needs MuJoCo, as its error says
 NEEDS_MUJOCO = "the simulator"
@@ -237,6 +244,8 @@ class SimBackend(Backend):
         self.scene = scene
         self._arm = robot  # what the physics is built from (see the module)
         self.recorder = recorder
+        #: :data:`Observer` s called after every physics step (a recording, a plot of the run)
+        self.observers: list[Observer] = []
         self._torque = True
         self._torque_gripper = True
         self.path = state_path(robot.name, None if state_dir is None else Path(state_dir))
@@ -248,6 +257,8 @@ class SimBackend(Backend):
         self._data: Any = None
         self._clock = (0.0, 0.0)
         self._rest: tuple[Array, float | None] = (initial_configuration(robot), initial_gripper(robot))
+        #: the joints the servos were last sent (rad or m), which the next plan starts from
+        self._sent = self._rest[0].copy()
 
     # ------------------------------------------------------------------ model
     @property
@@ -268,7 +279,7 @@ class SimBackend(Backend):
         arm's lock (:meth:`_resource_lock`) before this runs."""
         extras.require_installed("mujoco", NEEDS_MUJOCO, "sim")  # before anything is touched
         remove_orphans(self.path)  # temporary files of writers killed mid-write (we hold the lock)
-        self._rest = self._restore()
+        self._rest, self._sent = self._restore()
 
     def _resource_lock(self) -> ResourceLock:
         """One process at a time per simulated arm: ``sim-ROBOT.lock`` next to its state."""
@@ -298,30 +309,35 @@ class SimBackend(Backend):
         if self.robot.gripper is not None:
             self._fq = np.array([model.joint(f).qposadr[0] for f in FINGERS])
             self._fa = np.array([model.actuator(f"{f}/q").id for f in FINGERS])
-        self._place(*self._rest)
+        self._place(*self._rest, goal=self._sent)
 
-    def _restore(self) -> tuple[Array, float | None]:
-        """Where the state file says the arm rests (or where a fresh arm stands): joints, gripper."""
+    def _restore(self) -> tuple[tuple[Array, float | None], Array]:
+        """Where the state file says the arm rests (or where a fresh arm stands): (joints, gripper)
+        and the joints its servos hold (with the servo model, the goal it sags short of)."""
         saved = load_state(self.path)
         q, g = initial_configuration(self.robot), initial_gripper(self.robot)
+        goal = q
         if saved is not None:
             if saved.joints != self.robot.joint_names:
                 raise BackendError(
                     f"the simulator state {self.path} is of a robot with joints {', '.join(saved.joints)}, "
                     f"not {', '.join(self.robot.joint_names)}; run `robokin sim reset` to start over"
                 )
-            q = np.array(saved.q)
+            q = goal = np.array(saved.q)
+            if saved.goal is not None and self.mode == "servo":
+                goal = np.array(saved.goal)
             if saved.gripper is not None and g is not None:
                 g = saved.gripper
-        return q, g
+        return (q, g), goal.copy()
 
-    def _place(self, q: Array, gripper: float | None) -> None:
+    def _place(self, q: Array, gripper: float | None, *, goal: Array | None = None) -> None:
+        """The arm at joints ``q`` and ``gripper``, at rest, its servos sent ``goal`` (default ``q``)."""
         mj, m, d = self._mj, self._model, self._data
         mj.mj_resetData(m, d)
         d.qpos[self._qadr] = q
         if self.mode == "servo":
             self._bank.reset()
-        self._command(q)
+        self._command(q if goal is None else goal)
         if gripper is not None:
             d.qpos[self._fq] = gripper
             d.ctrl[self._fa] = gripper
@@ -329,6 +345,7 @@ class SimBackend(Backend):
 
     def _command(self, q: Array, qd: Array | None = None) -> None:
         """Send the joints' servos the goal ``q`` (and, ideal servos, the velocity ``qd``)."""
+        self._sent = np.array(q, dtype=float)
         if self.mode == "servo":
             self._goal = self._bank.pulses(q)
         else:
@@ -343,13 +360,15 @@ class SimBackend(Backend):
     def _save(self) -> None:
         self._mj.mj_forward(self._model, self._data)
         g = float(self._data.qpos[self._fq[0]]) if self.robot.gripper is not None else None
-        save_state(self.path, SimState(self.robot.name, self.robot.joint_names, tuple(self._read_joints()), g))
+        goal = tuple(self._sent) if self.mode == "servo" else None
+        save_state(self.path, SimState(self.robot.name, self.robot.joint_names, tuple(self._read_joints()), g, goal))
 
     def reset(self) -> None:
         """Start over: the arm back where a fresh one stands, and no saved state."""
         self._require_open()
         clear_state(self.path)
         self._rest = (initial_configuration(self.robot), initial_gripper(self.robot))
+        self._sent = self._rest[0].copy()
         if self._model is not None:
             self._place(*self._rest)
 
@@ -362,6 +381,13 @@ class SimBackend(Backend):
             return self._rest[0].copy()
         out: Array = self._data.qpos[self._qadr].copy()
         return out
+
+    def _commanded_joints(self) -> Array:
+        """With the servo model and the torque on, the goal the servos hold (the arm sags short of
+        it); otherwise the measured joints (an ideal servo rests on its goal; a limp arm holds nothing)."""
+        if self.mode == "servo" and self._torque:
+            return self._sent.copy()
+        return self._read_joints()
 
     def _read_gripper(self) -> float:
         if self._model is None:
@@ -403,6 +429,8 @@ class SimBackend(Backend):
             before(k)
             self._control()
             mj.mj_step(m, d)
+            for observe in self.observers:
+                observe(float(d.time))
         self._pace()
         return steps
 
@@ -436,13 +464,18 @@ class SimBackend(Backend):
             servo = robot_servos(self._arm)[0]
             period, latency = 1.0 / servo.control_rate, servo.latency
             ticks = np.minimum(np.arange(math.ceil(T / period) + 1) * period, T)
-            sent = self._bank.pulses(trajectory.interpolate(ticks)[0])
+            stream = trajectory.interpolate(ticks)[0]
+            sent = self._bank.pulses(stream)
             held = self._goal.copy()
             cycle = (np.floor(np.arange(steps) * dt / period + 1e-9).astype(int)) - latency
 
             def command(k: int) -> None:
                 j = cycle[k]
-                self._goal = held if j < 0 else sent[min(j, len(sent) - 1)]
+                if j >= 0:
+                    j = min(j, len(sent) - 1)
+                    self._goal, self._sent = sent[j], stream[j]
+                else:
+                    self._goal = held
 
         else:
             qref, qdref = trajectory.interpolate((np.arange(steps) + 1.0) * dt)
@@ -463,7 +496,10 @@ class SimBackend(Backend):
         try:
             ran = self._run(steps, before, cancelled)
             done = ran == steps
-            self._settle(trajectory.goal if done else self._read_joints())
+            # stopped early, the servo model holds the last goal streamed (a host that stops
+            # sending); an ideal servo holds where the arm is
+            held = self._sent if self.mode == "servo" else self._read_joints()
+            self._settle(trajectory.goal if done else held)
             if done and progress is not None:
                 progress(1.0)
             return done, min(ran * dt, T)

@@ -3,7 +3,11 @@
 The file of robot ``omx`` is ``sim-omx.json`` in robokin's state directory
 (:func:`robokin.paths.state_path`)::
 
-    {"format": 1, "robot": "omx", "joints": ["joint1", ...], "q": [...], "gripper": 0.0}
+    {"format": 1, "robot": "omx", "joints": ["joint1", ...], "q": [...], "goal": [...], "gripper": 0.0}
+
+``q`` is where the joints are, ``goal`` where their servos were last sent (with the servo model
+the arm rests sagged short of it; the next command holds the same goal, so the arm does not sink
+a little further at every command). ``goal`` may be missing (files from before it): then it is ``q``.
 
 It is written atomically (a temporary file in the same directory, flushed to disk, then
 ``os.replace``), so a reader never sees half a file, even when the writer is killed mid-write; a
@@ -32,6 +36,7 @@ class SimState(NamedTuple):
     joints: tuple[str, ...]
     q: tuple[float, ...]
     gripper: float | None
+    goal: tuple[float, ...] | None = None
 
 
 def load_state(path: Path) -> SimState | None:
@@ -47,15 +52,17 @@ def load_state(path: Path) -> SimState | None:
         data = json.loads(raw.decode("utf-8"))
         if data.get("format") != FORMAT:
             raise ValueError("unknown format")
-        gripper = data.get("gripper")
+        gripper, goal = data.get("gripper"), data.get("goal")
         state = SimState(
             str(data["robot"]),
             tuple(str(j) for j in data["joints"]),
             tuple(float(v) for v in data["q"]),
             None if gripper is None else float(gripper),
+            None if goal is None else tuple(float(v) for v in goal),
         )
-        if len(state.q) != len(state.joints) or not all(math.isfinite(v) for v in state.q):
-            raise ValueError("not one finite value per joint")
+        for values in (state.q, state.goal):
+            if values is not None and (len(values) != len(state.joints) or not all(map(math.isfinite, values))):
+                raise ValueError("not one finite value per joint")
         if state.gripper is not None and not math.isfinite(state.gripper):
             raise ValueError("gripper not finite")
         return state
@@ -67,13 +74,15 @@ def load_state(path: Path) -> SimState | None:
 
 def save_state(path: Path, state: SimState) -> None:
     """Write ``state`` to ``path`` atomically, creating the directory if needed."""
-    data = {
+    data: dict[str, object] = {
         "format": FORMAT,
         "robot": state.robot,
         "joints": list(state.joints),
         "q": list(state.q),
         "gripper": state.gripper,
     }
+    if state.goal is not None:
+        data["goal"] = list(state.goal)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)

@@ -116,7 +116,7 @@ def cmd_move(args: argparse.Namespace) -> int:
 
     with session_for(args) as session:
         robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
-        q0 = session.backend().read_joints()
+        q0 = session.backend().commanded_joints()
         with parse.unit_hints(session.robot, xyz, args.mm), session.explained():
             try:
                 plan = plan_pose_move(robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile)
@@ -138,7 +138,7 @@ def cmd_joints(args: argparse.Namespace) -> int:
         q = parse.joint_values(args.q, session.robot, args.deg)
         goal_configuration(session.robot, q)  # the robot file's limits, before the backend opens
         robot = session.planning_robot()
-        q0 = session.backend().read_joints()
+        q0 = session.backend().commanded_joints()
         with session.explained():
             plan = plan_joints(robot, q0, q, duration=duration, profile=args.profile)
         return run_plan(session, plan, args)
@@ -152,7 +152,7 @@ def cmd_home(args: argparse.Namespace) -> int:
     with session_for(args) as session:
         goal = goal_configuration(session.robot, session.robot.pose(args.pose))
         robot = session.planning_robot()
-        q0 = session.backend().read_joints()
+        q0 = session.backend().commanded_joints()
         with session.explained():
             plan = plan_joints(robot, q0, goal, duration=duration, profile=args.profile)
         return run_plan(session, plan, args)

@@ -123,7 +123,7 @@ def cmd_draw(args: argparse.Namespace) -> int:
     points = read_polyline(args.file) if args.file is not None else None
     with session_for(args) as session:
         robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
-        q0 = session.backend().read_joints()
+        q0 = session.backend().commanded_joints()
         with parse.unit_hints(session.robot, centre, args.mm), session.explained():
             drawing = plan_drawing(
                 robot,
@@ -298,7 +298,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         taught = read_teach_file(args.file, session.robot)
         arm = _arm_for(session)
         with session.explained():
-            plan = plan_replay(arm.robot, arm.joints, taught, stop=args.stop)
+            plan = plan_replay(arm.robot, arm.commanded, taught, stop=args.stop)
         _check_grips(arm.robot, plan)
         how = "smooth" if plan.smooth else "stopping at each waypoint"
         moves = sum(1 for s in plan.steps if s.plan is not None)

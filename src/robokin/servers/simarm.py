@@ -117,7 +117,8 @@ class SimArm:
         self.robot = robot
         self.on_state = on_state
         self._started = False
-        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep)
+        # the ideal servos: this controller drives the position/velocity actuators itself
+        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep, mode="ideal")
         self._sim.connect()
         self.steps_per_tick = max(1, round(1.0 / (r * timestep)))
         self.tick = self.steps_per_tick * timestep

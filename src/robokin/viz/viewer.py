@@ -91,7 +91,7 @@ def backend_sender(robot: Robot, backend: Backend) -> SendFn:
     from robokin.motion import plan_joint_move
 
     def send(q: Array) -> Array | None:
-        start = backend.read_joints()
+        start = backend.commanded_joints()
         backend.execute(plan_joint_move(robot, start, q))
         return np.asarray(backend.read_joints(), dtype=float)
 
