@@ -83,7 +83,7 @@ def test_a_gif_decodes_to_the_frames_for_the_run_s_duration(sim: SimBackend, tmp
         last = np.asarray(im.convert("RGB"), dtype=int)
     # Pillow merges identical consecutive frames (the arm at rest) into one of their summed duration
     assert len(durations) <= n and len(durations) > n // 2
-    assert sum(durations) == n * round(1000.0 / FPS)
+    assert sum(durations) == round(n * 100.0 / FPS) * 10
     assert np.mean(np.abs(last - film.frames[-1].astype(int))) < 6.0  # the palette's rounding only
 
 
@@ -172,11 +172,21 @@ def test_a_camera_frames_the_configurations_it_is_given() -> None:
     assert np.all(np.linalg.norm(tools - np.array(near.lookat), axis=1) < near.distance * np.sin(np.radians(22.5)))
 
 
+def test_gif_frames_keep_the_frame_rate_in_hundredths_of_a_second() -> None:
+    from robokin.viz.record import gif_durations
+
+    assert gif_durations(6, 30.0) == [30, 40, 30, 30, 40, 30]
+    assert sum(gif_durations(900, 30.0)) == 30_000
+    assert gif_durations(3, 20.0) == [50, 50, 50]
+
+
 def test_a_film_is_written_as_gif_or_mp4_only(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"a recording is a \.gif or an \.mp4 file"):
         check_output(tmp_path / "run.avi")
     with pytest.raises(InputError, match="does not exist"):
         check_output(tmp_path / "nowhere" / "run.gif")
+    with pytest.raises(InputError, match="at most 50 frames a second"):
+        write_frames([np.zeros((16, 16, 3), np.uint8)], tmp_path / "run.gif", 60.0)
     with pytest.raises(InputError, match="no frame"):
         write_frames([], tmp_path / "run.gif", 30.0)
     assert check_output(tmp_path / "RUN.MP4") == tmp_path / "RUN.MP4"

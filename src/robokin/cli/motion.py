@@ -33,9 +33,23 @@ def _move_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
     p.add_argument("--gif", metavar="FILE", help="also write an animation of the planned move (needs robokin[viz])")
     p.add_argument(
-        "--plot", metavar="FILE", help="also write the joints' angles and velocities against time, with their limits"
+        "--plot",
+        metavar="FILE",
+        help="also write the joints against time: on the simulator measured against planned with the torques "
+        "and the servos' limits (after the move); elsewhere the planned angles and velocities with their limits",
     )
+    add_record_option(p)
     add_backend_options(p)
+
+
+def add_record_option(p: argparse.ArgumentParser) -> None:
+    """``--record FILE``: a film of the simulated run (MuJoCo's renderer), .gif or .mp4."""
+    p.add_argument(
+        "--record",
+        metavar="FILE",
+        help="sim: also film the simulated run with MuJoCo's renderer (the arm, the table, the scene), "
+        "written after the run as FILE.gif or FILE.mp4 (needs robokin[viz])",
+    )
 
 
 def register(sub: Any) -> None:
@@ -115,6 +129,7 @@ def cmd_move(args: argparse.Namespace) -> int:
     from robokin.motion.plan import plan_pose_move
 
     with session_for(args) as session:
+        check_watch(session, args)  # before the backend opens
         robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
         q0 = session.backend().commanded_joints()
         with parse.unit_hints(session.robot, xyz, args.mm), session.explained():
@@ -135,6 +150,7 @@ def cmd_joints(args: argparse.Namespace) -> int:
     from robokin.motion.plan import plan_joints
 
     with session_for(args) as session:
+        check_watch(session, args)  # before the backend opens
         q = parse.joint_values(args.q, session.robot, args.deg)
         goal_configuration(session.robot, q)  # the robot file's limits, before the backend opens
         robot = session.planning_robot()
@@ -150,6 +166,7 @@ def cmd_home(args: argparse.Namespace) -> int:
     from robokin.motion.plan import plan_joints
 
     with session_for(args) as session:
+        check_watch(session, args)  # before the backend opens
         goal = goal_configuration(session.robot, session.robot.pose(args.pose))
         robot = session.planning_robot()
         q0 = session.backend().commanded_joints()
@@ -171,7 +188,11 @@ def run_plan(
     if session.verbose and not args.json:
         reports.show_plan(robot, plan, target, deg)
     traj = plan.trajectory
-    _write_pictures(robot, plan, args)  # before moving: a bad path is refused and nothing moves
+    measured = session.backend_name == "sim" and getattr(args, "plot", None) is not None
+    if measured and traj.duration <= 0.0:
+        raise InputError("the arm is already there: there is no move to draw for --plot")
+    _write_pictures(robot, plan, args, planned_plot=not measured)  # before moving: a bad path is refused
+    watch = Watch.for_args(session, args, configurations=traj.q, plan=(traj.t, traj.q))
     note = session.bound_note(traj)
     if note is not None:  # a servo's own limit, not the robot file's, sets this move's speed
         print(f"note: {note}", file=sys.stderr if args.json else sys.stdout, flush=True)
@@ -183,8 +204,9 @@ def run_plan(
                 else f"already there: no move on {backend.name}",
                 flush=True,
             )
-        with _progress_bar(traj.duration > 0 and not args.json) as progress:
+        with _progress_bar(traj.duration > 0 and not args.json) as progress, watch:
             result = backend.execute(traj, progress=progress, cancel=cancel)
+    watch.write(robot, sys.stderr if args.json else sys.stdout)
     end = backend.tool_pose()
     sag = reports.predicted_sag(robot, plan.goal)  # at the goal, the servos' stiffness against gravity
     if args.json:
@@ -194,9 +216,10 @@ def run_plan(
     return 0 if result.completed else EXIT_INTERRUPTED
 
 
-def _write_pictures(robot: Robot, plan: MotionPlan, args: argparse.Namespace) -> None:
-    """``--gif`` and ``--plot``: pictures of the planned trajectory (what the backend will be sent)."""
-    gif, plot = getattr(args, "gif", None), getattr(args, "plot", None)
+def _write_pictures(robot: Robot, plan: MotionPlan, args: argparse.Namespace, *, planned_plot: bool = True) -> None:
+    """``--gif`` and ``--plot``: pictures of the planned trajectory (what the backend will be sent);
+    without ``planned_plot`` the plot is left to :class:`Watch` (measured against planned, after the run)."""
+    gif, plot = getattr(args, "gif", None), getattr(args, "plot", None) if planned_plot else None
     if gif is None and plot is None:
         return
     from robokin import extras
@@ -214,6 +237,121 @@ def _write_pictures(robot: Robot, plan: MotionPlan, args: argparse.Namespace) ->
     if plot is not None:
         viz.plot_joints(robot, traj.t, traj.q, plot, qd=traj.qd)
         print(f"wrote {plot} (joint angles and velocities with their limits)", file=note)
+
+
+def check_watch(session: Session, args: argparse.Namespace) -> None:
+    """``--record`` (and ``--plot`` of a simulated run) checked before the backend opens: the
+    simulator only, a .gif or .mp4 name in a folder that exists, the extras installed."""
+    record = getattr(args, "record", None)
+    if record is None:
+        return
+    if session.backend_name != "sim":
+        raise InputError("--record renders the simulator's run; it needs --backend sim")
+    from robokin.viz.record import check_output
+
+    check_output(record)
+
+
+class Watch:
+    """What watches a simulated run for ``--record`` (a :class:`~robokin.viz.record.SimRecorder`)
+    and ``--plot`` (a :class:`~robokin.viz.run_plot.RunSampler`), attached to the simulator while
+    inside ``with``; :meth:`write` writes the film and the plot after the run. Empty (and free) on
+    other backends or without the options."""
+
+    def __init__(self) -> None:
+        self.recorder: Any = None
+        self.sampler: Any = None
+        self.record: str | None = None
+        self.plot: str | None = None
+        self.plan: tuple[Any, Any] | None = None
+        self.t0 = 0.0
+
+    @classmethod
+    def for_args(
+        cls,
+        session: Session,
+        args: argparse.Namespace,
+        *,
+        configurations: Any = None,
+        plan: tuple[Any, Any] | None = None,
+    ) -> Watch:
+        """The watch ``args`` ask for on ``session``'s backend (see :meth:`on`); empty on a
+        backend other than the simulator, where ``--plot`` stays the planned one."""
+        check_watch(session, args)
+        record, plot = getattr(args, "record", None), getattr(args, "plot", None)
+        if session.backend_name != "sim":
+            return cls()
+        return cls.on(session.backend(), record=record, plot=plot, configurations=configurations, plan=plan)
+
+    @classmethod
+    def on(
+        cls,
+        backend: Any,
+        *,
+        record: str | None = None,
+        plot: str | None = None,
+        configurations: Any = None,
+        plan: tuple[Any, Any] | None = None,
+    ) -> Watch:
+        """A watch on the simulator ``backend``: a film to ``record``, a plot to ``plot`` of the run
+        against ``plan`` = (t from the run's start, q) (no plot without a plan).
+        ``configurations (K, n)`` frame the film (default the arm's whole reach). The first frame
+        is rendered here: a machine that cannot render says so before anything moves."""
+        from robokin import extras
+
+        watch = cls()
+        if plot is not None and plan is not None:
+            extras.require("matplotlib", "--plot", "viz")
+            from robokin.viz.figure import STILL_SUFFIXES, output_path
+            from robokin.viz.run_plot import RunSampler
+
+            output_path(plot, STILL_SUFFIXES)
+            watch.plot, watch.plan, watch.sampler = plot, plan, RunSampler(backend)
+        if record is not None:
+            from robokin.viz.record import SimRecorder, camera_for, check_output
+
+            check_output(record)
+            camera = None
+            if configurations is not None and len(configurations):
+                step = max(1, len(configurations) // 50)
+                camera = camera_for(backend.robot, configurations[::step])
+            watch.record, watch.recorder = record, SimRecorder(backend, camera=camera)
+            watch.recorder.render()
+        return watch
+
+    def __enter__(self) -> Watch:
+        if self.sampler is not None:
+            self.sampler.start()
+            self.t0 = float(self.sampler.backend.data.time)
+        if self.recorder is not None:
+            self.recorder.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for observer in (self.recorder, self.sampler):
+            if observer is not None:
+                observer.stop()
+
+    def write(self, robot: Robot, out: Any) -> None:
+        """Write the film and the plot (after the run), one line each on ``out``."""
+        if self.recorder is not None and self.record is not None:
+            try:
+                n = self.recorder.save(self.record)
+            finally:
+                self.recorder.close()
+            print(f"recorded {n} frame{'s' if n != 1 else ''} to {self.record}", file=out, flush=True)
+        if self.sampler is not None and self.plot is not None and self.plan is not None:
+            from robokin.viz.run_plot import plot_run
+
+            t, q = self.plan
+            run = self.sampler.samples()
+            plot_run(robot, run, self.t0 + t, q, self.plot)
+            print(
+                f"wrote {self.plot} (measured against planned joints, the torques with the servos' limits; "
+                f"{len(run.t)} samples)",
+                file=out,
+                flush=True,
+            )
 
 
 @contextlib.contextmanager

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from robokin.cli import output, parse
+from robokin.cli.motion import add_record_option
 from robokin.cli.session import EXIT_INTERRUPTED, add_backend_options, interrupt_cancels, session_for
 from robokin.errors import BackendError, InputError
 
@@ -50,6 +51,7 @@ def register(sub: Any) -> None:
         "--preview", metavar="OUT.png", default=None, help="draw the planned path over the workspace; no move"
     )
     p.add_argument("--json", action="store_true", help="print JSON (metres, radians, seconds)")
+    add_record_option(p)
     add_backend_options(p)
     p.set_defaults(run=cmd_draw)
 
@@ -66,6 +68,7 @@ def register(sub: Any) -> None:
     d.add_argument("--to", dest="target", nargs=2, metavar=("X", "Y"), required=True, help="where to put it")
     d.add_argument("--mm", action="store_true", help="X Y are in millimetres")
     d.add_argument("--json", action="store_true", help="print JSON (metres)")
+    add_record_option(d)
     d.set_defaults(run=cmd_pick_place)
 
     p = sub.add_parser(
@@ -93,6 +96,7 @@ def register(sub: Any) -> None:
     p.add_argument("--stop", action="store_true", help="stop at every waypoint instead of one smooth motion")
     p.add_argument("--dry-run", action="store_true", help="check and plan only; do not move")
     p.add_argument("--json", action="store_true", help="print JSON")
+    add_record_option(p)
     add_backend_options(p)
     p.set_defaults(run=cmd_replay)
 
@@ -107,6 +111,9 @@ def _arm_for(session: Any) -> Arm:
 
 
 def cmd_draw(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from robokin.cli.motion import Watch, check_watch
     from robokin.tasks.draw import DEFAULT_SPEED, plan_drawing, preview
     from robokin.tasks.shapes import read_polyline
 
@@ -121,7 +128,10 @@ def cmd_draw(args: argparse.Namespace) -> int:
             else f"only a polyline takes a FILE; a {args.shape} is drawn from --center and --size"
         )
     points = read_polyline(args.file) if args.file is not None else None
+    if args.preview is not None and args.record is not None:
+        raise InputError("--preview draws the plan and moves nothing, so there is no run to --record")
     with session_for(args) as session:
+        check_watch(session, args)  # before the backend opens
         robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
         q0 = session.backend().commanded_joints()
         with parse.unit_hints(session.robot, centre, args.mm), session.explained():
@@ -153,9 +163,12 @@ def cmd_draw(args: argparse.Namespace) -> int:
                 flush=True,
             )
         arm = _arm_for(session)
-        with interrupt_cancels() as cancel:
+        frame = np.concatenate([drawing.approach.trajectory.q, stroke.trajectory.q])
+        watch = Watch.for_args(session, args, configurations=frame)
+        with interrupt_cancels() as cancel, watch:
             arm.cancel = cancel
             result = arm.run_drawing(drawing)
+        watch.write(session.robot, sys.stderr if args.json else sys.stdout)
         end = arm.position
     completed = result.approach.completed and result.stroke.completed
     if args.json:
@@ -194,6 +207,7 @@ def _draw_json(robot: str, drawing: Any, tracking: Any, completed: bool | None) 
 def cmd_pick_place(args: argparse.Namespace) -> int:
     from robokin.api import Arm
     from robokin.backends.sim import SimBackend
+    from robokin.cli.motion import Watch
     from robokin.tasks.pickplace import TOLERANCE
     from robokin.tasks.scene import pick_place_mjcf
 
@@ -201,13 +215,20 @@ def cmd_pick_place(args: argparse.Namespace) -> int:
     target = parse.lengths(args.target, ("--to X", "--to Y"), args.mm)
     robot = parse.robot_from(args)
     hinted = [*source, 0.0] if parse.length_hint(robot, [*source, 0.0], args.mm) else [*target, 0.0]
+    if args.record is not None:
+        from robokin.viz.record import check_output
+
+        check_output(args.record)  # before the simulator opens
     # "did you mean --mm?" when --from or --to needs it
     with (
         parse.unit_hints(robot, hinted, args.mm),
         SimBackend(robot, scene=pick_place_mjcf) as backend,
         Arm(robot, backend) as arm,
     ):
-        report = arm.pick_and_place(source, target)
+        watch = Watch.on(backend, record=args.record)
+        with watch:
+            report = arm.pick_and_place(source, target)
+        watch.write(robot, sys.stderr if args.json else sys.stdout)
     if args.json:
         output.emit_json(
             {
@@ -290,10 +311,16 @@ def _check_writable(out: Path) -> None:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from robokin.cli.motion import Watch, check_watch
     from robokin.tasks.replay import plan_replay
     from robokin.tasks.teachfile import read_teach_file
 
+    if args.dry_run and args.record is not None:
+        raise InputError("--dry-run moves nothing, so there is no run to --record")
     with session_for(args) as session:
+        check_watch(session, args)  # before the backend opens
         # the whole file is read and checked before the backend opens: a bad line reaches no servo
         taught = read_teach_file(args.file, session.robot)
         arm = _arm_for(session)
@@ -312,9 +339,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
             )
         completed = True
         if not args.dry_run:
-            with interrupt_cancels() as cancel:
+            planned = [step.plan.trajectory.q for step in plan.steps if step.plan is not None]
+            frame = np.concatenate(planned) if planned else None
+            watch = Watch.for_args(session, args, configurations=frame)
+            with interrupt_cancels() as cancel, watch:
                 arm.cancel = cancel
                 results = arm.run_replay(plan)
+            watch.write(session.robot, sys.stderr if args.json else sys.stdout)
             completed = len(results) == moves and all(r.completed for r in results)
         q = arm.joints
     if args.json:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -47,6 +48,8 @@ FORMATS = (".gif", ".mp4")
 DEFAULT_FPS = 30.0
 #: pixels (width, height): MuJoCo's default offscreen buffer, and a multiple of 16 for the MP4 encoder
 DEFAULT_SIZE = (640, 480)
+#: a GIF's frames last whole hundredths of a second, at least 2 (browsers slow shorter ones down)
+MAX_GIF_FPS = 50.0
 #: a recording longer than this many frames stops taking frames (about 10 minutes at 30 fps)
 MAX_FRAMES = 18000
 #: what to install when no OpenGL context can be made, by ``MUJOCO_GL``
@@ -141,15 +144,22 @@ def _gl_context(width: int, height: int) -> Any:
             from mujoco.glfw import GLContext
         else:
             from mujoco import GLContext
-        context = GLContext(width, height)
-        context.make_current()
+        with warnings.catch_warnings():  # glfw warns before it fails: the error below says it once
+            warnings.simplefilter("ignore")
+            context = GLContext(width, height)
+            context.make_current()
     except Exception as e:  # an ImportError, a ctypes or OpenGL error, MuJoCo's FatalError: all say the same
-        hint = GL_PACKAGES.get(platform, "set MUJOCO_GL=egl (apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri)")
-        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise BackendError(
-            f"cannot render the simulator offscreen with MUJOCO_GL={platform or '(unset)'} ({reason}): {hint}"
-        ) from None
+        raise render_error(platform, e) from None
     return context
+
+
+def render_error(platform: str, e: BaseException) -> BackendError:
+    """The one sentence for a failure to render with ``platform``: why, and what to install."""
+    hint = GL_PACKAGES.get(platform, "set MUJOCO_GL=egl (apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri)")
+    reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return BackendError(
+        f"cannot render the simulator offscreen with MUJOCO_GL={platform or '(unset)'} ({reason}): {hint}"
+    )
 
 
 class SimRecorder:
@@ -229,8 +239,7 @@ class SimRecorder:
             mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN.value, self._mjr)
         except Exception as e:
             context.free()
-            hint = GL_PACKAGES.get(gl_platform(), GL_PACKAGES["egl"])
-            raise BackendError(f"cannot render the simulator offscreen ({e}): {hint}") from None
+            raise render_error(gl_platform(), e) from None
         finally:
             quality.offsamples = samples
         self._mj, self._context = mj, context
@@ -364,6 +373,8 @@ def write_frames(frames: Sequence[Array], path: str | os.PathLike[str], fps: flo
     """``frames`` ``(H, W, 3)`` uint8 to ``path``: a looping GIF (Pillow, one palette for every frame,
     so that colours do not flicker) or an H.264 MP4 (imageio-ffmpeg); returns how many frames."""
     p = check_output(path)
+    if p.suffix.lower() == ".gif" and fps > MAX_GIF_FPS:
+        raise InputError(f"a GIF plays at most {MAX_GIF_FPS:g} frames a second, not {fps:g}; write an .mp4")
     if not frames:
         raise InputError(f"nothing to write to {str(p)!r}: the recording has no frame")
     try:
@@ -373,7 +384,12 @@ def write_frames(frames: Sequence[Array], path: str | os.PathLike[str], fps: flo
             palette = _palette(Image, images)
             quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
             quantized[0].save(
-                p, save_all=True, append_images=quantized[1:], duration=round(1000.0 / fps), loop=0, optimize=False
+                p,
+                save_all=True,
+                append_images=quantized[1:],
+                duration=gif_durations(len(frames), fps),
+                loop=0,
+                optimize=False,
             )
         else:
             imageio = extras.require("imageio.v2", "recording an MP4", "viz")
@@ -384,6 +400,13 @@ def write_frames(frames: Sequence[Array], path: str | os.PathLike[str], fps: flo
     except OSError as e:
         raise InputError(f"cannot write {str(p)!r}: {e.strerror or e}") from None
     return len(frames)
+
+
+def gif_durations(count: int, fps: float) -> list[int]:
+    """Each frame's duration (ms) in a GIF, which counts in hundredths of a second: 30 fps is 30, 30
+    and 40 ms in turn, so that frame k starts at ``round(k * 100 / fps)`` hundredths whatever the rate."""
+    ends = np.round(np.arange(count + 1) * 100.0 / fps).astype(int)
+    return [int(v) * 10 for v in np.diff(ends)]
 
 
 def _palette(Image: Any, images: list[Any]) -> Any:
