@@ -1,4 +1,4 @@
-"""Kinematics as ROS 1 services, as the original project offered them: ``robokin ros kinematics --ros1``.
+"""Kinematics as ROS services, as the original project offered them: ``robokin ros kinematics --ros1|--ros2``.
 
 Two services of the original ``robot_kinematics/Transform`` type (``float64[] input`` ->
 ``float64[] output``), answered by robokin's solvers:
@@ -14,9 +14,14 @@ limits, the wrong number of values, a value that is not finite) fails on the cli
 ``rospy.ServiceException`` whose message ends in one sentence saying why (in ASCII: rospy's client
 shows the message as ``b'...'``, escaping anything else).
 
-No package ships ``robot_kinematics``, so the service class is built at run time from its fields
+ROS 1: no package ships ``robot_kinematics``, so the service class is built at run time from its fields
 with ``genmsg`` and ``genpy`` (as :mod:`robokin.backends.ros.open_manipulator` builds ROBOTIS's); the MD5 sum
 follows from the fields, so the original project's clients call these services unchanged.
+
+ROS 2: the ``robot_kinematics/srv/Transform`` package that ``robokin ros build-interfaces`` builds
+(:mod:`robokin.servers.ros2_interfaces`). A ROS 2 service has no way to fail, so a request that
+cannot be answered gets an empty ``output``, and the same one sentence is logged as an error on
+the node's logger, which ROS 2 publishes on ``/rosout`` (and prints on stderr).
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from robokin.servers.serving import serve_until_stopped, until_signal
 #: the original project's package and service type
 PACKAGE = "robot_kinematics"
 SERVICE_TYPE = f"{PACKAGE}/Transform"
+#: its ROS 2 name
+SERVICE_TYPE_ROS2 = f"{PACKAGE}/srv/Transform"
 #: ``robot_kinematics/srv/Transform.srv``: request, ``---``, response
 TRANSFORM_REQUEST = "float64[] input\n"
 TRANSFORM_RESPONSE = "float64[] output\n"
@@ -127,19 +134,30 @@ def forward(robot: Robot, values: Sequence[float]) -> list[float]:
 
 
 # ---------------------------------------------------------------------- the node
+def _said(e: RobokinError) -> str:
+    """The error's one sentence, in ASCII (rospy's client shows the message as ``b'...'``, escaping
+    anything else: degrees are said in letters); ROS 2's log says the same."""
+    return str(e).replace("\u00b0", " deg")
+
+
 class KinematicsServer:
-    """The two services of one robot on this process's ROS 1 node. Use :meth:`start` and :meth:`close`."""
+    """The two services of one robot on a ROS node of this process (``version`` 1 or 2). Use
+    :meth:`start` and :meth:`close`."""
 
     def __init__(
         self,
         robot: Robot,
         *,
+        version: int = 1,
         inverse_service: str = INVERSE_SERVICE,
         forward_service: str = FORWARD_SERVICE,
         timeout: float = DEFAULT_TIMEOUT,
     ) -> None:
+        if version not in (1, 2):
+            raise InputError(f"the kinematics services are offered on ROS 1 or ROS 2, not ROS {version!r}")
         robot.require_planar()  # position + pitch needs the closed form: say so before ROS starts
         self.robot = robot
+        self.version = version
         self.inverse_service = inverse_service
         self.forward_service = forward_service
         self.timeout = timeout
@@ -147,7 +165,10 @@ class KinematicsServer:
         self._servers: list[Any] = []
 
     def start(self) -> None:
-        """Start the node (checking the master first) and offer both services."""
+        """Start the node (ROS 1: checking the master first) and offer both services."""
+        if self.version == 2:
+            self._start_ros2()
+            return
         from robokin.backends.ros.rospy_io import open_transport
 
         self._transport = open_transport(NODE_NAME, self.timeout)
@@ -169,10 +190,39 @@ class KinematicsServer:
             try:
                 output = solve(robot, req.input)
             except RobokinError as e:
-                # rospy's client shows the message as bytes (b'...'), so anything but ASCII would
-                # reach it escaped: say degrees in letters
-                raise rospy.ServiceException(str(e).replace("\u00b0", " deg")) from None
+                raise rospy.ServiceException(_said(e)) from None
             return cls._response_class(output=output)
+
+        return answer
+
+    def _start_ros2(self) -> None:
+        from robokin.servers.rclpy_node import RclpyNode, interfaces
+
+        what = "the kinematics services on ROS 2"
+        Transform = interfaces("robot_kinematics.srv", what).Transform
+        node = RclpyNode(NODE_NAME, what=what)
+        self._transport = node
+        try:
+            for name, solve in ((self.inverse_service, inverse), (self.forward_service, forward)):
+                self._servers.append(
+                    node.node.create_service(Transform, name, self._ros2_handler(node.node.get_logger(), name, solve))
+                )
+        except BaseException:
+            self.close()
+            raise
+
+    def _ros2_handler(
+        self, logger: Any, name: str, solve: Callable[[Robot, Sequence[float]], list[float]]
+    ) -> Callable[[Any, Any], Any]:
+        robot = self.robot
+
+        def answer(request: Any, response: Any) -> Any:
+            try:
+                response.output = solve(robot, request.input)
+            except RobokinError as e:
+                logger.error(f"{name}: {_said(e)}")
+                response.output = []
+            return response
 
         return answer
 
@@ -180,7 +230,10 @@ class KinematicsServer:
         """Stop offering the services (idempotent)."""
         servers, self._servers = self._servers, []
         for server in servers:
-            server.shutdown()
+            if self.version == 1:
+                server.shutdown()
+            else:
+                self._transport.node.destroy_service(server)
         if self._transport is not None:
             self._transport.close()
             self._transport = None
@@ -188,7 +241,8 @@ class KinematicsServer:
     def describe(self) -> str:
         """One line saying what is offered where."""
         return (
-            f"serving {self.robot.name}'s kinematics on ROS 1 ({SERVICE_TYPE}): "
+            f"serving {self.robot.name}'s kinematics on ROS {self.version} "
+            f"({SERVICE_TYPE if self.version == 1 else SERVICE_TYPE_ROS2}): "
             f"{self.inverse_service} (x y z pitch [near...] -> joints), "
             f"{self.forward_service} (joints -> x y z pitch)"
         )
@@ -201,7 +255,7 @@ def serve_kinematics(
     ready: Callable[[KinematicsServer], None] | None = None,
     **options: Any,
 ) -> None:
-    """Offer ``robot``'s kinematics services on ROS 1 until ``stop`` is set.
+    """Offer ``robot``'s kinematics services on ROS (1 unless ``version=2``) until ``stop`` is set.
 
     Parameters
     ----------
@@ -212,14 +266,15 @@ def serve_kinematics(
     ready : callable, optional
         Called with the :class:`KinematicsServer` once both services are offered.
     **options
-        ``inverse_service``, ``forward_service``, ``timeout``, as :class:`KinematicsServer` takes them.
+        ``version``, ``inverse_service``, ``forward_service``, ``timeout``, as :class:`KinematicsServer`
+        takes them.
     """
     serve_until_stopped(KinematicsServer(robot, **options), stop, ready)
 
 
 def serve_kinematics_until_signal(robot: Robot, **options: Any) -> int:
-    """Serve ``robot``'s kinematics on ROS 1 until SIGINT (Ctrl-C) or SIGTERM; print one line
-    saying what is offered once it is ready. Returns 0 (the exit code) when stopped.
+    """Serve ``robot``'s kinematics on ROS (``options``' ``version``, default 1) until SIGINT (Ctrl-C)
+    or SIGTERM; print one line saying what is offered once it is ready. Returns 0 (the exit code) when stopped.
 
     ``options`` are :func:`serve_kinematics`'s. Call it from the main thread (it sets signal
     handlers for its duration). Raises :class:`~robokin.errors.RobokinError` when serving cannot start.
