@@ -134,7 +134,7 @@ def servo_gains(robot: Robot, *, timestep: float = DEFAULT_TIMESTEP) -> dict[str
 #: for every joint), or ideal ones (gravity compensated, stiff, no torque limit)
 MODES = ("servo", "ideal")
 #: the model a simulator runs unless told (``"servo"`` needs every joint's servo in the robot file)
-DEFAULT_MODE = "ideal"
+DEFAULT_MODE = "servo"
 
 
 def sim_mode(robot: Robot, mode: str | None = None) -> str:

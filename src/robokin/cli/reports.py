@@ -168,16 +168,23 @@ def show_plan(robot: Robot, plan: MotionPlan, target: tuple[list[float], float] 
     con.print(output.matrix_table(frames[-1], f"T_world_{robot.chain.tool_name}"))
 
 
+#: the servos' goal is shown beside the measured joints when one differs by more than this (rad)
+HOLDING_SHOWN = 1e-4
+
+
 def state_dict(session: Session) -> dict[str, Any]:
     """Where the arm is, as JSON-ready data (metres and radians). The gripper is given twice:
     ``gripper_width``, the opening between the fingers (0 = closed), and ``gripper_joint``, the
     gripper joint's value (each finger's travel, the robot file's ``[gripper]`` range); both None
-    for a robot without a gripper."""
+    for a robot without a gripper. ``holding`` is where the servos hold the joints (the next move
+    starts there; under gravity the arm rests short of it, see
+    :meth:`robokin.backends.base.Backend.commanded_joints`)."""
     from robokin import gripper
 
     backend = session.backend()
     robot = session.robot
     q = backend.read_joints()
+    held = backend.commanded_joints()
     T = backend.tool_pose()
     g = backend.read_gripper()
     path = getattr(backend, "path", None)  # where a simulator keeps its state
@@ -185,6 +192,7 @@ def state_dict(session: Session) -> dict[str, Any]:
         "robot": robot.name,
         "backend": backend.name,
         "q": [float(v) for v in q],
+        "holding": [float(v) for v in held],
         "position": [output.clean(float(v)) for v in T[:3, 3]],
         "pitch": float(robot.pitch(q)) if robot.has_closed_form else None,
         "T": [[output.clean(float(v)) for v in row] for row in T],
@@ -205,6 +213,8 @@ def gripper_text(robot: Robot, width: float, joint: float) -> str:
 def print_state(data: dict[str, Any], deg: bool, robot: Robot | None = None, mm: bool = False) -> None:
     print(f"{data['robot']} on {data['backend']}")
     print(f"joints    {shown_q(data['q'], deg)}")
+    if max(abs(a - b) for a, b in zip(data["holding"], data["q"], strict=True)) > HOLDING_SHOWN:
+        print(f"holding   {shown_q(data['holding'], deg)} (the servos' goal; under its weight the arm rests off it)")
     print(f"tool at   {output.fmt_xyz(data['position'], mm)}   ({data['tool_pose_source']})")
     if data["pitch"] is not None:
         print(f"pitch     {degrees(data['pitch'])} (+90° = pointing down)")

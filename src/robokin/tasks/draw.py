@@ -126,6 +126,10 @@ def plan_drawing(
     return Drawing(shape, approach, stroke)
 
 
+#: instants of a stroke at which :func:`tracking` predicts the arm's sag
+SAG_SAMPLES = 64
+
+
 class Tracking(NamedTuple):
     """How closely the simulated tool followed a stroke (m).
 
@@ -136,6 +140,13 @@ class Tracking(NamedTuple):
     time_rms, time_max : float
         Distance from the tool site to where the plan puts the tool at the same instant.
     samples : int
+    sag_rms : float or None
+        How far the servos' stiffness predicts the tool to hang off the plan under gravity
+        (:func:`robokin.motion.torque.predicted_sag` along the stroke, RMS); None when the arm
+        does not sag (ideal servos).
+    beyond_sag_rms : float or None
+        Distance from the tool site to where the plan puts the tool once sagged (RMS): what the
+        static sag does not explain (the servos' lag, friction, the 100 Hz stream).
     """
 
     path_rms: float
@@ -143,6 +154,8 @@ class Tracking(NamedTuple):
     time_rms: float
     time_max: float
     samples: int
+    sag_rms: float | None = None
+    beyond_sag_rms: float | None = None
 
 
 def distance_to_polyline(X: Array, P: Array) -> Array:
@@ -159,8 +172,10 @@ def distance_to_polyline(X: Array, P: Array) -> Array:
     return out
 
 
-def tracking(robot: Robot, stroke: PathPlan, times: Array, positions: Array) -> Tracking:
-    """The tracking error of tool-site ``positions`` ``(M, 3)`` recorded at stroke ``times`` ``(M,)``."""
+def tracking(robot: Robot, stroke: PathPlan, times: Array, positions: Array, *, sags: bool = False) -> Tracking:
+    """The tracking error of tool-site ``positions`` ``(M, 3)`` recorded at stroke ``times`` ``(M,)``;
+    ``sags``: the arm's servos sag under gravity (the simulator's servo model, a real arm), and the
+    error is also split into the predicted sag and the rest (at :data:`SAG_SAMPLES` instants)."""
     if len(times) == 0:
         return Tracking(0.0, 0.0, 0.0, 0.0, 0)
     to_path = distance_to_polyline(positions, stroke.points)
@@ -171,7 +186,15 @@ def tracking(robot: Robot, stroke: PathPlan, times: Array, positions: Array) -> 
     def rms(e: Array) -> float:
         return float(np.sqrt(np.mean(e * e)))
 
-    return Tracking(rms(to_path), float(to_path.max()), rms(to_plan), float(to_plan.max()), len(times))
+    sag = beyond = None
+    if sags:
+        from robokin.motion.torque import predicted_sag
+
+        k = np.unique(np.linspace(0, len(times) - 1, min(SAG_SAMPLES, len(times))).round().astype(int))
+        sagged = robot.fk(np.array([q[i] + predicted_sag(robot, q[i]) for i in k]))[:, :3, 3]
+        sag = rms(np.linalg.norm(sagged - planned[k], axis=1))
+        beyond = rms(np.linalg.norm(positions[k] - sagged, axis=1))
+    return Tracking(rms(to_path), float(to_path.max()), rms(to_plan), float(to_plan.max()), len(times), sag, beyond)
 
 
 def preview(robot: Robot, drawing: Drawing, path: str | os.PathLike[str]) -> Figure:

@@ -302,3 +302,27 @@ def test_an_error_in_a_progress_callback_holds_the_arm(omx, emu, arm):
     assert emu.wait_until(lambda: all(emu[i].get("moving") == 0 for i in JOINT_IDS))
     assert all(emu[i].get("goal_position") == present(emu, i) for i in JOINT_IDS)
     assert present(emu, 11) < tk.rad_to_ticks(0.9) - 50
+
+
+def test_plans_start_from_the_goal_a_holding_servo_keeps_not_from_where_it_sagged_to(omx, emu, arm):
+    goal = np.array([0.3, 0.2, -0.4, 0.9])
+    arm.execute(plan_joint_move(arm.robot, arm.commanded_joints(), goal))
+    np.testing.assert_allclose(arm.commanded_joints(), goal, atol=0.5 / tk.TICKS_PER_RAD)
+    # the shoulder sags 20 pulses under a load: it rests short of the goal it still holds
+    with emu.lock:
+        shoulder = emu[12]
+        shoulder.frozen = True
+        shoulder.pos -= 20
+        shoulder._sync_present()
+    measured, held = arm.read_joints(), arm.commanded_joints()
+    assert held[1] - measured[1] == pytest.approx(20 / tk.TICKS_PER_RAD, abs=1e-9)
+    np.testing.assert_allclose(held, goal, atol=0.5 / tk.TICKS_PER_RAD)
+    # the next move starts from the held goal: its first goal for the shoulder is the one it held
+    shoulder.frozen = False
+    before = len(emu.goal_writes(12))
+    arm.execute(plan_joint_move(arm.robot, arm.commanded_joints(), goal + np.array([0.0, 0.1, 0.0, 0.0])))
+    first = emu.goal_writes(12)[before]
+    assert abs(first - tk.rad_to_ticks(goal[1])) <= 1
+    # a limp servo holds nothing: with the torque off the arm's commanded joints are the measured ones
+    arm.torque_off()
+    np.testing.assert_array_equal(arm.commanded_joints(), arm.read_joints())

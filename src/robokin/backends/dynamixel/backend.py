@@ -348,6 +348,16 @@ class DynamixelBackend(Backend):
     def _read_joints(self) -> Array:
         return self.streamer.read_joints()
 
+    def _commanded_joints(self) -> Array:
+        """Each joint servo's Goal Position while its torque is on (where it holds; under load it
+        rests short of it by its sag), its present position while it is limp."""
+        bus = self.bus
+        ticks = [
+            bus.read(i, ct.GOAL_POSITION) if bus.read(i, ct.TORQUE_ENABLE) else bus.read(i, ct.PRESENT_POSITION)
+            for i in self.config.joint_ids
+        ]
+        return self.ticks_to_joints(ticks)
+
     def status(self) -> list[ServoStatus]:
         """Every servo's position, velocity, current, temperature, hardware error and torque."""
         self._require_open()
