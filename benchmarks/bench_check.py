@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src"))
 
 import robokin  # noqa: E402
-from robokin.collision import check  # noqa: E402
+from robokin.collision import accel, check  # noqa: E402
 from robokin.collision.pairs import FIXED, SELF, TABLE_PAIR  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -154,18 +154,28 @@ def run(quick: bool) -> list[dict[str, Any]]:
         if c is not None and h is not None and abs(c.first - h) > 0.02:
             raise SystemExit(f"robokin and coal disagree on when a move is first blocked: {c.first} vs {h}")
     refused = sum(c is not None for c in ours)
-    repeats = 3 if quick else 9
-    t_ours = statistics.median([_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), repeats) for tr in trajs])
+    repeats = 5 if quick else 15
+    compiled = accel.enabled()
+    per_move, per_move_numpy = [], []
+    for tr in trajs:  # interleaved: the accelerated path (when installed), the NumPy reference
+        per_move.append(_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), repeats))
+        accel.use(False)
+        per_move_numpy.append(_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), max(3, repeats // 3)))
+        accel.use(None)
+    t_ours, t_numpy = statistics.median(per_move), statistics.median(per_move_numpy)
     t_coal = statistics.median([_time(lambda tr=tr: peer.first_hit(tr), 1 if quick else 3) for tr in trajs])
     pairs = peer.pairs.count
+    path = "numba kernels (the fast extra)" if compiled else "NumPy"
     return [
         {
             "metric": f"collision check of a planned 2 s move ({len(trajs)} moves, {refused} refused; {pairs} pairs)",
-            "robokin": f"{t_ours * 1e3:.1f} ms",
+            "robokin": f"{t_ours * 1e3:.1f} ms ({path}; NumPy alone {t_numpy * 1e3:.1f} ms)",
             "peer": f"coal 3.0.3 collide + margin at 1 mm samples {t_coal * 1e3:.0f} ms",
             "ratio": t_coal / t_ours,
             "target": "< 5 ms",
             "met": t_ours < 0.005,
+            "per_move_ms": [round(x * 1e3, 2) for x in per_move],
+            "per_move_numpy_ms": [round(x * 1e3, 2) for x in per_move_numpy],
         }
     ]
 

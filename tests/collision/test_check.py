@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import robokin
-from robokin.collision import check
+from robokin.collision import accel, check
 from robokin.collision.model import clearances
 from robokin.errors import CollisionError
 from robokin.motion.plan import plan_joints, plan_pose_move
@@ -97,9 +97,19 @@ def test_a_move_the_check_lets_pass_keeps_the_margin_less_one_step_everywhere_al
     assert passed > 5, (passed, refused)
 
 
-def test_the_adaptive_check_decides_as_measuring_every_pair_at_every_step_would() -> None:
+@pytest.mark.parametrize("compiled", [False, True], ids=["numpy", "numba"])
+def test_the_adaptive_check_decides_as_measuring_every_pair_at_every_step_would(compiled: bool) -> None:
     """first_contact against the brute force it stands for: every pair measured exactly at every
-    configuration of densify, the start rule applied; same verdict, same first configuration."""
+    configuration of densify, the start rule applied; same verdict, same first configuration.
+    Both paths: the NumPy reference and the compiled accelerator (:mod:`robokin.collision.accel`)."""
+    accel.use(compiled)
+    try:
+        _adaptive_against_brute_force()
+    finally:
+        accel.use(None)
+
+
+def _adaptive_against_brute_force() -> None:
     robot = OMX.with_scene(_desk())
     scene = robot.world
     s = check.step(scene.margin)

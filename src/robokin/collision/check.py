@@ -15,13 +15,17 @@ pass never come closer than 4 mm; with any margin of at least the step, they nev
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+import threading
+import weakref
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from robokin.collision import accel
 from robokin.collision.model import Clearances, clearances, witness
-from robokin.collision.pairs import TABLE_PAIR, Indices, Measure
+from robokin.collision.pairs import TABLE_PAIR, Indices, Measure, Pairs
 from robokin.errors import CollisionError
 from robokin.geometry import Array
 from robokin.scene import TABLE, Scene
@@ -68,14 +72,22 @@ def densify(robot: Robot, t: Array, q: Array, s: float) -> tuple[Array, Array]:
     point of any shape moves more than ``s`` (m) between consecutive samples."""
     if len(t) < 2:
         return t, q
-    bound = robot.collision.step_bound(np.diff(q, axis=0))
-    pieces = np.maximum(1, np.ceil(bound / s)).astype(int)
+    pieces = _pieces(robot, q, s)
     k = np.repeat(np.arange(len(t) - 1), pieces)
     first = np.cumsum(pieces) - pieces
     f = (np.arange(int(pieces.sum())) - first[k]) / pieces[k]
     tt = np.append(t[k] + f * (t[k + 1] - t[k]), t[-1])
     qq = np.concatenate([q[k] + f[:, None] * (q[k + 1] - q[k]), q[-1:]])
     return tt, qq
+
+
+def _pieces(robot: Robot, q: Array, s: float) -> NDArray[np.int64]:
+    """How many steps :func:`densify` cuts each piece of ``q`` ``(K, n)`` into ``(K - 1,)``."""
+    if len(q) < 2:
+        return np.zeros(0, dtype=np.int64)
+    bound = robot.collision.step_bound(np.diff(q, axis=0))
+    out: NDArray[np.int64] = np.maximum(1, np.ceil(bound / s)).astype(np.int64)
+    return out
 
 
 def measure(robot: Robot, q: Array, *, opening: float | None = None, scene: Scene | None = None) -> Clearances:
@@ -128,12 +140,23 @@ def first_contact(
     if pairs.count == 0:
         return None
     s = step(world.margin)
-    tt, qq = densify(robot, np.asarray(t, dtype=float), np.asarray(q, dtype=float), s)
+    fast = accel.enabled()
+    t_, q_ = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
+    if fast:  # the same samples, expanded compiled, and the joints' travel with them
+        tt, qq, travel = accel.kernels().densify(t_, q_, _pieces(robot, q_, s))
+    else:
+        tt, qq = densify(robot, t_, q_, s)
+        travel = np.concatenate([np.zeros((1, robot.dof)), np.cumsum(np.abs(np.diff(qq, axis=0)), axis=0)])
     M, P = len(tt), pairs.count
     m = Measure(model, world, qq, opening=opening, pairs=pairs)
-    travel = np.concatenate([np.zeros((1, robot.dof)), np.cumsum(np.abs(np.diff(qq, axis=0)), axis=0)])
-    D = np.empty((M, P))  # read only where tier > 0
-    tier = np.zeros((M, P), dtype=np.int8)  # what D holds: 0 nothing, 1 spheres, 2 boxes, 3 exact
+    # D is read only where tier > 0; tier: what D holds, 0 nothing, 1 spheres, 2 boxes, 3 exact
+    if fast:  # pair-major (P, M), seen as (M, P), in memory kept from call to call (fresh pages
+        # cost more than the check itself): the compiled refinement runs pair by pair
+        D = _scratch("D", (P, M), np.float64).T
+        tier = _scratch("tier", (P, M), np.int8).T
+        tier[...] = 0
+    else:
+        D, tier = np.empty((M, P)), np.zeros((M, P), dtype=np.int8)
     table = pairs.type == TABLE_PAIR
 
     def measure(k: Indices, p: Indices, level: int) -> None:
@@ -153,14 +176,59 @@ def first_contact(
         else:
             D[k, p], tier[k, p] = m.exact(k, p), 3
 
+    if fast:
+        limit, first = _refine_fast(m, D, tier, travel, world.margin, s)
+    else:
+        limit, first = _refine(m, D, tier, travel, world.margin, s, measure)
+    if first == M:
+        return None
+    # every pair at that configuration, exactly where close: the nearest one within its limit
+    p_all = np.arange(P)
+    row = np.full(P, first)
+    measure(row, p_all, 1)
+    for level in (2, 3):
+        close = D[first] < limit
+        measure(row[close], p_all[close], level)
+    at = np.nonzero((tier[first] == 3) & (D[first] < limit))[0]
+    p = int(at[np.argmin(D[first, at])])
+    k, depth, point = _deepest(m, p, first, float(limit[p]), M)
+    m.ensure(np.array([first]))
+    tool, start = m.tool[k, :3, 3], m.tool[first, :3, 3]
+    a, b = pairs.names[p]
+    return Contact(
+        a,
+        b,
+        depth,
+        float(tt[k]),
+        float(tt[first]),
+        (float(tool[0]), float(tool[1]), float(tool[2])),
+        (float(point[0]), float(point[1]), float(point[2])),
+        world.margin,
+        (float(start[0]), float(start[1]), float(start[2])),
+    )
+
+
+def _refine(
+    m: Measure,
+    D: Array,
+    tier: NDArray[np.int8],
+    travel: Array,
+    margin: float,
+    s: float,
+    measure: Callable[[Indices, Indices, int], None],
+) -> tuple[Array, int]:
+    """The NumPy refinement of :func:`first_contact`: each pair's least allowed distance and the
+    earliest configuration refused (``M`` when none)."""
+    M, P = D.shape
+    pairs = m.pairs
     # the start: a pair already within the margin may keep its distance, not come closer by a step
     p_all = np.arange(P)
     k0 = np.zeros(P, dtype=int)
     measure(k0, p_all, 1)
     for level in (2, 3):
-        close = D[0] < world.margin + s
+        close = D[0] < margin + s
         measure(k0[close], p_all[close], level)
-    limit = start_limits(D[0], world.margin, s) if M > 1 else np.full(P, world.margin)
+    limit = start_limits(D[0], margin, s) if M > 1 else np.full(P, margin)
     first = M  # the earliest configuration known to be refused
     if M == 1:
         if (D[0] < limit).any():
@@ -200,31 +268,128 @@ def first_contact(
         ip = np.repeat(ip, parts)
         measure(lo[j > 0], ip[j > 0], 1)
         i0, i1 = lo, hi
-    if first == M:
-        return None
-    # every pair at that configuration, exactly where close: the nearest one within its limit
-    row = np.full(P, first)
-    measure(row, p_all, 1)
-    for level in (2, 3):
-        close = D[first] < limit
-        measure(row[close], p_all[close], level)
-    at = np.nonzero((tier[first] == 3) & (D[first] < limit))[0]
-    p = int(at[np.argmin(D[first, at])])
-    k, depth, point = _deepest(m, p, first, float(limit[p]), M)
-    m.ensure(np.array([first]))
-    tool, start = m.tool[k, :3, 3], m.tool[first, :3, 3]
-    a, b = pairs.names[p]
-    return Contact(
-        a,
-        b,
-        depth,
-        float(tt[k]),
-        float(tt[first]),
-        (float(tool[0]), float(tool[1]), float(tool[2])),
-        (float(point[0]), float(point[1]), float(point[2])),
-        world.margin,
-        (float(start[0]), float(start[1]), float(start[2])),
+    return limit, first
+
+
+def _refine_fast(
+    m: Measure, D: Array, tier: NDArray[np.int8], travel: Array, margin: float, s: float
+) -> tuple[Array, int]:
+    """:func:`_refine` by the compiled kernels (:mod:`robokin.collision._numba`): the same limits
+    and the same configuration; exact distances still by :meth:`Measure.exact`, asked for in rounds."""
+    nb = accel.kernels()
+    M, P = D.shape
+    pr = m.pairs
+    args = _fast_args(m)
+
+    def exact(req: Indices, cols: int) -> None:
+        if len(req):
+            key = np.unique(req[:, 0] * P + req[:, 1]) if cols == 2 else req
+            k, p = (key // P, key % P) if cols == 2 else (np.zeros(len(req), dtype=np.int64), req)
+            D[k, p], tier[k, p] = m.exact(k, p), 3
+
+    DT, tierT = D.T, tier.T  # (P, M), C-contiguous
+    work = np.stack([np.zeros(P, dtype=np.int64), np.full(P, M - 1, dtype=np.int64), np.arange(P, dtype=np.int64)], 1)
+    limit = np.full(P, margin)
+
+    def run(row: int, threshold: float = -np.inf) -> tuple[int, Array, int]:
+        first, out, n, req, nr = nb.refine(
+            work, P, M, SPLIT, DT, tierT, travel, pr.levers, limit, row, threshold, m.q, *args
+        )
+        exact(req[:nr, :2], 2)
+        return int(first), out, int(n)
+
+    run(0, margin + s)
+    limit = start_limits(D[0], margin, s) if M > 1 else limit
+    if M == 1:
+        return limit, 0 if (D[0] < limit).any() else M
+    run(M - 1)
+    first, n = M, P
+    while n:
+        first, work, n, req, nr = nb.refine(
+            work, n, first, SPLIT, DT, tierT, travel, pr.levers, limit, -1, 0.0, m.q, *args
+        )
+        exact(req[:nr, :2], 2)
+    return limit, first
+
+
+_SCRATCH = threading.local()
+
+
+def _scratch(name: str, shape: tuple[int, ...], dtype: type[np.generic]) -> NDArray[Any]:
+    """A C-contiguous ``shape`` array of this thread's memory named ``name``, uninitialised, kept
+    for the next call (grown as needed): the compiled check's buffers, a few MB for a long move,
+    whose first touch (page faults) would cost more than the refinement."""
+    size = math.prod(shape)
+    flat = getattr(_SCRATCH, name, None)
+    if flat is None or flat.size < size or flat.dtype != dtype:
+        flat = np.empty(max(size, int(1.5 * (0 if flat is None else flat.size))), dtype=dtype)
+        setattr(_SCRATCH, name, flat)
+    out: NDArray[Any] = flat[:size].reshape(shape)
+    return out
+
+
+def _fast_args(m: Measure) -> tuple[object, ...]:
+    """What the compiled kernels read after ``q``: the chain, the shapes, their own frame buffers
+    (filled lazily) and the world (see :func:`robokin.collision._numba.refine`)."""
+    per_pairs = _STATIC.setdefault(m.pairs, {})
+    static = per_pairs.get(m.opening)
+    if static is None:
+        static = per_pairs[m.opening] = _static_args(m)
+    chain_args, shapes, world = static
+    n = m.model.robot.dof
+    K = len(m.q)
+    S = len(m.halves)
+    have = _scratch("have", (3, K), np.bool_)
+    have[...] = False
+    buf = (
+        _scratch("frames", (K, n + 4, 4, 4), np.float64),
+        have[0],
+        np.empty((2, 4, 4)),
+        _scratch("centres", (K, S, 3), np.float64),
+        have[1],
+        _scratch("poses", (K, S, 4, 4), np.float64),
+        have[2],
     )
+    return chain_args, shapes, buf, world
+
+
+#: per pair set (a robot and a scene), per opening: the kernels' constant arguments
+_STATIC: weakref.WeakKeyDictionary[Pairs, dict[float | None, tuple[object, object, object]]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _static_args(m: Measure) -> tuple[object, object, object]:
+    """The chain, the shapes and the world as the kernels take them (:func:`_fast_args`)."""
+    model, pr = m.model, m.pairs
+    codes = accel.kernels().KIND_CODES
+    chain = model.robot.chain
+    n = chain.dof
+    chain_args = (
+        np.ascontiguousarray(chain.base, dtype=float),
+        np.array([j.origin for j in chain.joints], dtype=float).reshape(n, 4, 4),
+        np.array([j.axis for j in chain.joints], dtype=float).reshape(n, 3),
+        np.array([j.kind == "prismatic" for j in chain.joints], dtype=np.bool_),
+        np.ascontiguousarray(chain.tool, dtype=float),
+    )
+    f = model.frame_index
+    w = model.default_opening() if m.opening is None else float(m.opening)
+    shape_frame = np.where(f == -1, n + 2, np.where(f == -2, n + 3, f)).astype(np.int64)
+    shapes = (w, shape_frame, np.ascontiguousarray(model.local_poses), np.ascontiguousarray(m.carried_poses))
+    e, rc, rs = m.low_terms
+    geo = np.concatenate([m.radii[:, None], e, rc[:, None], rs[:, None]], axis=1)
+    world = (
+        np.stack([pr.type, pr.a, pr.b], axis=1).astype(np.int64),
+        geo,
+        np.ascontiguousarray(m.boxes_),
+        np.ascontiguousarray(m.fixed_T),
+        np.asarray(m.fixed_r, dtype=float),
+        np.ascontiguousarray(m.fixed_box),
+        float(m.scene.table_z),
+        np.array([codes[s.kind] for s in (*model.shapes, *m.scene.carried)], dtype=np.int64),
+        np.array([codes[s.kind] for s in m.scene.fixed], dtype=np.int64).reshape(-1),
+    )
+    return chain_args, shapes, world
 
 
 #: the worst moment of a refused pair is looked for at every this many configurations, then refined

@@ -15,6 +15,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robokin.geometry import Array
 from robokin.scene import Scene
@@ -52,6 +53,16 @@ class CollisionModel:
         index = {BASE: 0, TOOL: n + 1, FINGER_LEFT: _LEFT, FINGER_RIGHT: _RIGHT}
         index.update({name: i + 1 for i, name in enumerate(self.robot.joint_names)})
         return np.array([index[s.link] for s in self.shapes], dtype=int)
+
+    @property
+    def frame_index(self) -> Array:
+        """``(S,)``: the ``fk_frames`` index each shape rides on (-1 the left finger, -2 the right)."""
+        return self._frames
+
+    @property
+    def local_poses(self) -> Array:
+        """``(S, 4, 4)``: each shape's pose in the frame it rides on."""
+        return self._local
 
     @cached_property
     def bodies(self) -> Array:
@@ -100,9 +111,33 @@ class CollisionModel:
             left, right = self.finger_frames(frames[..., -1, :, :], w)
             frames = np.concatenate([frames, left[..., None, :, :], right[..., None, :, :]], axis=-3)
         index = np.where(f == _LEFT, F, np.where(f == _RIGHT, F + 1, f))
-        F_ = frames[..., index, :, :]
-        out: Array = F_ @ self._local
-        return out
+        lead = frames.shape[:-3]
+        K = int(np.prod(lead, dtype=np.int64))
+        flat = frames.reshape(K, -1, 4, 4)
+        out = np.empty((K, len(f), 4, 4))
+        # one GEMM per frame: the frame's 4x4s stacked (4K, 4) times its shapes' local poses side by
+        # side (4, 4 s); a batched matmul of 4x4s is several times slower
+        for j, cols, local in self._by_frame(tuple(index.tolist())):
+            prod = flat[:, j].reshape(4 * K, 4) @ local
+            out[:, cols] = prod.reshape(K, 4, len(cols), 4).transpose(0, 2, 1, 3)
+        res: Array = out.reshape(lead + (len(f), 4, 4))
+        return res
+
+    def _by_frame(self, index: tuple[int, ...]) -> list[tuple[int, NDArray[np.intp], Array]]:
+        """Per frame the shapes on it and their local poses side by side ``(4, 4 s)`` (cached)."""
+        hit = self._frame_groups.get(index)
+        if hit is None:
+            idx = np.array(index, dtype=int)
+            hit = []
+            for j in np.unique(idx):
+                cols = np.flatnonzero(idx == j)
+                hit.append((int(j), cols, np.ascontiguousarray(self._local[cols].transpose(1, 0, 2).reshape(4, -1))))
+            self._frame_groups[index] = hit
+        return hit
+
+    @cached_property
+    def _frame_groups(self) -> dict[tuple[int, ...], list[tuple[int, NDArray[np.intp], Array]]]:
+        return {}
 
     @cached_property
     def levers(self) -> Array:

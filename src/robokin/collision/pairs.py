@@ -143,7 +143,8 @@ class Measure:
         else:
             raise ValueError("Measure needs the joints q or their frames")
         carried = scene.carried
-        self._carried = np.array([s.pose for s in carried]).reshape(-1, 4, 4)
+        #: the carried objects' poses in the tool frame (C, 4, 4)
+        self.carried_poses = np.array([s.pose for s in carried]).reshape(-1, 4, 4)
         self.halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
         self.radii = np.concatenate([model.radii, np.array([s.radius for s in carried])])
         fixed = scene.fixed
@@ -152,7 +153,8 @@ class Measure:
         self.fixed_r = np.array([s.radius for s in fixed])
         kinds = np.array([s.kind for s in (*model.shapes, *carried)])
         self.boxes_ = bounding_box(kinds, self.halves)
-        self._low = lowest_point_terms(kinds, self.halves)
+        #: :func:`lowest_point_terms` of every moving shape
+        self.low_terms = lowest_point_terms(kinds, self.halves)
         self.fixed_box = bounding_box(np.array([s.kind for s in fixed]), self.fixed_h)
         K, S = len(self.q), len(self.halves)
         self.poses = np.empty((K, S, 4, 4))
@@ -167,8 +169,8 @@ class Measure:
         frames = self.model.robot.fk_frames(self.q[need]) if self.frames is None else self.frames[need]
         poses = self.model.poses_from_frames(frames, self.opening)
         tool = frames[:, -1]
-        if len(self._carried):
-            poses = np.concatenate([poses, tool[:, None] @ self._carried[None]], axis=1)
+        if len(self.carried_poses):
+            poses = np.concatenate([poses, tool[:, None] @ self.carried_poses[None]], axis=1)
         self.poses[need] = poses
         self.tool[need] = tool
         self._have[need] = True
@@ -193,7 +195,7 @@ class Measure:
         a = self.pairs.a[p]
         T = self.poses[k, a]
         z = T[:, 2, :3]  # the world z axis in the shape's frame
-        e, rc, rs = self._low
+        e, rc, rs = self.low_terms
         side = np.sqrt(np.maximum(0.0, 1.0 - z[:, 2] * z[:, 2]))
         out: Array = T[:, 2, 3] - self.scene.table_z - (np.abs(z) * e[a]).sum(axis=-1) - rc[a] * side - rs[a]
         return out
