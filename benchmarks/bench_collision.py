@@ -33,6 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src"))
 
+from robokin.collision import accel  # noqa: E402
 from robokin.collision.distance import halfspace_distance, pair_distance  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -200,6 +201,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
     repeats = 3 if quick else 9
     n_peer = 3_000 if quick else 20_000
     rows: list[dict[str, Any]] = []
+    compiled = accel.enabled()
     Ta, Tb = problems(N_BATCH, SEED)
     for ka, kb in PAIRS:
         # agreement first, on the pairs the peers are timed on
@@ -218,9 +220,13 @@ def run(quick: bool) -> list[dict[str, Any]]:
         small = robokin_call(ka, kb, Ta[:N_SMALL], Tb[:N_SMALL])
         c_loop = coal_loop(ka, kb, ref_a, ref_b)
         m_loop = mujoco_loop(ka, kb, ref_a, ref_b)
-        t_big, t_small, t_coal, t_mj = [], [], [], []
+        t_big, t_small, t_coal, t_mj, t_numpy = [], [], [], [], []
         for _ in range(repeats):
             t_big += time_runs(big, 1, warmup=1 if not t_big else 0)
+            if compiled:  # the NumPy reference alone, in the same round
+                accel.use(False)
+                t_numpy += time_runs(big, 1, warmup=0)
+                accel.use(None)
             t_small += time_runs(small, 20, warmup=2)
             t_coal += time_runs(c_loop, 1, warmup=1 if not t_coal else 0)
             t_mj += time_runs(m_loop, 1, warmup=1 if not t_mj else 0)
@@ -238,6 +244,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
                 "met": big_rate >= 100_000,
                 "pair": f"{ka}-{kb}",
                 "robokin_pairs_per_s": big_rate,
+                "numpy_pairs_per_s": N_BATCH / statistics.median(t_numpy) if t_numpy else big_rate,
                 "robokin_best_pairs_per_s": N_BATCH / min(t_big),
                 "robokin_300_ms": 1e3 * statistics.median(t_small),
                 "coal_pairs_per_s": coal_rate,
@@ -255,19 +262,22 @@ def run(quick: bool) -> list[dict[str, Any]]:
 
 def table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| pair | overlapping | robokin 100k batch (pairs/s) | robokin 300 pairs (ms/call) "
+        "| pair | overlapping | robokin 100k batch (pairs/s) | NumPy alone (pairs/s) | robokin 300 pairs (ms/call) "
         "| coal loop (pairs/s) | MuJoCo loop (pairs/s) | × coal | × MuJoCo | max diff coal / MuJoCo (m) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['pair']} | {100 * r['overlapping']:.0f} % | {r['robokin_pairs_per_s']:,.0f} "
+            f"| {r['numpy_pairs_per_s']:,.0f} "
             f"| {r['robokin_300_ms']:.3f} | {r['coal_pairs_per_s']:,.0f} | {r['mujoco_pairs_per_s']:,.0f} "
             f"| {r['ratio_coal']:.1f} | {r['ratio_mujoco']:.1f} "
             f"| {r['max_diff_coal_m']:.0e} / {r['max_diff_mujoco_separated_m']:.0e} |"
         )
     lines.append("")
     lines.append(
+        "robokin: the default path, with the numba kernels (the fast extra) where installed and compiled "
+        "for the pair (box-box); NumPy alone: the reference with the accelerator off, in the same rounds. "
         "coal: one preallocated `ComputeDistance(shape1, shape2)` functor per pair kind, `Transform3s` "
         "rotation/translation set per pair, signed distance on; MuJoCo: `mj_geomDistance` on a two-geom "
         "model with `geom_xpos`/`geom_xmat` written per pair (distmax 10 m); both in a Python loop over "

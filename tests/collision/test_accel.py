@@ -198,3 +198,25 @@ def test_with_the_accelerator_off_a_check_does_not_import_numba() -> None:
     env = {**os.environ, accel.ENV: "0"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert r.returncode == 0, r.stderr
+
+
+def test_the_compiled_box_pairs_give_numpys_distances_and_points() -> None:
+    """pair_distance of boxes, both paths, on random poses: overlapping, apart, turned about a common
+    axis (tied cross axes: the edge fallback), face on face, a box on the other's corner."""
+    rng = np.random.default_rng(12)
+    n = 4000
+    Ta, Tb = _poses(rng, n)
+    ha, hb = rng.uniform(0.005, 0.05, (n, 3)), rng.uniform(0.005, 0.05, (n, 3))
+    Tb[: n // 8, :3, :3] = Ta[: n // 8, :3, :3]  # parallel
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    Tb[n // 8 : n // 4, :3, :3] = Ta[n // 8 : n // 4, :3, :3] @ quarter  # turned about a common axis
+    ha[:10], hb[:10] = 0.02, 0.02  # equal boxes: the order of A and B is by their keys
+    Tb[:5, :3, 3] = Ta[:5, :3, 3] + Ta[:5, :3, 0] * 0.04  # face on face, touching
+    accel.use(False)
+    want = pair_distance("box", ha, Ta, "box", hb, Tb)
+    accel.use(True)
+    got = pair_distance("box", ha, Ta, "box", hb, Tb)
+    accel.use(None)
+    for name in ("distance", "point_a", "point_b"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=TOL, rtol=0, err_msg=name)
+    assert 0.2 < (want.distance < 0).mean() < 0.8

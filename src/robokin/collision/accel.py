@@ -60,3 +60,10 @@ def kernels() -> ModuleType:
     from robokin.collision import _numba
 
     return _numba
+
+
+def boxes() -> ModuleType:
+    """The compiled box-box distances (:mod:`robokin.collision._numba_boxes`; imports numba)."""
+    from robokin.collision import _numba_boxes
+
+    return _numba_boxes

@@ -50,6 +50,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robokin.collision import accel
 from robokin.geometry import Array
 
 Mask = NDArray[np.bool_]
@@ -1600,6 +1601,12 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
     if ka == "box" and kb in ("point", "segment"):
         return _solve(A, B, _sep_box_seg, lambda a, b: _best_axis(a, b, _polytope_axes(a, b)))
     if ka == "box" and kb == "box":
+        if accel.enabled():  # the same algorithm compiled (robokin.collision._numba_boxes)
+            c = np.ascontiguousarray
+            out: tuple[Array, Array, Array, Array] = accel.boxes().box_box(
+                c(A.c), c(A.R), c(A.h), c(B.c), c(B.R), c(B.h)
+            )
+            return out
         return _box_box(A, B)
     if kb == "point":
         return _cyl_point(A, B)
