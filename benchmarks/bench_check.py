@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT / "src"))
 import robokin  # noqa: E402
 from robokin.collision import accel, check  # noqa: E402
 from robokin.collision.pairs import FIXED, SELF, TABLE_PAIR  # noqa: E402
+from robokin.extras import installed  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from run import time_runs  # noqa: E402  (the suite's timing: gc off, warm-up, repeats)
@@ -143,6 +144,8 @@ def _time(fn: Any, repeats: int) -> float:
 
 def run(quick: bool) -> list[dict[str, Any]]:
     """One row: the median time to check one planned 2 s move, robokin against coal."""
+    compiled = installed("numba")  # the fast extra: the compiled path from the start
+    accel.use(compiled)
     robot = robokin.load("omx").with_scene(scene())
     trajs = moves(robot)
     peer = CoalChecker(robot)
@@ -155,13 +158,12 @@ def run(quick: bool) -> list[dict[str, Any]]:
             raise SystemExit(f"robokin and coal disagree on when a move is first blocked: {c.first} vs {h}")
     refused = sum(c is not None for c in ours)
     repeats = 5 if quick else 15
-    compiled = accel.enabled()
     per_move, per_move_numpy = [], []
     for tr in trajs:  # interleaved: the accelerated path (when installed), the NumPy reference
         per_move.append(_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), repeats))
         accel.use(False)
         per_move_numpy.append(_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), max(3, repeats // 3)))
-        accel.use(None)
+        accel.use(compiled)
     t_ours, t_numpy = statistics.median(per_move), statistics.median(per_move_numpy)
     t_coal = statistics.median([_time(lambda tr=tr: peer.first_hit(tr), 1 if quick else 3) for tr in trajs])
     pairs = peer.pairs.count

@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from robokin.collision import accel  # noqa: E402
 from robokin.collision.distance import halfspace_distance, pair_distance  # noqa: E402
+from robokin.extras import installed  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from run import time_runs  # noqa: E402  (the suite's timing: gc off, warm-up, repeats)
@@ -201,7 +202,8 @@ def run(quick: bool) -> list[dict[str, Any]]:
     repeats = 3 if quick else 9
     n_peer = 3_000 if quick else 20_000
     rows: list[dict[str, Any]] = []
-    compiled = accel.enabled()
+    compiled = installed("numba")  # the fast extra: the compiled path from the start
+    accel.use(compiled)
     Ta, Tb = problems(N_BATCH, SEED)
     for ka, kb in PAIRS:
         # agreement first, on the pairs the peers are timed on
@@ -226,7 +228,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
             if compiled:  # the NumPy reference alone, in the same round
                 accel.use(False)
                 t_numpy += time_runs(big, 1, warmup=0)
-                accel.use(None)
+                accel.use(compiled)
             t_small += time_runs(small, 20, warmup=2)
             t_coal += time_runs(c_loop, 1, warmup=1 if not t_coal else 0)
             t_mj += time_runs(m_loop, 1, warmup=1 if not t_mj else 0)

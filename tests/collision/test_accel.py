@@ -156,30 +156,45 @@ def test_the_compiled_table_distance_is_measures() -> None:
     np.testing.assert_allclose(got, want, atol=TOL, rtol=0)
 
 
-def test_the_switch_follows_use_then_the_environment_then_the_default(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_switch_follows_use_then_the_environment_then_the_time_spent(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv(accel.ENV, raising=False)
-    assert accel.enabled()  # installed (the fast extra), on by default
-    accel.set_default(False)
+    monkeypatch.setattr(accel, "_spent", 0.0)
+    assert not accel.enabled()  # a fresh process checks with NumPy first
+    accel.spent(accel.SWITCH_AFTER)
+    assert accel.enabled()  # then switches (numba is installed: the fast extra)
+    monkeypatch.setattr(accel, "_spent", 0.0)
+    monkeypatch.setenv(accel.ENV, "1")
+    assert accel.enabled()
     try:
-        assert not accel.enabled()
-        monkeypatch.setenv(accel.ENV, "1")
-        assert accel.enabled()
         accel.use(False)
         assert not accel.enabled()
+        monkeypatch.setenv(accel.ENV, "0")
+        accel.use(True)
+        assert accel.enabled()
     finally:
         accel.use(None)
-        accel.set_default(True)
-    monkeypatch.setenv(accel.ENV, "0")
     assert not accel.enabled()
 
 
-def test_import_robokin_and_fk_do_not_import_numba() -> None:
+def test_numpy_checks_count_towards_the_switch(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(accel.ENV, raising=False)
+    monkeypatch.setattr(accel, "_spent", 0.0)
+    robot = _desk_robot()
+    traj = _quintic(robot.pose("home"), np.array([0.2, -0.3, 0.3, 0.2]))
+    check.first_contact(robot, traj.t, traj.q)
+    assert 0.0 < accel._spent < accel.SWITCH_AFTER
+
+
+def test_import_robokin_fk_and_one_check_do_not_import_numba() -> None:
     code = (
         "import sys, robokin\n"
         "robokin.load('omx').fk([0, -1, 1, 0])\n"
         "assert 'numba' not in sys.modules, 'numba imported'\n"
+        "import numpy as np\n"
         "from robokin.collision import check\n"
-        "assert 'numba' not in sys.modules, 'numba imported by the check module'\n"
+        "robot = robokin.load('omx')\n"
+        "c = check.first_contact(robot, np.array([0.0, 1.0]), np.array([[0, -1, 1, 0], [0, 0.9, 0, 0.9]]))\n"
+        "assert 'numba' not in sys.modules, 'numba imported by one check'\n"
     )
     env = {k: v for k, v in os.environ.items() if k != accel.ENV}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)

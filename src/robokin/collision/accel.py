@@ -1,12 +1,17 @@
-"""Whether the collision check uses its compiled accelerator: numba kernels (the ``fast`` extra).
+"""Whether the collision code uses its compiled accelerator: numba kernels (the ``fast`` extra).
 
-The NumPy code is the reference and what a default install runs; with numba installed the check
-of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._numba`), with the
-same answers (tested to 1e-12). On by default when numba is installed; off with the environment
-variable ``ROBOKIN_ACCEL=0`` or :func:`use` ``(False)``. ``ROBOKIN_ACCEL=1`` asks for it (an
-error naming the extra when numba is missing). A program that checks only a few motions may turn
-the default off with :func:`set_default` ``(False)``: importing numba and loading the cached
-kernels takes longer (about half a second) than the NumPy check of one move.
+The NumPy code is the reference and what a default install runs. With numba installed, the check
+of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._numba`) and box-box
+distances too (:mod:`robokin.collision._numba_boxes`), with the same answers (tested to 1e-12).
+
+Starting the compiled code costs a process about 1.5-2 s once (importing numba, loading the
+cached kernels), while the NumPy check of a planned move takes 20-40 ms and the compiled one
+2-5 ms: one command, or a script that checks a few moves, is faster without it. So by default
+(``auto``) a process runs NumPy until it has spent :data:`SWITCH_AFTER` seconds in checks, then
+switches (the rent-or-buy rule: never more than about twice the better choice's time). The
+environment variable ``ROBOKIN_ACCEL=1`` or :func:`use` ``(True)`` switches at once (``=1``: an
+error naming the extra when numba is missing); ``ROBOKIN_ACCEL=0`` or :func:`use` ``(False)``
+never. :func:`enabled` never imports numba.
 """
 
 from __future__ import annotations
@@ -16,30 +21,33 @@ from types import ModuleType
 
 from robokin import extras
 
-#: the environment variable that turns the accelerator off ("0") or asks for it ("1")
+#: the environment variable that turns the accelerator on ("1") or off ("0")
 ENV = "ROBOKIN_ACCEL"
 _OFF = ("0", "off", "false", "no")
 _ON = ("1", "on", "true", "yes")
+#: seconds of NumPy checking after which a process switches to the compiled kernels (auto)
+SWITCH_AFTER = 1.0
 
 _forced: bool | None = None
-_default = True
+_spent = 0.0
 _installed: bool | None = None
 
 
 def use(flag: bool | None) -> None:
-    """Turn the accelerator on or off for this process (None: back to the environment and default)."""
+    """Turn the accelerator on (where numba is installed) or off for this process; None: back to
+    the environment variable and the automatic switch."""
     global _forced
     _forced = flag
 
 
-def set_default(flag: bool) -> None:
-    """Whether the accelerator is on when neither :func:`use` nor ``ROBOKIN_ACCEL`` says."""
-    global _default
-    _default = flag
+def spent(seconds: float) -> None:
+    """Count ``seconds`` of NumPy checking towards the automatic switch."""
+    global _spent
+    _spent += seconds
 
 
 def enabled() -> bool:
-    """Whether the check runs the compiled kernels (without importing numba)."""
+    """Whether the compiled kernels run now (without importing numba)."""
     global _installed
     want = _forced
     if want is None:
@@ -47,7 +55,7 @@ def enabled() -> bool:
         if env in _ON:
             extras.require_installed("numba", f"{ENV}={env}", "fast")
             return True
-        want = _default and env not in _OFF
+        want = env not in _OFF and _spent >= SWITCH_AFTER
     if not want:
         return False
     if _installed is None:
@@ -56,7 +64,7 @@ def enabled() -> bool:
 
 
 def kernels() -> ModuleType:
-    """The compiled kernels (imports numba; loads them from the cache, compiling them once)."""
+    """The compiled check (:mod:`robokin.collision._numba`; imports numba, loads the cached code)."""
     from robokin.collision import _numba
 
     return _numba

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 import weakref
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -133,14 +134,29 @@ def first_contact(
     after the earliest configuration already refused are dropped. The contact reported is that
     configuration's nearest pair, at its deepest over the stretch it stays within the margin
     (:func:`_deepest`).
+
+    Two paths reach the same decision: the NumPy reference (level by level, :func:`_refine`) and
+    the compiled kernels of the ``fast`` extra (pair by pair, :func:`_refine_fast`), chosen by
+    :mod:`robokin.collision.accel`.
     """
+    fast = accel.enabled()
+    start = time.perf_counter()
+    try:
+        return _first_contact(robot, t, q, opening, scene, fast)
+    finally:
+        if not fast:  # towards the automatic switch to the compiled kernels
+            accel.spent(time.perf_counter() - start)
+
+
+def _first_contact(
+    robot: Robot, t: Array, q: Array, opening: float | None, scene: Scene | None, fast: bool
+) -> Contact | None:
     world = robot.world if scene is None else scene
     model = robot.collision
     pairs = model.pairs(world)
     if pairs.count == 0:
         return None
     s = step(world.margin)
-    fast = accel.enabled()
     t_, q_ = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
     if fast:  # the same samples, expanded compiled, and the joints' travel with them
         tt, qq, travel = accel.kernels().densify(t_, q_, _pieces(robot, q_, s))
