@@ -21,5 +21,7 @@ with robokin.connect("sim") as arm:
     t = result.tracking
     assert t is not None
     print(f"tracking error {t.path_rms * 1000:.3f} mm RMS (max {t.path_max * 1000:.3f} mm)")
+    if t.sag_rms is not None and t.beyond_sag_rms is not None:  # the servo model (the default)
+        print(f"  the servos' predicted sag {t.sag_rms * 1000:.3f} mm RMS, {t.beyond_sag_rms * 1000:.3f} mm beyond it")
     arm.draw("square", [0.2, 0.0, 0.15], 0.05, plane="vertical")  # on a wall in front of the arm
     arm.home()

@@ -25,4 +25,4 @@ with robokin.connect("sim") as arm:
     plan = arm.plan_replay(path)  # the whole file read, checked and planned before anything moves
     print(f"replay: {plan.duration:.2f} s, {'smooth' if plan.smooth else 'stopping at each waypoint'}")
     arm.replay(path)
-    print("joints at the end:", arm.joints.round(3))
+    print("joints at the end:", arm.commanded.round(3))  # where the servos hold (the arm sags off it)

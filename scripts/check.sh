@@ -4,11 +4,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# Debian packages the tests use for real: Chromium (the viewer is tested in a headless browser)
-if ! command -v chromium >/dev/null 2>&1; then
-    echo "== apt-get install chromium"
+# Debian packages the tests use for real: Chromium (the viewer is tested in a headless browser) and
+# Mesa's EGL (--record renders the simulator offscreen with MuJoCo's renderer, MUJOCO_GL=egl)
+APT_PACKAGES=(chromium libegl1 libegl-mesa0 libgl1-mesa-dri)
+missing=()
+for pkg in "${APT_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || missing+=("$pkg")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+    echo "== apt-get install ${missing[*]}"
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
 python3 -m venv .venv

@@ -14,8 +14,13 @@ pytestmark = pytest.mark.slow
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 EXPECTED = {
-    "first_move.py": ["tool at: [0.2  0.05 0.1 ]", "refused: target (0.6000, 0.0000, 0.1000) m is", "completed: True"],
-    "draw_heart.py": ["mm of path in", "tracking error 0.0"],
+    "first_move.py": [
+        "servos hold: [",
+        "tool at: [0.19",
+        "refused: target (0.6000, 0.0000, 0.1000) m is",
+        "completed: True",
+    ],
+    "draw_heart.py": ["mm of path in", "tracking error ", "the servos' predicted sag "],
     "pick_and_place.py": ["success"],
     "teach_and_replay.py": ["taught 3 waypoints", "smooth", "joints at the end: [-0.524 -0.349  0.698  0.175]"],
 }

@@ -26,6 +26,7 @@ import pytest
 from robokin import BackendError, InputError, JointLimitError, RobokinError
 from robokin.backends.base import Backend, Execution
 from robokin.motion import Trajectory, plan_joint_move
+from robokin.motion.torque import predicted_sag
 
 
 def _target(robot, fraction: float = 0.3) -> np.ndarray:
@@ -52,6 +53,15 @@ class BackendContract:
     POSITION_TOLERANCE = 2e-3
     #: how close (m) a backend's tool pose must be to robokin's FK of its joints
     TOOL_TOLERANCE = 1e-3
+    #: the arm rests off its goal by the sag its servos' stiffness predicts under gravity
+    #: (:func:`robokin.motion.torque.predicted_sag`), give or take :attr:`FRICTION_BAND` (rad or m)
+    SAGS = False
+    FRICTION_BAND = 0.0
+
+    def assert_rests_at(self, robot, q, goal) -> None:
+        """``q`` (measured) is where a finished move to ``goal`` leaves the arm."""
+        rest = np.asarray(goal, dtype=float) + (predicted_sag(robot, goal) if self.SAGS else 0.0)
+        np.testing.assert_allclose(q, rest, rtol=0, atol=self.POSITION_TOLERANCE + self.FRICTION_BAND)
 
     def prepare(self, backend: Backend) -> None:
         """Called on each new, connected backend before its test (e.g. to put a shared arm where a
@@ -104,24 +114,26 @@ class BackendContract:
     # ------------------------------------------------------------------ moving
     def test_a_planned_move_ends_at_its_goal_and_reports_completion(self, robot, backend):
         goal = _target(robot)
-        traj = plan_joint_move(robot, backend.read_joints(), goal)
+        traj = plan_joint_move(robot, backend.commanded_joints(), goal)
         result = backend.execute(traj)
         assert isinstance(result, Execution)
         assert result.completed
         assert result.motion_time == pytest.approx(traj.duration, abs=0.05)
-        np.testing.assert_allclose(result.q, goal, atol=self.POSITION_TOLERANCE)
-        np.testing.assert_allclose(backend.read_joints(), goal, atol=self.POSITION_TOLERANCE)
+        self.assert_rests_at(robot, result.q, goal)
+        self.assert_rests_at(robot, backend.read_joints(), goal)
+        # the servos hold the goal, where the next plan starts
+        np.testing.assert_allclose(backend.commanded_joints(), goal, rtol=0, atol=self.POSITION_TOLERANCE)
 
     def test_progress_rises_from_zero_to_one(self, robot, backend):
         seen: list[float] = []
-        traj = plan_joint_move(robot, backend.read_joints(), _target(robot))
+        traj = plan_joint_move(robot, backend.commanded_joints(), _target(robot))
         backend.execute(traj, progress=seen.append)
         assert seen and seen[0] >= 0.0 and seen[-1] == pytest.approx(1.0)
         assert all(b >= a for a, b in itertools.pairwise(seen))
         assert all(0.0 <= f <= 1.0 for f in seen)
 
     def test_cancelling_ends_the_move_early_with_the_arm_holding_between_start_and_goal(self, robot, backend):
-        start = backend.read_joints()
+        start = backend.commanded_joints()
         goal = _target(robot, 0.6)
         traj = plan_joint_move(robot, start, goal)
         cancel = threading.Event()
@@ -139,7 +151,7 @@ class BackendContract:
         np.testing.assert_allclose(held, result.q, atol=self.POSITION_TOLERANCE)
 
     def test_stop_from_another_thread_ends_the_move_early(self, robot, backend):
-        traj = plan_joint_move(robot, backend.read_joints(), _target(robot, 0.6))
+        traj = plan_joint_move(robot, backend.commanded_joints(), _target(robot, 0.6))
         stopped = threading.Event()
 
         def stop_once(fraction: float) -> None:
@@ -154,14 +166,14 @@ class BackendContract:
 
     def test_stop_when_idle_is_harmless_and_the_next_move_runs(self, robot, backend):
         backend.stop()
-        traj = plan_joint_move(robot, backend.read_joints(), _target(robot))
+        traj = plan_joint_move(robot, backend.commanded_joints(), _target(robot))
         assert backend.execute(traj).completed
 
     def test_a_move_to_where_the_arm_is_completes_at_once(self, robot, backend):
-        q = backend.read_joints()
+        q = backend.commanded_joints()
         result = backend.execute(plan_joint_move(robot, q, q))
         assert result.completed
-        np.testing.assert_allclose(result.q, q, atol=self.POSITION_TOLERANCE)
+        self.assert_rests_at(robot, result.q, q)
 
     # ------------------------------------------------------------------ refusing (nothing moves)
     def _refuses(self, backend, traj, error):
@@ -173,19 +185,19 @@ class BackendContract:
         np.testing.assert_allclose(backend.read_joints(), before, atol=1e-6)
 
     def test_a_trajectory_outside_the_joint_limits_is_refused_before_anything_moves(self, robot, backend):
-        start = backend.read_joints()
+        start = backend.commanded_joints()
         good = plan_joint_move(robot, start, _target(robot), duration=5.0)
         q = good.q.copy()
         q[len(q) // 2, 0] = robot.upper[0] + 0.1
         self._refuses(backend, Trajectory(good.t, q, good.qd), JointLimitError)
 
     def test_a_trajectory_faster_than_the_velocity_limits_is_refused(self, robot, backend):
-        start = backend.read_joints()
+        start = backend.commanded_joints()
         good = plan_joint_move(robot, start, _target(robot))
         self._refuses(backend, Trajectory(good.t / 10.0, good.q, good.qd * 10.0), JointLimitError)
 
     def test_a_trajectory_that_does_not_start_where_the_arm_is_is_refused(self, robot, backend):
-        start = backend.read_joints()
+        start = backend.commanded_joints()
         elsewhere = np.clip(start + 0.2, robot.lower, robot.upper)
         if np.allclose(elsewhere, start):
             elsewhere = np.clip(start - 0.2, robot.lower, robot.upper)

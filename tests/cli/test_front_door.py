@@ -166,11 +166,15 @@ def test_a_target_simply_out_of_reach_gets_no_unit_hint(state, capsys):
 def test_with_mm_the_answers_are_in_millimetres(state, capsys):
     code, out, err = robokin_(capsys, "move", "200", "0", "100", "90", "--mm", "--deg")
     assert code == 0, err
-    assert "tool at   (200.00, 0.00, 100.00) mm" in out and "target    (200.00, 0.00, 100.00) mm" in out
+    assert "target    (200.00, 0.00, 100.00) mm" in out
+    # where the tool ended (sagged a few mm under the arm's weight, the servo model), in mm
+    tool = re.search(r"tool at   \((-?\d+\.\d\d), (-?\d+\.\d\d), (-?\d+\.\d\d)\) mm", out)
+    assert tool is not None, out
+    np.testing.assert_allclose([float(v) for v in tool.groups()], [200.0, 0.0, 100.0], atol=15.0)
     code, out, err = robokin_(capsys, "ik", "200", "0", "100", "90", "--mm", "--deg")
     assert code == 0 and "target (200.00, 0.00, 100.00) mm" in out
     code, out, err = robokin_(capsys, "state", "--mm")
-    assert code == 0 and "tool at   (200.00, 0.00, 100.00) mm" in out
+    assert code == 0 and tool.group(0) in out
 
 
 @pytest.mark.parametrize(
@@ -206,7 +210,9 @@ def test_points_are_rewritten_in_millimetres_and_only_points():
 def test_options_may_still_split_the_values_of_move(state, capsys):
     code, out, err = robokin_(capsys, "move", "200", "0", "100", "--mm", "90", "--deg", "--json")
     assert code == 0, err
-    np.testing.assert_allclose(json.loads(out)["position"], [0.2, 0.0, 0.1], atol=1e-3)
+    goal = json.loads(out)["goal"]  # the joints planned for (the arm rests sagged off them)
+    np.testing.assert_allclose(robokin.load("omx").fk(goal)[:3, 3], [0.2, 0.0, 0.1], rtol=0, atol=1e-9)
+    assert robokin.load("omx").pitch(goal) == pytest.approx(np.pi / 2, abs=1e-9)
 
 
 # ---------------------------------------------------------------------- 4. the word that is not a number

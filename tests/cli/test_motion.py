@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -16,10 +17,12 @@ import pytest
 
 import robokin
 from robokin.backends.state import SimState, save_state
+from tests.support.servo_rest import FRICTION_BAND, TOOL_BAND, rest, tool_at_rest
 
 pytestmark = pytest.mark.slow
 
 EXE = [sys.executable, "-m", "robokin"]
+OMX = robokin.load("omx")
 
 
 @pytest.fixture
@@ -40,28 +43,48 @@ def _state(run) -> dict:
     return json.loads(r.stdout)
 
 
-def test_move_prints_where_mujoco_says_the_tool_ended(run):
-    r = run("move", "0.2", "0", "0.1", "90", "--deg")
+def test_move_prints_where_mujoco_says_the_tool_ended_sagged_as_predicted(run):
+    r = run("move", "0.2", "0", "0.1", "90", "--deg", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    sagged = tool_at_rest(OMX, data["goal"])
+    np.testing.assert_allclose(data["position"], sagged, atol=TOOL_BAND)
+    assert data["error"]["position"] == pytest.approx(np.linalg.norm(sagged - [0.2, 0.0, 0.1]), abs=TOOL_BAND)
+    assert data["predicted_tool_drop"] == pytest.approx(0.1 - sagged[2], abs=1e-6)  # the same prediction
+    r = run("move", "0.2", "0", "0.1", "90", "--deg")  # the same text: the sag printed with it
+    assert r.returncode == 0, r.stderr
+    x, y, z = (
+        float(v) for v in re.search(r"tool at   \((\S+), (\S+), (\S+)\) m   \(MuJoCo's tool site\)", r.stdout).groups()
+    )
+    np.testing.assert_allclose([x, y, z], sagged, atol=TOOL_BAND)
+    printed = float(re.search(r"error (\d+\.\d{3}) mm", r.stdout).group(1))
+    assert printed == pytest.approx(data["error"]["position"] * 1000, abs=1000 * TOOL_BAND)
+    assert "predicted sag" in r.stdout and "the tool about" in r.stdout
+
+
+def test_with_ideal_servos_move_ends_on_the_target(run):
+    r = run("move", "0.2", "0", "0.1", "90", "--deg", "--sim", "ideal")
     assert r.returncode == 0, r.stderr
     assert "tool at   (0.2000, 0.0000, 0.1000) m   (MuJoCo's tool site)" in r.stdout
-    assert "error 0.000 mm" in r.stdout
+    assert re.search(r"error 0\.00\d mm", r.stdout), r.stdout
 
 
-def test_move_json_reports_mujocos_pose_within_a_millimetre_of_the_target(run):
+def test_move_json_reports_mujocos_pose_where_the_servos_hold_the_line_s_end(run):
     r = run("move", "200", "50", "100", "90", "--mm", "--deg", "--line", "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["completed"] and data["kind"] == "line" and data["tool_pose_source"] == "MuJoCo's tool site"
     np.testing.assert_allclose(data["target"]["position"], [0.2, 0.05, 0.1])
     assert data["target"]["pitch"] == pytest.approx(math.pi / 2)
-    assert np.linalg.norm(np.array(data["position"]) - [0.2, 0.05, 0.1]) < 1e-3
-    assert data["error"]["position"] < 1e-3
+    np.testing.assert_allclose(OMX.fk(data["goal"])[:3, 3], [0.2, 0.05, 0.1], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(data["position"], tool_at_rest(OMX, data["goal"]), atol=TOOL_BAND)
 
 
 def test_the_arm_stays_where_a_move_left_it_for_the_next_command(run):
     run("joints", "30", "10", "-20", "40", "--deg")
     data = _state(run)
-    np.testing.assert_allclose(data["q"], np.radians([30, 10, -20, 40]), atol=1e-4)
+    np.testing.assert_allclose(data["holding"], np.radians([30, 10, -20, 40]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data["q"], rest(OMX, np.radians([30, 10, -20, 40])), atol=FRICTION_BAND)
     np.testing.assert_allclose(data["position"], robokin.load("omx").fk(data["q"])[:3, 3], atol=1e-6)
     assert run.state_file.exists()
 
@@ -76,8 +99,10 @@ def test_home_goes_to_the_robots_home_pose_and_home_zero_to_all_zeros(run):
     _place(run, (0.3, 0.0, 0.0, 0.0))
     r = run("home", "--json")
     assert r.returncode == 0, r.stderr
-    np.testing.assert_allclose(json.loads(r.stdout)["q"], [0, -1, 1, 0], atol=1e-4)
-    np.testing.assert_allclose(json.loads(run("home", "zero", "--json").stdout)["q"], [0, 0, 0, 0], atol=1e-4)
+    np.testing.assert_allclose(json.loads(r.stdout)["goal"], [0, -1, 1, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(json.loads(r.stdout)["q"], rest(OMX, [0, -1, 1, 0]), atol=FRICTION_BAND)
+    zero = json.loads(run("home", "zero", "--json").stdout)
+    np.testing.assert_allclose(zero["q"], rest(OMX, [0, 0, 0, 0]), atol=FRICTION_BAND)
 
 
 def test_sim_reset_starts_over_at_the_home_pose(run):
@@ -174,5 +199,8 @@ def test_ctrl_c_stops_a_one_shot_move_with_exit_code_130_and_the_arm_where_it_st
         proc.kill()
     assert proc.returncode == 130, err
     assert "stopped after" in out and err == ""
-    q1 = json.loads((tmp_path / "sim-omx.json").read_text())["q"][0]
-    assert 0.0 <= q1 < 1.5  # saved where it stopped, short of the goal
+    saved = json.loads((tmp_path / "sim-omx.json").read_text())
+    # saved where it stopped, short of the goal: the servos hold the last goal streamed, and the arm
+    # (lagging it, 0.3 s into a 20 s move) rests about there
+    assert 0.0 <= saved["goal"][0] < 1.5
+    assert -1e-6 <= saved["q"][0] < 1.5

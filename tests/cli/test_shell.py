@@ -34,9 +34,12 @@ def state(tmp_path, monkeypatch):
     return tmp_path
 
 
-def shell_session(lines: list[str], capsys, history=None) -> tuple[str, str, Session]:
-    """Type ``lines`` into a shell on the simulated OMX; returns (stdout, stderr, its session)."""
-    session = Session(robokin.load("omx"))
+def shell_session(lines: list[str], capsys, history=None, sim: str | None = "ideal") -> tuple[str, str, Session]:
+    """Type ``lines`` into a shell on the simulated OMX; returns (stdout, stderr, its session).
+
+    The shell's text is checked to the digit, so its arm runs ideal servos (``sim``) that end on their
+    targets; the default servo model's sag is tested in test_motion.py and tests/backends/sim/."""
+    session = Session(robokin.load("omx"), sim=sim)
     with create_pipe_input() as keys:
         keys.send_text("".join(line + "\n" for line in [*lines, "exit"]))
         shell = Shell(session, input=keys, output=DummyOutput(), history=history or InMemoryHistory())
@@ -55,6 +58,14 @@ def test_setpos_on_one_line_moves_the_tool_and_getpos_shows_it(state, capsys):
     assert err == ""
     assert "target    (0.2000, 0.0000, 0.1000) m   error 0.000 mm" in out
     assert out.count("tool at   (0.2000, 0.0000, 0.1000) m") == 2  # after the move, and getPos
+
+
+def test_on_the_default_servo_model_setpos_reports_the_sag_it_predicted(state, capsys):
+    out, err, _ = shell_session(["setPos 0.2 0 0.1 1.5707963", "getPos"], capsys, sim=None)
+    assert err == ""
+    error = float(re.search(r"error (\d+\.\d+) mm", out).group(1))
+    drop = float(re.search(r"the tool about (\d+\.\d+) mm lower", out).group(1))
+    assert error > 3.0 and abs(error - drop) < 1.5  # mm: it sags as predicted, within the friction band
 
 
 def test_setpos_without_values_asks_for_x_y_z_and_the_pitch_one_at_a_time(state, capsys):
@@ -159,7 +170,8 @@ def test_piped_input_is_read_as_a_script_without_a_terminal(tmp_path):
         env=env,
     )
     assert r.returncode == 0 and r.stderr == ""
-    assert "tool at   (0.2860, 0.0000, 0.2045) m" in r.stdout
+    # the servos hold all zeros; the arm, stretched out, sags off them (the servo model)
+    assert "holding   (0.0000, 0.0000, 0.0000, 0.0000) rad" in r.stdout
 
 
 class Terminal:
@@ -217,5 +229,7 @@ def test_ctrl_c_in_a_real_terminal_stops_the_move_and_keeps_the_shell_open(tmp_p
             os.waitpid(pid, 0)
         except (ProcessLookupError, ChildProcessError):
             pass
-    q1 = json.loads(state_path("omx", tmp_path).read_text())["q"][0]
-    assert 0.0 < q1 < 1.5  # stopped on the way
+    # stopped on the way: the servos hold the last goal streamed (the arm itself may not have moved
+    # yet this early: joint 1's friction holds it until its error is worth 5 mrad)
+    saved = json.loads(state_path("omx", tmp_path).read_text())
+    assert 0.0 < saved["goal"][0] < 1.5 and -1e-6 < saved["q"][0] < 1.5

@@ -76,19 +76,32 @@ def test_a_shape_that_leaves_the_workspace_is_refused_with_the_place(omx):
         plan_drawing(omx, omx.pose("home"), "circle", (0.2, 0.0, 0.05), 0.2)
 
 
-def test_mujocos_tool_site_tracks_a_heart_at_5_cm_per_second_within_a_millimetre(omx, tmp_path):
-    with robokin.connect("sim", omx, state_dir=tmp_path) as arm:
+def test_with_ideal_servos_mujocos_tool_site_tracks_a_heart_at_5_cm_per_second_within_a_millimetre(omx, tmp_path):
+    with robokin.connect("sim", omx, state_dir=tmp_path, mode="ideal") as arm:
         result = arm.draw("heart", CENTRE, 0.08, speed=0.05)
     t = result.tracking
     assert result.stroke.completed and t is not None
     assert t.samples > 2000
     assert t.path_rms < 1e-3 and t.time_rms < 1e-3
     assert t.path_max < 1e-3
+    assert t.sag_rms is None and t.beyond_sag_rms is None  # ideal servos do not sag
+
+
+def test_on_the_servo_model_a_hearts_tracking_error_is_mostly_the_predicted_sag(omx, tmp_path):
+    """The default simulator: the tool hangs off the plan by what the servos' stiffness predicts
+    under gravity (robokin's Newton-Euler), plus what their lag and friction add."""
+    with robokin.connect("sim", omx, state_dir=tmp_path) as arm:
+        result = arm.draw("heart", CENTRE, 0.08, speed=0.05)
+    t = result.tracking
+    assert result.stroke.completed and t is not None and t.sag_rms is not None and t.beyond_sag_rms is not None
+    assert 3e-3 < t.time_rms < 15e-3  # millimetres: what a real OMX on P-only servos shows
+    assert t.sag_rms > 0.7 * t.time_rms  # the sag explains most of it ...
+    assert t.beyond_sag_rms < 0.5 * t.time_rms  # ... and the rest is smaller
 
 
 def test_the_recorder_samples_mujocos_site_at_every_physics_step(omx, tmp_path):
     seen: list[tuple[float, np.ndarray]] = []
-    with SimBackend(omx, state_dir=tmp_path, recorder=lambda t, p: seen.append((t, p))) as sim:
+    with SimBackend(omx, state_dir=tmp_path, recorder=lambda t, p: seen.append((t, p)), mode="ideal") as sim:
         plan = robokin.motion.plan_joints(omx, sim.read_joints(), [0.3, -0.5, 0.5, 0.2])
         sim.execute(plan.trajectory)
     times = np.array([t for t, _ in seen])
@@ -114,7 +127,11 @@ def test_draw_runs_a_heart_and_reports_the_tracking_error(run):
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["completed"] and data["shape"] == "heart"
-    assert data["tracking"]["path_rms"] < 1e-3
+    tracking = data["tracking"]
+    assert tracking["path_rms"] < 15e-3 and tracking["sag_rms"] > 0.7 * tracking["time_rms"]
+    r = run("draw", "heart", "--center", "200", "0", "50", "--size", "80", "--mm")
+    assert r.returncode == 0, r.stderr
+    assert "mm RMS from the path" in r.stdout and "the servos' sag under gravity predicts" in r.stdout
 
 
 def test_draw_preview_writes_a_picture_and_does_not_move(run, tmp_path):

@@ -146,10 +146,12 @@ def _placed() -> dict[str, bytes]:
         return _snapshot(Path(t))
 
 
-def _joints(d: Path, robot: str = "omx") -> np.ndarray:
+def _joints(d: Path, robot: str = "omx", *, held: bool = True) -> np.ndarray:
+    """The saved joints: where the servos hold them (``held``; the plan's end, exactly), or where the
+    arm rests (sagged off them under gravity on the servo model)."""
     s = load_state(d / f"sim-{robot}.json")
     assert s is not None
-    return np.array(s.q)
+    return np.array(s.goal if held and s.goal is not None else s.q)
 
 
 Verify = Callable[[Run], list[str]]
@@ -453,12 +455,14 @@ def _draw_verify(argv: list[str], d: Path) -> Verify:
             wrong.append("a horizontal shape left its plane")
         if ns.json:
             data = json.loads(run.out)
-            if not (data["completed"] and data["tracking"]["path_rms"] < 1e-3 and data["shape"] == ns.shape):
+            # the servo model sags the tool a few mm off the path under the arm's weight
+            if not (data["completed"] and data["tracking"]["path_rms"] < 15e-3 and data["shape"] == ns.shape):
                 wrong.append(f"JSON {data}")
         else:
             m = re.search(r"tool at +\((\S+), (\S+), (\S+)\) m", run.out)
-            if m is None or np.linalg.norm(np.array([float(v) for v in m.groups()]) - end) > 1e-3:
-                wrong.append(f"the printed end {m and m.groups()} is not the tool's {end}")
+            rests = robot.fk(_joints(d, robot.name, held=False))[:3, 3]  # where MuJoCo has the tool
+            if m is None or np.linalg.norm(np.array([float(v) for v in m.groups()]) - rests) > 1e-3:
+                wrong.append(f"the printed end {m and m.groups()} is not the tool's {rests}")
         return wrong
 
     return verify
@@ -804,7 +808,8 @@ def _replay_verify(argv: list[str], d: Path) -> Verify:
         wrong = []
         if np.max(np.abs(q - last)) > 2e-3:
             wrong.append(f"the arm ended at {q}, the last waypoint is {last}")
-        if data is not None and not (data["completed"] and np.allclose(data["q"], q, atol=1e-9)):
+        measured = _joints(d, robot.name, held=False)
+        if data is not None and not (data["completed"] and np.allclose(data["q"], measured, atol=1e-9)):
             wrong.append(f"JSON {data}")
         if data is None and "done: joints" not in run.out:
             wrong.append(f"no 'done' in {run.out!r}")
@@ -1057,14 +1062,16 @@ def _api_call(
 def test_fuzz_arm_draw_raises_only_robokin_errors(
     arm: robokin.Arm, state_dir: Path, shape: Any, centre: Any, size: Any, options: dict[str, Any]
 ) -> None:
-    q0 = arm.joints
+    q0 = arm.commanded
     text = f"arm.draw({shape!r}, {centre!r}, {size!r}, **{options!r})"
     result, err = _api_call("Arm.draw", arm, state_dir, lambda: arm.draw(shape, centre, size, **options), text)
     if err is None:  # drawn: the tool ends where the plan from the same start ends
         plan = plan_drawing(OMX, q0, shape, centre, size, **options)
-        assert np.linalg.norm(OMX.fk(arm.joints)[:3, 3] - plan.stroke.points[-1]) < 1e-3, text
+        assert np.linalg.norm(OMX.fk(arm.commanded)[:3, 3] - plan.stroke.points[-1]) < 1e-6, text
         assert result.stroke.completed and result.tracking is not None, text
-        assert result.tracking.path_rms < 1e-3 and result.tracking.path_max < 2e-3, (text, result.tracking)
+        # the servo model: the tool hangs a few mm off the path, as the sag predicts
+        t = result.tracking
+        assert t.path_rms < 15e-3 and t.path_max < 25e-3 and t.sag_rms is not None, (text, t)
 
 
 @_settings(60)
@@ -1085,8 +1092,8 @@ def test_fuzz_arm_replay_raises_only_robokin_errors(
     result, err = _api_call("Arm.replay", arm, state_dir, lambda: arm.replay(target, **options), text)
     if err is None:  # replayed: through every waypoint (each is a sample), ending at the last
         waypoints = [w.q for w in read_teach_file(path, OMX).waypoints]
-        samples = np.vstack([r.plan.trajectory.q for r in result]) if result else arm.joints[None]
-        assert np.max(np.abs(arm.joints - waypoints[-1])) < 2e-3 and all(r.completed for r in result), text
+        samples = np.vstack([r.plan.trajectory.q for r in result]) if result else arm.commanded[None]
+        assert np.max(np.abs(arm.commanded - waypoints[-1])) < 2e-3 and all(r.completed for r in result), text
         for q in waypoints:
             assert np.min(np.max(np.abs(samples - q), axis=1)) < 2e-5, (text, q)
 

@@ -41,7 +41,9 @@ def test_a_replay_puts_the_gripper_joint_where_the_teach_file_says(omx, tmp_path
 
         arm.backend.gripper = gripper  # type: ignore[method-assign]
         arm.replay(path)
-        np.testing.assert_allclose(arm.joints, np.radians([-30, -20, 40, 10]), atol=1e-3)
+        # the servos hold the last waypoint; the arm rests sagged off it under its weight
+        np.testing.assert_allclose(arm.commanded, np.radians([-30, -20, 40, 10]), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(arm.joints, np.radians([-30, -20, 40, 10]), atol=0.05)
         assert arm.gripper_position == pytest.approx(-0.005, abs=1e-3)
     assert seen == pytest.approx([0.019, -0.005])  # the joint values of the file, in metres
 

@@ -14,8 +14,17 @@ import pytest
 
 import robokin
 from robokin.backends.sim import SimBackend
-from robokin.tasks.pickplace import HOVER, TOLERANCE, cube_position, grasp_height, pick_and_place, place_cube
+from robokin.tasks.pickplace import (
+    HOVER,
+    TOLERANCE,
+    cube_position,
+    grasp_height,
+    pick_and_place,
+    place_cube,
+    sag_drop,
+)
 from robokin.tasks.scene import CUBE_HALF, pick_place_mjcf
+from tests.support.servo_rest import FRICTION_BAND, rest
 
 pytestmark = pytest.mark.slow
 
@@ -32,7 +41,10 @@ def test_the_cube_is_carried_by_friction_and_placed_within_a_centimetre(scene):
     assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     report = scene.pick_and_place((0.2, 0.1), (0.15, -0.12))
     assert report.success
-    assert report.lifted > HOVER - grasp_height(scene.robot) - 0.005  # it really was carried through the air
+    # it really was carried through the air: from the grasp (sent above the sag, so the fingertips rest at
+    # the bare grasp height) to the hover the arm sags below
+    hover = HOVER - sag_drop(scene.robot, [0.2, 0.1, HOVER])
+    assert report.lifted > hover - grasp_height(scene.robot) - 0.005
     assert "fingers with the cube" in report.allowed
     assert report.held > scene.robot.gripper.lower + 0.005  # the fingers stopped on the cube
     end = cube_position(scene.backend)
@@ -44,7 +56,7 @@ def test_an_empty_grasp_is_reported(scene):
     place_cube(scene.backend, (0.1, -0.2))
     scene.gripper("open")
     scene.move_to([0.2, 0.1, 0.08], 1.5708)
-    scene.line_to([0.2, 0.1, grasp_height(scene.robot)], 1.5708)
+    scene.line_to([0.2, 0.1, grasp_height(scene.robot, (0.2, 0.1))], 1.5708)  # above the sag
     assert scene.gripper("close") == pytest.approx(0.0, abs=2e-3)  # nothing between the fingers: they meet
     assert scene.gripper_position == pytest.approx(scene.robot.gripper.lower, abs=1e-3)
 
@@ -88,7 +100,8 @@ def test_a_saved_state_is_the_arms_whatever_the_scene(omx, tmp_path):
     with robokin.connect("sim", omx, scene="pick-place", state_dir=tmp_path) as arm:
         arm.move_joints(q)
     with robokin.connect("sim", omx, state_dir=tmp_path) as arm:  # the next command, without the scene
-        np.testing.assert_allclose(arm.joints, q, atol=1e-3)
+        np.testing.assert_allclose(arm.commanded, q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm.joints, rest(omx, q), atol=FRICTION_BAND)
 
 
 def test_demo_pick_place_reports_mujocos_cube_position(tmp_path):

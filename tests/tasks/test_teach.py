@@ -25,6 +25,7 @@ from robokin.tasks.teachfile import (
     to_si,
     write_teach_file,
 )
+from tests.support.servo_rest import FRICTION_BAND, rest
 
 pytestmark = pytest.mark.slow
 
@@ -124,7 +125,8 @@ def test_a_gripper_change_splits_the_replay_and_the_gripper_moves_there(omx, tmp
         kinds = ["grip" if s.gripper is not None else "move" for s in plan.steps]
         assert kinds == ["grip", "move", "grip", "move"]
         arm.replay(path)
-        np.testing.assert_allclose(arm.joints, np.radians([-30, -20, 40, 10]), atol=1e-3)
+        np.testing.assert_allclose(arm.commanded, np.radians([-30, -20, 40, 10]), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(arm.joints, rest(omx, np.radians([-30, -20, 40, 10])), atol=FRICTION_BAND)
         assert arm.gripper_position == pytest.approx(-0.005, abs=1e-3)
 
 
@@ -236,7 +238,7 @@ def test_teach_then_replay_through_real_processes(run, tmp_path):
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["completed"] and data["smooth"] and data["waypoints"] == 3
-    np.testing.assert_allclose(data["q"], np.radians([-30, -20, 40, 10]), atol=1e-3)
+    np.testing.assert_allclose(data["q"], rest(robokin.load("omx"), np.radians([-30, -20, 40, 10])), atol=FRICTION_BAND)
 
 
 def test_replay_of_a_bad_file_names_the_line_and_nothing_moves(run, tmp_path):

@@ -248,6 +248,8 @@ class SimBackend(Backend):
         self.observers: list[Observer] = []
         self._torque = True
         self._torque_gripper = True
+        #: in teach mode, the joints a person's hand holds the limp arm at (see :meth:`guide`)
+        self._hand: Array | None = None
         self.path = state_path(robot.name, None if state_dir is None else Path(state_dir))
         self.lock = sim_lock(self.path, robot.name)
         self.realtime = bool(realtime)
@@ -298,6 +300,7 @@ class SimBackend(Backend):
         self._mj, self._model, self._data = mj, model, mj.MjData(model)
         names = self.robot.joint_names
         self._qadr = np.array([model.joint(n).qposadr[0] for n in names])
+        self._vadr = np.array([model.joint(n).dofadr[0] for n in names])
         if self.mode == "servo":
             self._aduty = np.array([model.actuator(f"{n}/duty").id for n in names])
             self._bank = ServoBank(robot_servos(self._arm))
@@ -429,6 +432,9 @@ class SimBackend(Backend):
             before(k)
             self._control()
             mj.mj_step(m, d)
+            if self._hand is not None:  # teach mode: the hand holds the limp arm where it put it
+                d.qpos[self._qadr] = self._hand
+                d.qvel[self._vadr] = 0.0
             for observe in self.observers:
                 observe(float(d.time))
         self._pace()
@@ -519,6 +525,14 @@ class SimBackend(Backend):
         """Teach mode: with the torque off the arm executes nothing and is moved by hand
         (:meth:`guide`); ``keep_gripper`` keeps the gripper driven meanwhile."""
         self._require_open()
+        if enabled and not self._torque:  # the servos hold where the hand left the arm
+            self._hand = None
+            if self._model is None:
+                self._sent = self._read_joints()
+            else:
+                self._command(self._read_joints())
+        elif not enabled and self._torque:
+            self._hand = self._read_joints()
         self._torque = bool(enabled)
         self._torque_gripper = bool(enabled) or bool(keep_gripper)
 
@@ -535,6 +549,7 @@ class SimBackend(Backend):
         d = self._data
         d.qpos[self._qadr] = goal
         self._command(goal)
+        self._hand = goal.copy()
         d.qvel[:] = 0.0
         self._save()
         return self._read_joints()

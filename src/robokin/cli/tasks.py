@@ -183,6 +183,11 @@ def cmd_draw(args: argparse.Namespace) -> int:
                 f"{t.time_rms * 1000:.3f} mm RMS from the plan at the same instant (MuJoCo's tool site, "
                 f"{t.samples} samples)"
             )
+            if t.sag_rms is not None and t.beyond_sag_rms is not None:
+                print(
+                    f"          the servos' sag under gravity predicts {t.sag_rms * 1000:.3f} mm RMS of it; "
+                    f"{t.beyond_sag_rms * 1000:.3f} mm RMS beyond that (their lag, friction, the 100 Hz stream)"
+                )
         print(f"tool at   {output.fmt_xyz(end, args.mm)}")
     return 0 if completed else EXIT_INTERRUPTED
 

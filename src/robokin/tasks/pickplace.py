@@ -110,6 +110,20 @@ def cube_position(backend: Backend) -> Array:
     return out
 
 
+def _fingers_touch_cube(backend: Backend) -> bool:
+    """Whether both fingers touch the cube (MuJoCo's contacts): the fingers closed on it. A finger
+    stopped short of closing is not enough: one pressed on the table stops as well."""
+    sim = _sim(backend)
+    m, d = sim.model, sim.data
+    cube = m.body(CUBE).id
+    touching = set()
+    for c in d.contact[: d.ncon]:
+        bodies = {int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])}
+        if cube in bodies:
+            touching |= {m.body(b).name for b in bodies}
+    return FINGER_LEFT in touching and FINGER_RIGHT in touching
+
+
 def place_cube(backend: Backend, xy: object) -> Array:
     """Put the cube at rest on the table at ``xy`` (m), turned to face joint 1's axis; returns
     its centre."""
@@ -126,20 +140,40 @@ def place_cube(backend: Backend, xy: object) -> Array:
     return cube_position(sim)
 
 
-def grasp_height(robot: Robot) -> float:
-    """How high (m) the tool point is when gripping: :data:`GRASP`, or higher so that the
+def grasp_height(robot: Robot, at: object | None = None) -> float:
+    """How high (m) the tool point is sent when gripping: :data:`GRASP`, or higher so that the
     fingertips (the finger shapes' ends past the tool point, along the tool's x axis: down) stay
     a millimetre outside the clearance margin above the table. For the OMX the blades reach
-    20.7 mm past the tool point, so 26.7 mm with the default 5 mm margin."""
+    20.7 mm past the tool point, so 26.7 mm with the default 5 mm margin.
+
+    Given the place ``at`` (x, y; m), the height is raised by what the servos' sag under gravity
+    lowers the tool there (:func:`sag_drop`): a sagging arm sent to the bare height would press its
+    fingertips into the table."""
     from robokin.collision.pairs import bounding_box
 
     fingers = [s for s in robot.collision.shapes if s.link in (FINGER_LEFT, FINGER_RIGHT)]
-    if not fingers:
-        return GRASP
-    half = bounding_box(np.array([s.kind for s in fingers]), np.array([s.half for s in fingers]))
-    # the finger frames keep the tool's x axis (Rx(pi) for the right one), so x extents carry over
-    tips = max(float(s.pose[0, 3] + np.abs(s.pose[0, :3]) @ h) for s, h in zip(fingers, half, strict=True))
-    return max(GRASP, tips + robot.world.margin + 0.001)
+    height = GRASP
+    if fingers:
+        half = bounding_box(np.array([s.kind for s in fingers]), np.array([s.half for s in fingers]))
+        # the finger frames keep the tool's x axis (Rx(pi) for the right one), so x extents carry over
+        tips = max(float(s.pose[0, 3] + np.abs(s.pose[0, :3]) @ h) for s, h in zip(fingers, half, strict=True))
+        height = max(GRASP, tips + robot.world.margin + 0.001)
+    if at is None:
+        return height
+    x, y = _xy(at, "the grasp place")
+    return height + sag_drop(robot, [x, y, height])
+
+
+def sag_drop(robot: Robot, xyz: list[float]) -> float:
+    """How far (m) the servos' sag under gravity (:func:`robokin.motion.torque.predicted_sag`)
+    lowers the tool sent to ``xyz`` pointing down; 0 where it cannot go or does not sag."""
+    from robokin.motion.torque import predicted_sag
+
+    q = robot.ik(xyz, PITCH, near=robot.pose("home")).best
+    if q is None:
+        return 0.0
+    sag = np.nan_to_num(predicted_sag(robot, q))
+    return max(0.0, float(robot.fk(q)[2, 3] - robot.fk(q + sag)[2, 3]))
 
 
 def _cube_at(backend: Backend, carried_by: Array | None = None) -> Shape:
@@ -197,7 +231,8 @@ def pick_and_place(
     """
     a, b = _xy(source, "--from"), _xy(target, "--to")
     robot = backend.robot
-    grasp = grasp_height(robot)
+    sags = getattr(backend, "mode", None) == "servo"  # the simulator's servo model sags under gravity
+    grasp_a, grasp_b = (grasp_height(robot, xy if sags else None) for xy in (a, b))
 
     def move(xyz: list[float], *, line: bool = False) -> None:
         try:
@@ -214,7 +249,7 @@ def pick_and_place(
     def grip(value: str) -> float:  # the joint value (m of finger travel), not the width
         return backend.gripper(gripper_.target(robot, value))
 
-    for where, (x, y) in (("--from", a), ("--to", b)):
+    for where, (x, y), grasp in (("--from", a, grasp_a), ("--to", b, grasp_b)):
         for z in (HOVER, grasp):
             try:
                 robot.ik([x, y, z], PITCH, near=robot.pose("home")).require()
@@ -230,11 +265,9 @@ def pick_and_place(
     with backend.world(world.with_obstacles(_cube_at(backend))):
         grip("open")
         move([a[0], a[1], HOVER])
-        move([a[0], a[1], grasp], line=True)
+        move([a[0], a[1], grasp_a], line=True)
         held = grip("close")
-    g = robot.gripper
-    assert g is not None
-    if held < g.lower + 0.002:
+    if not _fingers_touch_cube(backend):
         raise BackendError("the gripper closed on nothing: the cube was not between the fingers")
     carried = _cube_at(backend, carried_by=backend.tool_pose())
     with backend.world(world.with_obstacles(carried).allowing([(CUBE, TABLE)])):
@@ -243,7 +276,7 @@ def pick_and_place(
     with backend.world(world.with_obstacles(carried)):
         move([b[0], b[1], HOVER])
     with backend.world(world.with_obstacles(carried).allowing([(CUBE, TABLE)])):
-        move([b[0], b[1], grasp + 0.001], line=True)
+        move([b[0], b[1], grasp_b + 0.001], line=True)
     with backend.world(world.with_obstacles(_cube_at(backend))):
         grip("open")
         move([b[0], b[1], HOVER], line=True)

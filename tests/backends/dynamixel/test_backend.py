@@ -18,7 +18,13 @@ from robokin.backends.dynamixel import ticks as tk
 from robokin.errors import JointLimitError, RobotFileError
 from robokin.motion import Trajectory, plan_joint_move
 from tests.support.dxl_emulator import DxlEmulator
-from tests.support.dxl_testing import OMX_IDS, after_goal_writes, assert_every_goal_within_limits, expected_limit_ticks
+from tests.support.dxl_testing import (
+    OMX_IDS,
+    after_goal_writes,
+    assert_every_goal_within_limits,
+    expected_limit_ticks,
+    wait_still,
+)
 
 JOINT_IDS = (11, 12, 13, 14)
 #: a busy test machine can stall a reply past the SDK's 34 ms timeout now and then: retry more
@@ -219,7 +225,9 @@ def test_stop_from_another_thread_holds_where_the_arm_is(omx, emu, arm):
     result = arm.execute(traj)
     assert not result.completed
     assert 0.0 < result.motion_time < traj.duration
-    # holding: every joint's last goal is where it stands, and it stands still
+    # holding: every joint's last goal is where it stands, and it stands still (on a loaded machine the
+    # backend's settle time may end while a joint still brakes onto that goal)
+    assert wait_still(emu, JOINT_IDS)
     for dxl_id in JOINT_IDS:
         assert emu[dxl_id].get("goal_position") == present(emu, dxl_id)
         assert emu[dxl_id].get("moving") == 0

@@ -18,6 +18,7 @@ from robokin.backends.sim import SimBackend, tuned_mjcf
 from robokin.geometry import matrix_from_rpy
 from robokin.locking import serial_lock
 from robokin.motion import plan_joint_move, plan_pose_move
+from robokin.motion.torque import predicted_sag
 from robokin.paths import lock_dir, state_dir, state_path
 
 
@@ -72,52 +73,99 @@ def test_a_robot_at_another_base_is_simulated_there(tmp_path):
         np.testing.assert_allclose(b.tool_pose(), robot.fk(b.read_joints()), atol=1e-12)
 
 
+@pytest.mark.parametrize("mode", ["servo", "ideal"])
 @pytest.mark.parametrize(("target", "pitch", "line"), [((0.2, 0.0, 0.1), math.pi / 2, False),
                                                        ((0.22, -0.08, 0.06), 1.2, True),
                                                        ((0.15, 0.1, 0.2), 0.0, False)])  # fmt: skip
-def test_after_a_move_mujocos_tool_site_is_within_a_millimetre_of_the_target(sim, omx, target, pitch, line):
-    plan = plan_pose_move(omx, sim.read_joints(), target, pitch, line=line)
-    result = sim.execute(plan.trajectory)
-    assert result.completed
-    T = sim.tool_pose()  # MuJoCo's site, not robokin's FK
-    assert np.linalg.norm(T[:3, 3] - np.array(target)) < 1e-3
-    tool_x = T[:3, 0]  # the OMX tool's x axis points along the tool; pitch is its downward tilt
-    assert math.atan2(-tool_x[2], math.hypot(tool_x[0], tool_x[1])) == pytest.approx(pitch, abs=math.radians(0.1))
+def test_after_a_move_mujocos_tool_site_is_where_the_servos_hold_it(omx, tmp_path, target, pitch, line, mode):
+    """The ideal servo ends on the target; the servo model (the default) sags off it by what the
+    servos' stiffness against robokin's Newton-Euler gravity torques predicts (predicted_sag), to
+    within the friction band its servos rest in."""
+    with SimBackend(omx, state_dir=tmp_path, mode=mode) as sim:
+        assert sim.mode == mode
+        plan = plan_pose_move(omx, sim.commanded_joints(), target, pitch, line=line)
+        result = sim.execute(plan.trajectory)
+        assert result.completed
+        T = sim.tool_pose()  # MuJoCo's site, not robokin's FK
+    rest = plan.goal + (predicted_sag(omx, plan.goal) if mode == "servo" else 0.0)
+    expected = omx.fk(rest)
+    assert np.linalg.norm(T[:3, 3] - expected[:3, 3]) < 1e-3
+    if mode == "servo":
+        assert np.linalg.norm(T[:3, 3] - np.array(target)) > 3e-3  # the sag is real: millimetres
+    else:
+        assert np.linalg.norm(T[:3, 3] - np.array(target)) < 1e-3
+    # the OMX tool's x axis points along the tool; pitch is its downward tilt (past 90° it points back)
+    tool_x, toward = T[:3, 0], np.array([math.cos(rest[0]), math.sin(rest[0]), 0.0])
+    assert math.atan2(-tool_x[2], tool_x @ toward) == pytest.approx(
+        omx.pitch(rest), abs=math.radians(0.1 if mode == "ideal" else 0.3)
+    )
 
 
-def test_the_arm_tracks_the_plan_closely_while_it_moves(sim, omx):
-    traj = plan_joint_move(omx, sim.read_joints(), [1.0, -0.5, 0.3, 1.0])
-    lag = []
+def test_the_ideal_arm_tracks_the_plan_closely_while_it_moves(omx, tmp_path):
+    with SimBackend(omx, state_dir=tmp_path, mode="ideal") as sim:
+        traj = plan_joint_move(omx, sim.read_joints(), [1.0, -0.5, 0.3, 1.0])
+        lag = []
+
+        def watch(fraction: float) -> None:
+            planned, _ = traj.interpolate([fraction * traj.duration])
+            lag.append(np.max(np.abs(sim.read_joints() - planned[0])))
+
+        sim.execute(traj, progress=watch)
+    assert max(lag) < 0.02  # rad, at the OMX's full speed
+
+
+def test_the_servo_model_lags_the_plan_as_a_position_servo_does(sim, omx):
+    """With P-only control a servo turning at speed v needs the duty v / v_no-load for its back-EMF
+    (and tau / tau_stall for the load), which only an error of duty x 885 / K_P pulses makes; the
+    goal itself reaches it 1 to 2 cycles of 100 Hz late. The lag stays within that, and is there."""
+    assert sim.mode == "servo"
+    traj = plan_joint_move(omx, sim.commanded_joints(), [1.0, -0.5, 0.3, 1.0])
+    servo = omx.servos[0]
+    assert servo is not None
+    full_duty = servo.pwm_limit / (servo.p_gain / 128.0) * (2.0 * math.pi / servo.pulses_per_turn)  # rad
+    lag, allowed = [], []
 
     def watch(fraction: float) -> None:
-        planned, _ = traj.interpolate([fraction * traj.duration])
-        lag.append(np.max(np.abs(sim.read_joints() - planned[0])))
+        planned, qd = traj.interpolate([fraction * traj.duration])
+        lag.append(np.abs(sim.read_joints() - planned[0]))
+        speed = np.abs(qd[0])
+        allowed.append(full_duty * (speed / servo.no_load_speed + 0.35) + 0.02 * speed)
 
     sim.execute(traj, progress=watch)
-    assert max(lag) < 0.02  # rad, at the OMX's full speed
+    lag_a, allowed_a = np.array(lag), np.array(allowed)
+    assert np.all(lag_a <= allowed_a), np.max(lag_a - allowed_a)
+    assert lag_a.max() > 0.05  # rad: unlike the ideal servo, it does lag at full speed
 
 
 def test_gravity_is_on_and_the_servos_hold_the_arm_still(sim, omx):
     assert sim.model.opt.gravity[2] == pytest.approx(-9.81)
-    q = sim.read_joints()
+    q = sim.commanded_joints()
     hold = plan_joint_move(omx, q, q)
     sim.execute(hold)
+    rest = sim.read_joints()
     for _ in range(500):  # one second of simulated time, holding
+        sim._control()
         mujoco.mj_step(sim.model, sim.data)
-    np.testing.assert_allclose(sim.read_joints(), q, atol=1e-5)
+    # still to within the pulse its controller resolves (it may creep across the last one, held by friction)
+    np.testing.assert_allclose(sim.read_joints(), rest, rtol=0, atol=2 * math.pi / 4096)
+    assert np.max(np.abs(rest - q)) > 1e-2  # held, sagging under gravity (no gravity compensation)
 
 
 def test_the_arm_keeps_its_joints_between_backends_through_the_state_file(omx, tmp_path):
     goal = np.array([0.4, 0.2, -0.3, 0.5])
     with SimBackend(omx, state_dir=tmp_path) as first:
-        first.execute(plan_joint_move(omx, first.read_joints(), goal))
+        first.execute(plan_joint_move(omx, first.commanded_joints(), goal))
         first.gripper(0.012)
+        rest = first.read_joints()
+    np.testing.assert_allclose(rest, goal, atol=0.05)  # sagged, but near
     with SimBackend(omx, state_dir=tmp_path) as second:
-        np.testing.assert_allclose(second.read_joints(), goal, atol=1e-4)
+        np.testing.assert_allclose(second.read_joints(), rest, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(second.commanded_joints(), goal, rtol=0, atol=1e-12)
         assert second.read_gripper() == pytest.approx(0.012, abs=1e-4)
     data = json.loads(state_path("omx", tmp_path).read_text())
     assert data["robot"] == "omx" and data["joints"] == list(omx.joint_names)
-    np.testing.assert_allclose(data["q"], goal, atol=1e-4)
+    np.testing.assert_allclose(data["q"], rest, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(data["goal"], goal, rtol=0, atol=1e-12)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sim-omx.json"]  # no temporary file left
 
 

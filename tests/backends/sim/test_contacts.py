@@ -251,17 +251,18 @@ def test_the_simulator_builds_the_robots_world_and_a_task_world_changes_only_the
         assert sim.robot is robot
 
 
-def test_the_table_holds_an_arm_driven_into_it_past_robokins_check(tmp_path, omx):
-    """Physics, not the check: commands sent straight to MuJoCo's actuators press the arm into the
+@pytest.mark.parametrize("mode", ["servo", "ideal"])
+def test_the_table_holds_an_arm_driven_into_it_past_robokins_check(tmp_path, omx, mode):
+    """Physics, not the check: a goal sent straight to the simulated servos presses the arm into the
     table, and the table stops it (no contact deeper than a few millimetres)."""
-    with SimBackend(omx, state_dir=tmp_path) as sim:
+    with SimBackend(omx, state_dir=tmp_path, mode=mode) as sim:
         m, d = sim.model, sim.data
         under = next(q for q, ok, _ in omx.ik([0.2, 0.0, -0.05], math.pi / 2).candidates if ok)
         table = m.geom(TABLE).id
         deepest = 0.0
-        for k in range(1500):  # 3 s: the servos pull towards 50 mm below the table top
-            d.ctrl[: 2 * omx.dof : 2] = under
-            d.ctrl[1 : 2 * omx.dof : 2] = 0.0
+        sim._command(under)  # the servos pull towards 50 mm below the table top, past every check
+        for k in range(1500):  # 3 s
+            sim._control()
             mujoco.mj_step(m, d)
             if k % 10 == 0:
                 for c in d.contact[: d.ncon]:

@@ -10,6 +10,11 @@ from tests.backends.contract import BackendContract
 
 
 class TestSimOMX(BackendContract):
+    # the servo model (the default): P-only XM430s sag under the arm's weight, and rest within the
+    # band their friction holds them in (0.1 N m over 18.9 N m/rad: 5 mrad) plus a pulse
+    SAGS = True
+    FRICTION_BAND = 8e-3
+
     @pytest.fixture
     def robot(self):
         return robokin.load("omx")
