@@ -235,3 +235,28 @@ def test_the_compiled_box_pairs_give_numpys_distances_and_points() -> None:
     for name in ("distance", "point_a", "point_b"):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=TOL, rtol=0, err_msg=name)
     assert 0.2 < (want.distance < 0).mean() < 0.8
+
+
+def test_the_compiled_check_with_a_carried_cube_an_opening_and_another_robot() -> None:
+    """Shapes the tool carries (after the robot's own), a given gripper opening, the UR5e."""
+    from robokin.shapes import TOOL, box
+
+    T = np.eye(4)
+    T[0, 3] = 0.03
+    cube = box((0.02, 0.02, 0.02), T, link=TOOL, name="cube")
+    desk = robokin.load_scene(ROOT / "examples" / "desk.toml")
+    cases = [
+        (OMX.with_scene(desk.with_obstacles(cube)), None),
+        (OMX.with_scene(desk), 0.01),
+        (robokin.load("ur5e"), None),
+    ]
+    rng = np.random.default_rng(21)
+    for robot, opening in cases:
+        for b in robot.random_configurations(8, rng):
+            traj = _quintic(robot.pose("home"), b)
+            accel.use(False)
+            want = check.first_contact(robot, traj.t, traj.q, opening=opening)
+            accel.use(True)
+            got = check.first_contact(robot, traj.t, traj.q, opening=opening)
+            accel.use(None)
+            _same_contact(want, got)

@@ -329,16 +329,22 @@ def _refine_fast(
 
 
 _SCRATCH = threading.local()
+#: the most memory (bytes) one scratch buffer keeps between calls
+SCRATCH_BYTES = 16 * 2**20
 
 
 def _scratch(name: str, shape: tuple[int, ...], dtype: type[np.generic]) -> NDArray[Any]:
     """A C-contiguous ``shape`` array of this thread's memory named ``name``, uninitialised, kept
-    for the next call (grown as needed): the compiled check's buffers, a few MB for a long move,
-    whose first touch (page faults) would cost more than the refinement."""
+    for the next call (grown as needed) up to :data:`SCRATCH_BYTES`: the compiled check's buffers,
+    a few MB for a 2 s move, whose first touch (page faults) would cost more than the refinement.
+    Longer motions get fresh arrays, not kept."""
     size = math.prod(shape)
+    if size * np.dtype(dtype).itemsize > SCRATCH_BYTES:
+        return np.empty(shape, dtype=dtype)
     flat = getattr(_SCRATCH, name, None)
     if flat is None or flat.size < size or flat.dtype != dtype:
-        flat = np.empty(max(size, int(1.5 * (0 if flat is None else flat.size))), dtype=dtype)
+        grown = max(size, int(1.5 * (0 if flat is None else flat.size)))
+        flat = np.empty(min(grown, SCRATCH_BYTES // np.dtype(dtype).itemsize), dtype=dtype)
         setattr(_SCRATCH, name, flat)
     out: NDArray[Any] = flat[:size].reshape(shape)
     return out
