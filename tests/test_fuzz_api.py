@@ -218,7 +218,7 @@ def test_fuzz_backend_execute_refuses_bad_trajectories_without_moving(sim: SimBa
             _reliability.fuzzed("Backend.execute (sim)", unexpected_motions=1)
         assert not moved, traj
     else:  # it was a valid trajectory from here: back to the start for the next case
-        sim.execute(plan_joint_move(OMX, sim.read_joints(), [0.1, -0.9, 0.8, 0.2]))
+        sim.execute(plan_joint_move(OMX, sim.commanded_joints(), [0.1, -0.9, 0.8, 0.2]))
 
 
 @settings(SETTINGS, max_examples=120)

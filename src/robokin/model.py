@@ -256,8 +256,9 @@ class Robot:
         elif b.shape == (4, 4):
             T = b.copy()
             R = T[:3, :3]
-            err = float(np.abs(R.T @ R - np.eye(3)).max())
-            if np.any(T[3] != [0.0, 0.0, 0.0, 1.0]) or err > 1e-6 or np.linalg.det(R) <= 0.0:
+            with np.errstate(over="ignore", invalid="ignore"):  # a huge matrix is refused below, silently
+                err = float(np.abs(R.T @ R - np.eye(3)).max())
+            if np.any(T[3] != [0.0, 0.0, 0.0, 1.0]) or not err <= 1e-6 or not np.linalg.det(R) > 0.0:
                 raise InputError(
                     "a 4x4 base must be a rigid transform: an orthonormal rotation with det +1 (to 1e-06) "
                     f"and the last row (0, 0, 0, 1), got R^T R off I by {err:.2g} and last row {T[3].tolist()}"

@@ -38,6 +38,7 @@ from robokin.cli.shell import Shell
 from robokin.motion.limits import SNAP
 from tests import _reliability
 from tests.cli.test_fuzz import DURATIONS, FLAGS, NUMBERS
+from tests.support.servo_rest import FRICTION_BAND, rest
 
 pytestmark = pytest.mark.slow
 
@@ -190,6 +191,7 @@ def test_fuzz_shell_setpos_reaches_the_target_or_refuses(
     before = np.array(session.backend().read_joints(), dtype=float)
     keep, _, err, escaped = _type(sh, f"setPos {x!r} {y!r} {z!r} {pitch!r}")
     after = np.array(session.backend().read_joints(), dtype=float)
+    held = np.array(session.backend().commanded_joints(), dtype=float)  # where the servos hold the arm
     messy = escaped is not None or bool(err and not SHELL_ERROR.match(err))
     moved = bool(err) and not np.array_equal(before, after)
     _reliability.fuzzed("shell setPos (answers)", tracebacks=int(messy), unexpected_motions=int(moved))
@@ -199,8 +201,9 @@ def test_fuzz_shell_setpos_reaches_the_target_or_refuses(
         assert np.array_equal(before, after)
         assert OMX.ik([x, y, z], pitch, near=before).best is None, "refused a target IK can reach"
     else:
-        np.testing.assert_allclose(OMX.fk(after)[:3, 3], [x, y, z], atol=1e-3)
-        assert _limits_ok(after, SNAP)
+        np.testing.assert_allclose(OMX.fk(held)[:3, 3], [x, y, z], atol=1e-6)
+        assert _limits_ok(held, SNAP)
+        np.testing.assert_allclose(after, rest(OMX, held), atol=FRICTION_BAND)  # sagged off it
 
 
 # ---------------------------------------------------------------------- the viewer
@@ -227,6 +230,10 @@ class _Recording:
 
     def joints(self) -> np.ndarray:
         return np.asarray(self.backend.read_joints(), dtype=float)
+
+    def held(self) -> np.ndarray:
+        """Where the servos hold the arm (the last plan's end); it rests sagged off it."""
+        return np.asarray(self.backend.commanded_joints(), dtype=float)
 
     def __call__(self, q: np.ndarray) -> np.ndarray | None:
         self.asked.append(np.array(q, dtype=float))
@@ -306,11 +313,11 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
         asked, ran = len(send.asked), len(send.ran)
         arm_before = np.array(send.joints(), dtype=float)
         escaped = _act(v, action)
-        arm_after = np.array(send.joints(), dtype=float)
+        arm_after, held = np.array(send.joints(), dtype=float), send.held()
         runs = send.ran[ran:]
-        # commands are judged at the model's tolerance; the measured arm may track a hair past
-        # a limit it was sent to (servo physics), never more than motion.limits.SNAP
-        unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(arm_after, SNAP)
+        # commands are judged at the model's tolerance (what the servos are sent, and hold); the
+        # measured arm sags off a goal under gravity, a limit's included
+        unsafe = any(not _limits_ok(p) for run in runs for p in run) or not _limits_ok(held, SNAP)
         moved = not runs and not np.array_equal(arm_before, arm_after)
         _reliability.fuzzed(f"view ({action[0]})", tracebacks=int(escaped is not None),
                             unexpected_motions=int(unsafe or moved))  # fmt: skip
@@ -321,7 +328,8 @@ def test_fuzz_viewer_controls_never_raise_and_never_send_outside_the_limits(
             # an allowed send goes there; a refused one (a limit, a collision) leaves the arm and says why
             if _limits_ok(q) and "collision" not in v.status.content:
                 assert runs, (action, q, v.status.content)
-                np.testing.assert_allclose(arm_after, q, atol=2e-3)
+                np.testing.assert_allclose(held, q, atol=1e-6)
+                np.testing.assert_allclose(arm_after, rest(OMX, q), atol=FRICTION_BAND)
             else:
                 assert not runs and "send failed" in v.status.content, (action, q, v.status.content)
         # the drawing is the viewer's q, finite, and its readout names broken limits

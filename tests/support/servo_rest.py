@@ -16,9 +16,10 @@ TOOL_BAND = 1.5e-3
 
 
 def rest(robot: Robot, goal: object) -> np.ndarray:
-    """``(n,)`` where the servo model rests holding ``goal``."""
+    """``(n,)`` where the servo model rests holding ``goal``: sagged, but no further than the joint
+    ranges the simulated joints stop at (a goal on a limit sags onto it)."""
     q = np.asarray(goal, dtype=float)
-    out: np.ndarray = q + predicted_sag(robot, q)
+    out: np.ndarray = np.clip(q + predicted_sag(robot, q), robot.lower, robot.upper)
     return out
 
 

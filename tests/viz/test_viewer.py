@@ -27,6 +27,7 @@ import robokin
 from robokin.backends import open_backend
 from robokin.viz.scene import ARM_LINK, rotation
 from robokin.viz.viewer import Viewer, backend_sender, check_host
+from tests.support.servo_rest import FRICTION_BAND, rest
 
 pytestmark = pytest.mark.slow
 
@@ -47,7 +48,7 @@ VIEWPORT = {"width": 1000, "height": 700}
 TOOL_RGB = np.array([255, 127, 14])
 
 
-def wait_for(condition, timeout: float = 30.0, what: str = "condition"):
+def wait_for(condition, timeout: float = 120.0, what: str = "condition"):  # a loaded 2-core machine renders slowly
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         value = condition()
@@ -283,7 +284,8 @@ def test_send_to_the_simulator_backend(omx_robot, tmp_path, monkeypatch):
             v.follow.value = False
             r = v.set_target([0.2, 0.05, 0.12], math.radians(70))
             v.send()
-            np.testing.assert_allclose(sim.read_joints(), r.best, atol=2e-3)
+            np.testing.assert_allclose(sim.commanded_joints(), r.best, rtol=0, atol=1e-9)  # the servos hold it
+            np.testing.assert_allclose(sim.read_joints(), rest(omx_robot, r.best), atol=FRICTION_BAND)  # sagged
             np.testing.assert_allclose(v.q, sim.read_joints())  # the drawing shows the measured joints
         finally:
             v.stop()
