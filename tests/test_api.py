@@ -12,7 +12,7 @@ import pytest
 
 import robokin
 from robokin.api import Arm
-from robokin.motion.torque import predicted_sag
+from tests.support.servo_rest import FRICTION_BAND, rest
 
 DOWN = math.pi / 2
 
@@ -30,28 +30,22 @@ def test_connect_gives_an_arm_on_the_simulator_at_home(arm, omx):
     assert "omx on sim" in repr(arm)
 
 
-def _rest(omx, goal):
-    """Where the servo model (the simulator's default) rests at ``goal``: sagged by what the servos'
-    stiffness predicts under gravity (robokin's Newton-Euler, not MuJoCo)."""
-    return np.asarray(goal) + predicted_sag(omx, goal)
-
-
 def test_move_to_line_to_move_joints_and_home_end_where_they_should(arm, omx):
     r = arm.move_to([0.2, 0.0, 0.1], DOWN)
     assert r.completed and r.plan.kind == "joint"
     np.testing.assert_allclose(omx.fk(r.plan.goal)[:3, 3], [0.2, 0.0, 0.1], rtol=0, atol=1e-9)
     np.testing.assert_allclose(arm.commanded, r.plan.goal, rtol=0, atol=1e-12)  # the servos hold the goal
-    sagged = omx.fk(_rest(omx, r.plan.goal))[:3, 3]
+    sagged = omx.fk(rest(omx, r.plan.goal))[:3, 3]
     np.testing.assert_allclose(arm.position, sagged, atol=1e-3)  # and the arm rests sagged off it
     assert r.error == pytest.approx(np.linalg.norm(sagged - [0.2, 0.0, 0.1]), abs=1e-3) and r.error > 3e-3
     r = arm.line_to([0.2, 0.05, 0.1], DOWN)
     assert r.plan.kind == "line"
-    np.testing.assert_allclose(r.tool_pose[:3, 3], omx.fk(_rest(omx, r.plan.goal))[:3, 3], atol=1e-3)
+    np.testing.assert_allclose(r.tool_pose[:3, 3], omx.fk(rest(omx, r.plan.goal))[:3, 3], atol=1e-3)
     arm.move_joints([0.3, -0.2, 0.4, 0.1], duration=2.0, profile="trapezoid")
     np.testing.assert_allclose(arm.commanded, [0.3, -0.2, 0.4, 0.1], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(arm.joints, _rest(omx, [0.3, -0.2, 0.4, 0.1]), atol=8e-3)
+    np.testing.assert_allclose(arm.joints, rest(omx, [0.3, -0.2, 0.4, 0.1]), atol=FRICTION_BAND)
     arm.home("zero")
-    np.testing.assert_allclose(arm.joints, _rest(omx, [0, 0, 0, 0]), atol=8e-3)
+    np.testing.assert_allclose(arm.joints, rest(omx, [0, 0, 0, 0]), atol=FRICTION_BAND)
 
 
 def test_with_ideal_servos_moves_end_on_their_targets(omx, tmp_path):

@@ -256,8 +256,9 @@ class Arm:
                 self.backend.recorder = before  # type: ignore[attr-defined]
         track = None
         if records:
-            sags = getattr(self.backend, "mode", None) == "servo"  # the simulator's servo model
-            track = tracking(self.robot, drawing.stroke, np.array(times), np.array(positions).reshape(-1, 3), sags=sags)
+            track = tracking(
+                self.robot, drawing.stroke, np.array(times), np.array(positions).reshape(-1, 3), sags=self.backend.sags
+            )
         return DrawResult(drawing, approach, stroke, track)
 
     def plan_replay(self, path: str | os.PathLike[str], **options: Any) -> ReplayPlan:

@@ -26,7 +26,7 @@ import pytest
 from robokin import BackendError, InputError, JointLimitError, RobokinError
 from robokin.backends.base import Backend, Execution
 from robokin.motion import Trajectory, plan_joint_move
-from robokin.motion.torque import predicted_sag
+from tests.support.servo_rest import rest
 
 
 def _target(robot, fraction: float = 0.3) -> np.ndarray:
@@ -60,8 +60,8 @@ class BackendContract:
 
     def assert_rests_at(self, robot, q, goal) -> None:
         """``q`` (measured) is where a finished move to ``goal`` leaves the arm."""
-        rest = np.asarray(goal, dtype=float) + (predicted_sag(robot, goal) if self.SAGS else 0.0)
-        np.testing.assert_allclose(q, rest, rtol=0, atol=self.POSITION_TOLERANCE + self.FRICTION_BAND)
+        expected = rest(robot, goal) if self.SAGS else np.asarray(goal, dtype=float)
+        np.testing.assert_allclose(q, expected, rtol=0, atol=self.POSITION_TOLERANCE + self.FRICTION_BAND)
 
     def prepare(self, backend: Backend) -> None:
         """Called on each new, connected backend before its test (e.g. to put a shared arm where a

@@ -140,6 +140,12 @@ class Backend(ABC):
         self._require_open()
         return np.array(self._commanded_joints(), dtype=float)
 
+    @property
+    def sags(self) -> bool:
+        """Whether the arm rests off the joints its servos hold by the sag their stiffness predicts
+        under gravity (:func:`robokin.motion.torque.predicted_sag`); False unless a backend says so."""
+        return False
+
     def execute(
         self,
         trajectory: Trajectory,

@@ -385,6 +385,11 @@ class SimBackend(Backend):
         out: Array = self._data.qpos[self._qadr].copy()
         return out
 
+    @property
+    def sags(self) -> bool:
+        """True with the servo model (no gravity compensation, P-only servos), False with ideal servos."""
+        return self.mode == "servo"
+
     def _commanded_joints(self) -> Array:
         """With the servo model and the torque on, the goal the servos hold (the arm sags short of
         it); otherwise the measured joints (an ideal servo rests on its goal; a limp arm holds nothing)."""

@@ -65,7 +65,7 @@ def predicted_sag(robot: Robot, q: Array) -> Sag | None:
     dq = torque.predicted_sag(robot, goal)
     if not np.all(np.isfinite(dq)):
         return None
-    drop = float(robot.fk(goal)[2, 3] - robot.fk(goal + dq)[2, 3])
+    drop = torque.predicted_tool_drop(robot, goal, dq)
     p_only = all(s is not None and s.i_gain == 0 for s in robot.servos)
     return Sag(dq, drop, robot.payload, p_only)
 

@@ -22,6 +22,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from robokin.collision._numba_boxes import _clip, _seg_box
+
 #: any array (the kernels take float, int and bool arrays alike)
 Array = NDArray[Any]
 #: a tuple of arrays handed down to the kernels together
@@ -178,48 +180,6 @@ def box_gap(Ta: Array, ha: Array, Tb: Array, hb: Array) -> float:
 
 
 @njit(cache=True, nogil=True)
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
-
-
-@njit(cache=True, nogil=True)
-def _seg_box_d2(p0: Array, d: Array, h: Array) -> float:
-    """:func:`robokin.collision.distance._seg_box`'s squared distance of the segment ``p0 + t d``
-    (t in [0, 1]) to the box ``|x_k| <= h_k`` (its frame), the same breakpoints and steps."""
-    tb = np.empty(8)
-    tb[0], tb[1] = 0.0, 1.0
-    for k in range(3):
-        inv = 1.0 / d[k] if abs(d[k]) > 1e-300 else 0.0
-        tb[2 + k] = _clip((-h[k] - p0[k]) * inv, 0.0, 1.0)
-        tb[5 + k] = _clip((h[k] - p0[k]) * inv, 0.0, 1.0)
-    t_lo, t_hi, g_lo, g_hi = -1.0, 2.0, -np.inf, np.inf
-    for i in range(8):
-        t = tb[i]
-        g = 0.0
-        for k in range(3):
-            x = p0[k] + t * d[k]
-            g = g + (x - _clip(x, -h[k], h[k])) * d[k]
-        if g <= 0.0:
-            t_lo = max(t_lo, t)
-            g_lo = max(g_lo, g)
-        else:
-            t_hi = min(t_hi, t)
-            g_hi = min(g_hi, g)
-    den = g_hi - g_lo
-    if t_lo >= 0.0 and t_hi <= 1.0 and den > 0.0:
-        t = t_lo - g_lo * (t_hi - t_lo) / den
-    else:
-        t = 0.0 if t_lo < 0.0 else 1.0 if t_hi > 1.0 else t_lo
-    t = _clip(t, 0.0, 1.0)
-    out = 0.0
-    for k in range(3):
-        x = p0[k] + t * d[k]
-        e = x - _clip(x, -h[k], h[k])
-        out += e * e
-    return out
-
-
-@njit(cache=True, nogil=True)
 def box_box(Ta: Array, ha: Array, Tb: Array, hb: Array) -> float:
     """The exact signed distance of two boxes (poses (4, 4), half extents (3,)), as
     :func:`robokin.collision.distance.pair_distance` gives it: overlapping (every one of the 15
@@ -255,6 +215,8 @@ def box_box(Ta: Array, ha: Array, Tb: Array, hb: Array) -> float:
     best = np.inf
     p0 = np.empty(3)
     dd = np.empty(3)
+    on_edge = np.empty(3)
+    on_box = np.empty(3)
     for e in range(12):  # B's edges in A's frame: along axis k, the others at signs si, sj
         k = e // 4
         i, j = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
@@ -262,7 +224,7 @@ def box_box(Ta: Array, ha: Array, Tb: Array, hb: Array) -> float:
         for c in range(3):
             p0[c] = t[c] + C[c, k] * hb[k] * -1.0 + C[c, i] * hb[i] * si + C[c, j] * hb[j] * sj
             dd[c] = C[c, k] * hb[k] * 2.0
-        best = min(best, _seg_box_d2(p0, dd, ha))
+        best = min(best, _seg_box(p0, dd, ha, on_edge, on_box))
     for v in range(8):  # A's vertices in B's frame
         sx, sy, sz = -1.0 if v < 4 else 1.0, -1.0 if (v % 4) < 2 else 1.0, -1.0 if v % 2 == 0 else 1.0
         d2 = 0.0

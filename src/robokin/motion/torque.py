@@ -159,3 +159,11 @@ def predicted_sag(robot: Robot, q: object) -> Array:
         dq = np.where(limp, 0.0, -gravity_torques(robot, v + dq) / spring)
     out: Array = np.where(limp, np.nan, dq)
     return out
+
+
+def predicted_tool_drop(robot: Robot, q: object, sag: Array | None = None) -> float:
+    """How much lower (m; negative: higher) the tool point rests than at ``q`` when the joints
+    sag by ``sag`` (default :func:`predicted_sag` at ``q``)."""
+    goal = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
+    dq = predicted_sag(robot, goal) if sag is None else sag
+    return float(robot.fk(goal)[2, 3] - robot.fk(goal + dq)[2, 3])

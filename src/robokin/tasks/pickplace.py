@@ -167,13 +167,12 @@ def grasp_height(robot: Robot, at: object | None = None) -> float:
 def sag_drop(robot: Robot, xyz: list[float]) -> float:
     """How far (m) the servos' sag under gravity (:func:`robokin.motion.torque.predicted_sag`)
     lowers the tool sent to ``xyz`` pointing down; 0 where it cannot go or does not sag."""
-    from robokin.motion.torque import predicted_sag
+    from robokin.motion.torque import predicted_sag, predicted_tool_drop
 
     q = robot.ik(xyz, PITCH, near=robot.pose("home")).best
     if q is None:
         return 0.0
-    sag = np.nan_to_num(predicted_sag(robot, q))
-    return max(0.0, float(robot.fk(q)[2, 3] - robot.fk(q + sag)[2, 3]))
+    return max(0.0, predicted_tool_drop(robot, q, np.nan_to_num(predicted_sag(robot, q))))
 
 
 def _cube_at(backend: Backend, carried_by: Array | None = None) -> Shape:
@@ -231,8 +230,7 @@ def pick_and_place(
     """
     a, b = _xy(source, "--from"), _xy(target, "--to")
     robot = backend.robot
-    sags = getattr(backend, "mode", None) == "servo"  # the simulator's servo model sags under gravity
-    grasp_a, grasp_b = (grasp_height(robot, xy if sags else None) for xy in (a, b))
+    grasp_a, grasp_b = (grasp_height(robot, xy if backend.sags else None) for xy in (a, b))
 
     def move(xyz: list[float], *, line: bool = False) -> None:
         try:

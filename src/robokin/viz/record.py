@@ -28,7 +28,6 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -37,6 +36,7 @@ from robokin import extras
 from robokin.errors import BackendError, InputError
 from robokin.geometry import Array
 from robokin.viz.figure import output_path
+from robokin.viz.watch import SimWatch
 
 if TYPE_CHECKING:
     from robokin.backends.sim import SimBackend
@@ -162,7 +162,7 @@ def render_error(platform: str, e: BaseException) -> BackendError:
     )
 
 
-class SimRecorder:
+class SimRecorder(SimWatch):
     """Frames of a simulated run, rendered by MuJoCo every ``1 / fps`` s of simulated time.
 
     Parameters
@@ -202,7 +202,7 @@ class SimRecorder:
         width, height = (int(v) for v in size)
         if width < 16 or height < 16:
             raise InputError(f"a recording's size must be at least 16 x 16 pixels, got {width} x {height}")
-        self.backend = backend
+        super().__init__(backend)
         self.fps = float(fps)
         self.shadows = bool(shadows)
         self.antialias = bool(antialias)
@@ -212,7 +212,6 @@ class SimRecorder:
         self.times: list[float] = []
         self._t0 = 0.0
         self._context: Any = None
-        self._attached = False
         self._rendered = False
 
     # ------------------------------------------------------------------ rendering
@@ -317,30 +316,13 @@ class SimRecorder:
         return out
 
     # ------------------------------------------------------------------ observing
-    def start(self) -> SimRecorder:
-        """Render the first frame (the simulator as it is) and watch every physics step after it."""
-        if self._attached:
-            return self
+    def _begin(self) -> None:
+        """Render the first frame (the simulator as it is), before :meth:`start` attaches."""
         self.render()  # a platform that cannot render says so here, before anything moves
         d = self.backend.data
         self._t0 = float(d.time) - len(self.frames) / self.fps if self.frames else float(d.time)
         if not self.frames:
             self._take(float(d.time))
-        self.backend.observers.append(self)
-        self._attached = True
-        return self
-
-    def stop(self) -> None:
-        """Stop watching (the frames are kept)."""
-        if self._attached:
-            self.backend.observers.remove(self)
-            self._attached = False
-
-    def __enter__(self) -> SimRecorder:
-        return self.start()
-
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
-        self.stop()
 
     def __call__(self, t: float) -> None:
         """After a physics step at simulated time ``t``: a frame when ``t`` is the step nearest the

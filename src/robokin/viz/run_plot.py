@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import os
-from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -26,6 +25,7 @@ import numpy as np
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.viz.figure import BAD_COLOR, STILL_SUFFIXES, new_figure, output_path, save
+from robokin.viz.watch import SimWatch
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -52,7 +52,7 @@ class RunSamples(NamedTuple):
     servos: tuple[Servo, ...] | None
 
 
-class RunSampler:
+class RunSampler(SimWatch):
     """Samples of a simulated run, ``rate`` times a second of simulated time.
 
     :meth:`start` (or entering ``with``) takes the first sample (the arm as it is) and attaches to
@@ -62,11 +62,10 @@ class RunSampler:
     def __init__(self, backend: SimBackend, *, rate: float = DEFAULT_RATE) -> None:
         if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0.0):
             raise InputError(f"a sampling rate must be a positive number of samples a second, got {rate!r}")
-        self.backend = backend
+        super().__init__(backend)
         self.rate = float(rate)
         self._rows: list[tuple[float, Array, Array, Array, Array]] = []
         self._t0 = 0.0
-        self._attached = False
 
     def _indices(self) -> None:
         m = self.backend.model
@@ -81,28 +80,12 @@ class RunSampler:
         speed = d.actuator_velocity[self._duty].copy() if self._duty is not None else qd
         self._rows.append((t, d.qpos[self._qadr].copy(), qd, d.qfrc_actuator[self._dadr].copy(), speed))
 
-    def start(self) -> RunSampler:
-        if self._attached:
-            return self
+    def _begin(self) -> None:
         self._indices()
         t = float(self.backend.data.time)
         if not self._rows:
             self._t0 = t
             self._take(t)
-        self.backend.observers.append(self)
-        self._attached = True
-        return self
-
-    def stop(self) -> None:
-        if self._attached:
-            self.backend.observers.remove(self)
-            self._attached = False
-
-    def __enter__(self) -> RunSampler:
-        return self.start()
-
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
-        self.stop()
 
     def __call__(self, t: float) -> None:
         due = self._t0 + len(self._rows) / self.rate
