@@ -195,12 +195,13 @@ def teach(
         next_at = time.perf_counter()
         while True:
             if rate is not None:
-                wait = max(0.0, next_at - time.perf_counter())
-                try:
-                    line = lines.get(timeout=wait)
-                except queue.Empty:
+                now = time.perf_counter()
+                if now >= next_at:  # due: recorded before the next line, even while lines queue up
                     record()
-                    next_at = max(next_at, time.perf_counter()) + 1.0 / rate  # late: no burst to catch up
+                    next_at = max(next_at, now) + 1.0 / rate  # late: no burst to catch up
+                try:
+                    line = lines.get(timeout=max(0.0, next_at - time.perf_counter()))
+                except queue.Empty:
                     continue
             else:
                 line = lines.get(timeout=None)
