@@ -110,6 +110,14 @@ def _motion(robot: Robot, q: object, qd: object, qdd: object) -> tuple[Array, Ar
     return q2, qd2, qdd2, lead
 
 
+def _cross(a: Array, b: Array) -> Array:
+    """``a x b`` over the last axis of two ``(..., 3)`` arrays (what :func:`numpy.cross` gives, without
+    its per-call overhead, which dominated :func:`inverse_dynamics` on a few hundred samples)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def inverse_dynamics(
     robot: Robot,
     q: object,
@@ -149,9 +157,9 @@ def inverse_dynamics(
     R = F[:, 1 : n + 1, :3, :3]  # each moving link's rotation (N, n, 3, 3)
     p = F[:, 1 : n + 1, :3, 3]  # each joint's point (N, n, 3)
     axes = np.stack([j.axis for j in joints])  # (n, 3) in the link frames
-    z = np.einsum("knab,nb->kna", R, axes)
-    c = np.einsum("knab,nb->kna", R, bodies.com)  # centre of mass from the joint's point, world axes
-    inertia = np.einsum("knab,nbc,kndc->knad", R, bodies.inertia, R)  # world axes, about the com
+    z = (R @ axes[:, :, None])[..., 0]
+    c = (R @ bodies.com[:, :, None])[..., 0]  # centre of mass from the joint's point, world axes
+    inertia = R @ bodies.inertia @ np.swapaxes(R, -1, -2)  # world axes, about the com
 
     w = np.zeros((N, 3))
     dw = np.zeros((N, 3))
@@ -161,31 +169,31 @@ def inverse_dynamics(
     moment = np.zeros((N, n, 3))
     for i, joint in enumerate(joints):
         r = p[:, i] - point
-        a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        a = a + _cross(dw, r) + _cross(w, _cross(w, r))
         zi = z[:, i]
         if joint.kind == "revolute":
-            dw = dw + zi * qdda[:, i, None] + np.cross(w, zi * qda[:, i, None])
+            dw = dw + zi * qdda[:, i, None] + _cross(w, zi * qda[:, i, None])
             w = w + zi * qda[:, i, None]
         else:
-            a = a + zi * qdda[:, i, None] + 2.0 * np.cross(w, zi * qda[:, i, None])
+            a = a + zi * qdda[:, i, None] + 2.0 * _cross(w, zi * qda[:, i, None])
         point = p[:, i]
         ci = c[:, i]
-        a_com = a + np.cross(dw, ci) + np.cross(w, np.cross(w, ci))
+        a_com = a + _cross(dw, ci) + _cross(w, _cross(w, ci))
         Ii = inertia[:, i]
         force[:, i] = bodies.mass[i] * a_com
-        Iw = np.einsum("kab,kb->ka", Ii, w)
-        moment[:, i] = np.einsum("kab,kb->ka", Ii, dw) + np.cross(w, Iw) + np.cross(ci, force[:, i])
+        Iw = (Ii @ w[:, :, None])[:, :, 0]
+        moment[:, i] = (Ii @ dw[:, :, None])[:, :, 0] + _cross(w, Iw) + _cross(ci, force[:, i])
 
     tau = np.zeros((N, n))
     f_out = np.zeros((N, 3))  # what link i + 1 takes from link i
     m_out = np.zeros((N, 3))  # its moment about joint i + 1's point
     for i in range(n - 1, -1, -1):
         if i < n - 1:
-            m_out = m_out + np.cross(p[:, i + 1] - p[:, i], f_out)
+            m_out = m_out + _cross(p[:, i + 1] - p[:, i], f_out)
         f_out = force[:, i] + f_out
         m_out = moment[:, i] + m_out
         along = f_out if joints[i].kind == "prismatic" else m_out
-        tau[:, i] = np.einsum("ka,ka->k", z[:, i], along)
+        tau[:, i] = (z[:, i] * along).sum(axis=-1)
     if armature:
         arm = np.array([0.0 if s is None else s.armature for s in robot.servos])
         tau = tau + arm * qdda

@@ -71,7 +71,8 @@ class CollisionError(RobokinError):
 
     Attributes (for JSON output): ``a`` and ``b`` (the two bodies' names), ``time`` (s into the
     move), ``tool`` (the tool point then, world, m), ``distance`` (their signed distance at the
-    worst moment, m: negative = how deep one goes into the other), ``margin`` (m).
+    worst moment, m: negative = how deep one goes into the other), ``margin`` (m), ``predicted``
+    (True: on the path the servos would carry the arm along, behind the plan, not the plan itself).
     """
 
     exit_code = 9
@@ -86,9 +87,11 @@ class CollisionError(RobokinError):
         tool: tuple[float, float, float] = (0.0, 0.0, 0.0),
         distance: float = 0.0,
         margin: float = 0.0,
+        predicted: bool = False,
     ) -> None:
         super().__init__(message)
         self.a, self.b, self.time, self.tool, self.distance, self.margin = a, b, time, tool, distance, margin
+        self.predicted = predicted
 
     def fields(self) -> dict[str, object]:
         """What ``--json`` prints: the bodies, when, where the tool is (m) and how deep (m)."""
@@ -99,6 +102,7 @@ class CollisionError(RobokinError):
             "distance": self.distance,
             "depth": max(0.0, -self.distance),
             "margin": self.margin,
+            "predicted": self.predicted,
         }
 
 

@@ -486,7 +486,9 @@ def blocked_line_error(c: Contact) -> CollisionError:
     )
 
 
-def collision_error(c: Contact, duration: float | None = None, prefix: str = "collision: ") -> CollisionError:
+def collision_error(
+    c: Contact, duration: float | None = None, prefix: str = "collision: ", *, predicted: bool = False
+) -> CollisionError:
     return CollisionError(
         prefix + contact_text(c, duration),
         a=c.a,
@@ -495,18 +497,33 @@ def collision_error(c: Contact, duration: float | None = None, prefix: str = "co
         tool=c.tool,
         distance=c.distance,
         margin=c.margin,
+        predicted=predicted,
     )
 
 
+#: how a refusal on the servos' predicted path begins (:func:`check_trajectory`)
+PREDICTED = "collision: the plan clears everything, but its servos would carry the arm behind it (their sag and lag): "
+
+
 def check_trajectory(
-    robot: Robot, traj: Trajectory, *, opening: float | None = None, scene: Scene | None = None
+    robot: Robot,
+    traj: Trajectory,
+    *,
+    opening: float | None = None,
+    scene: Scene | None = None,
+    predicted: bool = False,
 ) -> None:
     """Raise :class:`~robokin.errors.CollisionError` when any checked pair comes within the margin
-    anywhere along ``traj`` (see the module docstring for what is guaranteed between samples)."""
+    anywhere along ``traj`` (see the module docstring for what is guaranteed between samples);
+    ``predicted``: ``traj`` is where the servos would carry the arm along a plan
+    (:func:`robokin.motion.torque.predicted_path`), and the refusal says so."""
     t = np.asarray(traj.t, dtype=float)
     c = first_contact(robot, t, np.asarray(traj.q, dtype=float), opening=opening, scene=scene)
     if c is not None:
-        raise collision_error(c, float(t[-1]) if len(t) > 1 else None)
+        duration = float(t[-1]) if len(t) > 1 else None
+        if predicted:
+            raise collision_error(c, duration, PREDICTED, predicted=True)
+        raise collision_error(c, duration)
 
 
 def check_configuration(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> None:

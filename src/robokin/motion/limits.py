@@ -123,7 +123,9 @@ def validate_trajectory(
     ``robot.payload`` (:class:`~robokin.errors.TorqueError`, :mod:`robokin.motion.torque`); then clear of
     the table, the obstacles of ``robot.world`` and the arm itself by the scene's margin all along,
     with the gripper ``opening`` (m; default fully open) (:class:`~robokin.errors.CollisionError`,
-    :mod:`robokin.collision.check`). Messages name the joint or the two bodies, the time and the value.
+    :mod:`robokin.collision.check`), both the plan and, for P-only servos, the path they would carry
+    the arm along (:func:`robokin.motion.torque.predicted_path`). Messages name the joint or the two
+    bodies, the time and the value.
     """
     t, q, qd = _check_shapes(robot, traj)
     joints = robot.chain.joints
@@ -165,5 +167,9 @@ def validate_trajectory(
 
     check_torque(robot, traj)
     from robokin.collision.check import check_trajectory
+    from robokin.motion.torque import predicted_path
 
     check_trajectory(robot, traj, opening=opening)
+    path = predicted_path(robot, traj)
+    if path is not None:  # and where P-only servos carry the arm: behind the plan, sagging
+        check_trajectory(robot, traj._replace(q=path), opening=opening, predicted=True)

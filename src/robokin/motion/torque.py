@@ -14,6 +14,10 @@ scaling, so this is the scaling's own acceleration to O(dt^2) where it is smooth
 
 :func:`predicted_sag` is where the arm settles under gravity when each servo is a spring of its
 :attr:`~robokin.model.Servo.stiffness` about the goal (no integral term): ``K dq = -g(q + dq)``.
+
+:func:`predicted_path` is where such servos carry the arm along a trajectory: each joint behind its
+goal by the torque it needs plus the back-EMF of its speed, over the stiffness. The collision check
+tests that path as well as the plan (:func:`robokin.motion.limits.validate_trajectory`).
 """
 
 from __future__ import annotations
@@ -41,6 +45,8 @@ RESTING = 1e-9
 #: fixed-point steps of :func:`predicted_sag` (each shrinks the error by about the gravity
 #: stiffness over the servo stiffness, 0.03 on the OMX: 8 steps leave under 1e-10 rad)
 SAG_ITERATIONS = 8
+#: fixed-point steps of :func:`predicted_path` (each after the first takes the torques at the lagging joints)
+PATH_ITERATIONS = 1
 
 
 def accelerations(traj: Trajectory) -> Array:
@@ -167,3 +173,42 @@ def predicted_tool_drop(robot: Robot, q: object, sag: Array | None = None) -> fl
     goal = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
     dq = predicted_sag(robot, goal) if sag is None else sag
     return float(robot.fk(goal)[2, 3] - robot.fk(goal + dq)[2, 3])
+
+
+def spring_servos(robot: Robot) -> tuple[Array, Array] | None:
+    """``(stiffness, back_emf)`` ``(n,)`` when every joint has a known servo without an integral term
+    (a spring about its goal, :attr:`~robokin.model.Servo.stiffness`); None otherwise (an integral
+    term settles on the goal; an unknown servo is not modelled)."""
+    servos = robot.servos
+    if not servos or any(s is None or s.i_gain > 0 or s.stiffness <= 0.0 for s in servos):
+        return None
+    known = [s for s in servos if s is not None]
+    return np.array([s.stiffness for s in known]), np.array([s.back_emf for s in known])
+
+
+def predicted_path(robot: Robot, traj: Trajectory) -> Array | None:
+    """``(K, n)`` where the robot's position servos put the joints at each sample of ``traj``, or
+    None when :func:`spring_servos` does not apply.
+
+    A P-only servo turns its error into duty, and its motor gives ``stall_torque`` per unit duty
+    less the back-EMF of its speed; holding the torque the motion needs therefore takes an error of
+    ``(tau + back_emf * qd) / stiffness`` behind the goal, with ``tau`` from
+    :func:`needed_torques` (gravity, the payload, the links' and rotors' inertia, friction)
+    (:data:`PATH_ITERATIONS` fixed-point steps: one takes them at the plan's joints, which on the
+    OMX leaves about 3% of the offset). At rest that is the sag of
+    :func:`predicted_sag`; at speed ``w`` it adds ``back_emf w / stiffness`` (0.045 s of the motion
+    on the XM430-W350). The result is clipped to the joint limits (the arm's hard stops). The
+    quasi-static model leaves out the servos' transients, their friction band at rest and the
+    command stream's latency, each a few mm at the tool on the OMX (tests/motion/test_predicted_path.py
+    measures what is left against the simulator's servo model)."""
+    springs = spring_servos(robot)
+    if springs is None:
+        return None
+    stiffness, emf = springs
+    q, qd = np.asarray(traj.q, dtype=float), np.asarray(traj.qd, dtype=float)
+    path = q
+    for _ in range(PATH_ITERATIONS):
+        need = needed_torques(robot, traj._replace(q=path))
+        path = q - (need + emf * qd) / stiffness
+    out: Array = np.clip(path, robot.lower, robot.upper)
+    return out
