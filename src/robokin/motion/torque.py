@@ -22,6 +22,7 @@ tests that path as well as the plan (:func:`robokin.motion.limits.validate_traje
 
 from __future__ import annotations
 
+import itertools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -197,7 +198,8 @@ def predicted_path(robot: Robot, traj: Trajectory) -> Array | None:
     (:data:`PATH_ITERATIONS` fixed-point steps: one takes them at the plan's joints, which on the
     OMX leaves about 3% of the offset). At rest that is the sag of
     :func:`predicted_sag`; at speed ``w`` it adds ``back_emf w / stiffness`` (0.045 s of the motion
-    on the XM430-W350). The result is clipped to the joint limits (the arm's hard stops). The
+    on the XM430-W350). No joint backs off against its commanded direction (:func:`_forward_only`),
+    and the result is clipped to the joint limits (the arm's hard stops). The
     quasi-static model leaves out the servos' transients, their friction band at rest and the
     command stream's latency, each a few mm at the tool on the OMX (tests/motion/test_predicted_path.py
     measures what is left against the simulator's servo model)."""
@@ -210,5 +212,25 @@ def predicted_path(robot: Robot, traj: Trajectory) -> Array | None:
     for _ in range(PATH_ITERATIONS):
         need = needed_torques(robot, traj._replace(q=path))
         path = q - (need + emf * qd) / stiffness
-    out: Array = np.clip(path, robot.lower, robot.upper)
+    out: Array = np.clip(_forward_only(path, qd), robot.lower, robot.upper)
+    return out
+
+
+def _forward_only(path: Array, qd: Array) -> Array:
+    """``path`` ``(K, n)`` with each joint, while it is commanded to move, never going back against
+    its commanded direction ``sign(qd)``: the quasi-static error jumps as a move starts (the friction
+    and the inertia of the first acceleration), and a servo builds that error by staying where it
+    rests until its torque suffices, not by backing off."""
+    out = np.array(path, dtype=float)
+    direction = np.sign(qd)
+    K = out.shape[0]
+    for i in range(out.shape[1]):
+        d = direction[:, i]
+        edges = np.concatenate(([0], np.flatnonzero(np.diff(d)) + 1, [K]))
+        for a, b in itertools.pairwise(edges):
+            s = d[a]
+            if s == 0.0:
+                continue
+            floor = s * out[a - 1, i] if a > 0 else -np.inf
+            out[a:b, i] = s * np.maximum.accumulate(np.maximum(s * out[a:b, i], floor))
     return out
