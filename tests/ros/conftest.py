@@ -26,7 +26,7 @@ from tests.ros.served import VERSION, Served, version_info
 #: the files of one version's tests only: the others' are not collected in its run
 ONLY = {
     1: ("test_config.py", "test_kinematics_services.py", "test_ros1_only.py"),
-    2: ("test_ros2_only.py", "test_ros2_interfaces.py", "test_ros2_kinematics.py"),
+    2: ("test_ros2_only.py", "test_ros2_interfaces.py", "test_ros2_kinematics.py", "test_ros2_actions.py"),
 }
 
 if VERSION is None:

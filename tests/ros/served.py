@@ -67,7 +67,7 @@ VERSIONS = {
         2,
         "ros2",
         Ros2Backend,
-        ("topic",),
+        ("auto", "topic"),
         ("joint1", "joint2", "joint3", "joint4", "gripper_left_joint", "gripper_right_joint"),
         (0.0, -1.0, 1.0, 0.0, 0.0, 0.0),
         discovery=5.0,
@@ -105,7 +105,8 @@ def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str |
 
 class Served:
     """``python -m robokin.servers.simulator`` in a child process, ready once it prints its ready line
-    (with this process's environment, or ``env``)."""
+    (with this process's environment, or ``env``), with ideal servos unless ``sim="servo"`` (the
+    suite's checks to the sub-millimetre need an arm that rests on its goal)."""
 
     def __init__(
         self,
@@ -115,12 +116,13 @@ class Served:
         robot: str = "omx",
         rate: float = 100.0,
         env: dict[str, str] | None = None,
+        sim: str = "ideal",
     ) -> None:
         self.log = state_dir / f"serve-ros{version}.log"
         state_dir.mkdir(parents=True, exist_ok=True)
         self._stderr = self.log.open("w")
         command = [sys.executable, "-m", "robokin.servers.simulator", f"--ros{version}", "--robot", robot]
-        command += ["--rate", str(rate), "--state-dir", str(state_dir)]
+        command += ["--rate", str(rate), "--state-dir", str(state_dir), "--sim", sim]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True, env=env)
         line = wait_for_ready_line(self.process, READY_TIMEOUT)
         if line is None:

@@ -145,6 +145,7 @@ MAPPED = {
     ),
     2: (
         '[hardware.ros.ros2]\ntrajectory_topic = "/mapped/arm"\ngripper_topic = "/mapped/gripper"\n'
+        'trajectory_action = "/mapped/follow"\ngripper_action = "/mapped/gripper_cmd"\n'
         'gripper_mimic = ["hand_mirror"]\n',
         ("waist", "shoulder", "elbow", "wrist", "hand", "hand_mirror"),
     ),
@@ -229,6 +230,10 @@ def test_no_controller_is_one_sentence_within_the_timeout(transport, ros, omx, c
     options, message = {
         "service": ({"joint_path_service": "/lonely/goal"}, rf"^no /lonely/goal service within {t:g} s; "),
         "topic": ({"trajectory_topic": "/lonely/command"}, rf"^nothing subscribes to /lonely/command after {t:g} s; "),
+        "auto": (
+            {"trajectory_topic": "/lonely/command", "trajectory_action": "/lonely/follow"},
+            rf"^neither an action server at /lonely/follow nor a subscriber of /lonely/command after {t:g} s; ",
+        ),
     }[command]
     try:
         t0 = time.monotonic()

@@ -173,7 +173,8 @@ CRASH_NAMES = {
     'tool_control_service = "/crash/goal_tool_control"\n'
     'trajectory_topic = "/crash/command"\n'
     'gripper_topic = "/crash/gripper"\n',
-    2: '[hardware.ros.ros2]\ntrajectory_topic = "/crash/arm"\ngripper_topic = "/crash/gripper"\n',
+    2: '[hardware.ros.ros2]\ntrajectory_topic = "/crash/arm"\ngripper_topic = "/crash/gripper"\n'
+    'trajectory_action = "/crash/follow"\ngripper_action = "/crash/gripper_cmd"\n',
 }
 
 

@@ -15,7 +15,7 @@ def omx():
 
 
 def test_the_ros2_backend_refuses_ros1_only_options(omx):
-    with pytest.raises(robokin.InputError, match="command must be one of topic for ROS 2"):
+    with pytest.raises(robokin.InputError, match="command must be one of auto, action, topic for ROS 2"):
         Ros2Backend(omx, command="service")
 
 

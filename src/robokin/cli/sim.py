@@ -25,11 +25,21 @@ def register(sub: Any) -> None:
         "mjcf", help="print the MJCF model the simulator runs (for MuJoCo's viewer: python -m mujoco.viewer --mjcf=F)"
     )
     r.set_defaults(run=cmd_sim_mjcf)
-    r = sim.add_parser("serve", help="serve the simulator as a ROS robot: joint states, trajectory topics, gripper")
+    r = sim.add_parser(
+        "serve",
+        help="serve the simulator as a ROS robot: joint states, trajectory topics, gripper (ROS 2: the "
+        "FollowJointTrajectory and GripperCommand actions too)",
+    )
     ros = r.add_mutually_exclusive_group(required=True)
     ros.add_argument("--ros1", dest="ros", action="store_const", const=1, help="on ROS 1 (rospy; needs a master)")
     ros.add_argument("--ros2", dest="ros", action="store_const", const=2, help="on ROS 2 (rclpy)")
     r.add_argument("--rate", default="100", help="joint states per second (default: 100)")
+    r.add_argument(
+        "--sim",
+        dest="serve_sim",
+        choices=("servo", "ideal"),
+        help="the servos' model: 'servo' (default: the robot file's servos; the arm sags) or 'ideal'",
+    )
     r.set_defaults(run=cmd_sim_serve)
 
 
@@ -67,7 +77,7 @@ def cmd_sim_serve(args: argparse.Namespace) -> int:
     rate = parse.number(args.rate, "--rate")
     if rate <= 0:
         raise InputError(f"--rate must be a positive number of joint states per second, got {parse.shown(args.rate)}")
-    return serve_until_signal(parse.robot_from(args), args.ros, rate=rate)
+    return serve_until_signal(parse.robot_from(args), args.ros, rate=rate, mode=getattr(args, "serve_sim", None))
 
 
 def cmd_sim_mjcf(args: argparse.Namespace) -> int:

@@ -1,8 +1,12 @@
 """What robokin serves on ROS, above the backends (servers import backends, never the reverse):
 
 - :mod:`robokin.servers.simarm`: the MuJoCo arm stepped in real time, as a ROS controller drives one;
-- :mod:`robokin.servers.simulator`: that arm served as a ROS robot, with ROBOTIS's topics and (ROS 1)
-  its controller's services (``robokin sim serve``, ``python -m robokin.servers.simulator``);
+- :mod:`robokin.servers.simulator`: that arm served as a ROS robot, with ROBOTIS's topics, (ROS 1)
+  its controller's services and (ROS 2) ros2_control's trajectory and gripper actions
+  (``robokin sim serve``, ``python -m robokin.servers.simulator``);
+- :mod:`robokin.servers.trajectory_goals`: the rules of those actions (which goals are refused,
+  tolerances, when a goal has succeeded or failed), without ROS; :mod:`robokin.servers.rclpy_actions`
+  offers them on ROS 2;
 - :mod:`robokin.servers.kinematics`: robokin's solvers as the original project's kinematics
   services (``robokin ros kinematics --ros1|--ros2``).
 - :mod:`robokin.servers.serving`: what both do to serve until stopped (an event, or SIGINT/SIGTERM).

@@ -38,27 +38,31 @@ def interfaces(module: str, what: str) -> ModuleType:
 class RclpyNode:
     """A ROS 2 node of this process with its own context, spun by a thread of its own.
 
-    ``node`` is the rclpy node (create services and action servers on it); :meth:`close` ends
-    everything (idempotent).
+    ``node`` is the rclpy node (create services and action servers on it), spun by ``threads``
+    threads (each running action goal keeps one); :meth:`close` ends everything (idempotent). With
+    ``context``, the node joins that rclpy context (and its DDS participant) and leaves it open.
     """
 
-    def __init__(self, node_name: str, *, what: str = "ROS 2") -> None:
+    def __init__(self, node_name: str, *, what: str = "ROS 2", threads: int = 4, context: Any = None) -> None:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         rclpy = extras.require("rclpy", what, "ros2")
         executors = extras.require("rclpy.executors", what, "ros2")
         signals = extras.require("rclpy.signals", what, "ros2")
         self._rclpy = rclpy
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, signal_handler_options=signals.SignalHandlerOptions.NO)
+        self._own_context = context is None
+        self.context = rclpy.context.Context() if context is None else context
+        if self._own_context:
+            rclpy.init(context=self.context, signal_handler_options=signals.SignalHandlerOptions.NO)
         name = re.sub(r"[^A-Za-z0-9_]", "_", node_name) or "robokin"
         try:
             self.node: Any = rclpy.create_node(
                 f"{name}_{os.getpid()}_{next(_count)}", context=self.context, start_parameter_services=False
             )
-            self._executor = executors.MultiThreadedExecutor(num_threads=4, context=self.context)
+            self._executor = executors.MultiThreadedExecutor(num_threads=threads, context=self.context)
             self._executor.add_node(self.node)
         except Exception as e:
-            rclpy.try_shutdown(context=self.context)
+            if self._own_context:
+                rclpy.try_shutdown(context=self.context)
             raise BackendError(f"could not start a ROS 2 node: {e}") from None
         self._thread = threading.Thread(target=self._spin, name="robokin rclpy server", daemon=True)
         self._thread.start()
@@ -74,5 +78,6 @@ class RclpyNode:
         self._closed = True
         self._executor.shutdown(timeout_sec=CLOSE_TIMEOUT)
         self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
+        if self._own_context:
+            self._rclpy.try_shutdown(context=self.context)
         self._thread.join(CLOSE_TIMEOUT)

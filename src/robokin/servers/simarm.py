@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -21,12 +22,13 @@ import numpy as np
 
 from robokin import extras, gripper
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS
-from robokin.backends.sim import SimBackend
+from robokin.backends.sim import SimBackend, robot_servos
 from robokin.backends.state import SimState, save_state
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import Robot
 from robokin.motion.limits import validate_trajectory
+from robokin.motion.torque import predicted_sag
 from robokin.motion.trajectory import Trajectory
 
 #: joint states per second, unless the caller asks for another rate
@@ -55,12 +57,16 @@ class ArmState(NamedTuple):
     gripper_velocity: float | None
 
 
-def trajectory_from_points(robot: Robot, start: Array, times: Sequence[float], positions: Array) -> Trajectory:
+def trajectory_from_points(
+    robot: Robot, start: Array, times: Sequence[float] | Array, positions: Array, *, measured: Array | None = None
+) -> Trajectory:
     """The validated trajectory through ``positions`` ``(K, n)`` at ``times`` ``(K,)`` s, from
-    ``start`` ``(n,)`` (where the arm is) at time 0, as a joint-trajectory controller follows one.
+    ``start`` ``(n,)`` (where the servos hold the arm) at time 0, as a joint-trajectory controller
+    follows one.
 
-    A first point at time 0 must be where the arm is; otherwise the move from ``start`` to the
-    first point is part of the trajectory. Velocities are finite differences, at rest at both ends.
+    A first point at time 0 must be where the servos hold the arm, or where it is (``measured``,
+    when given: a sagging arm rests short of its servos' goal); otherwise the move from ``start``
+    to the first point is part of the trajectory. Velocities are finite differences, at rest at both ends.
 
     Raises
     ------
@@ -76,12 +82,51 @@ def trajectory_from_points(robot: Robot, start: Array, times: Sequence[float], p
         q = np.vstack([start, q])
     else:
         t[0] = 0.0
+        if measured is not None and np.max(np.abs(q[0] - measured)) < np.max(np.abs(q[0] - start)):
+            start = measured  # a first point where the arm is (sagged), not where its servos hold it
     qd = np.zeros_like(q)
     if len(t) > 2:
         qd[1:-1] = (q[2:] - q[:-2]) / (t[2:] - t[:-2])[:, None]
     traj = Trajectory(t, q, qd)
     validate_trajectory(robot, traj, start=start)
     return traj
+
+
+class Desired(NamedTuple):
+    """What the arm's controller wants now (see :meth:`SimArm.desired`).
+
+    Attributes
+    ----------
+    elapsed : float
+        Seconds since the present trajectory started (0 when holding).
+    q, qd : (n,) arrays
+        The trajectory's position and velocity now (the held position and 0 when holding).
+    moving : bool
+        True while a trajectory runs; False once it has ended (or was stopped) and the arm holds.
+    serial : int
+        Which trajectory this is: it grows by one with every trajectory the arm adopts, and with
+        every :meth:`SimArm.hold`.
+    late : float
+        Seconds since the trajectory ended (0 while it runs).
+    """
+
+    elapsed: float
+    q: Array
+    qd: Array
+    moving: bool
+    serial: int
+    late: float = 0.0
+
+
+class GripperState(NamedTuple):
+    """The gripper now: ``position`` (m), ``velocity`` (m/s), ``effort`` (N: the first finger's
+    actuator force), ``moving`` (its command still ramps), ``goal`` (m, what it was last sent)."""
+
+    position: float
+    velocity: float
+    effort: float
+    moving: bool
+    goal: float
 
 
 class SimArm:
@@ -100,6 +145,12 @@ class SimArm:
         left and is saved there when :meth:`close` is called.
     timestep : float
         Physics step (s).
+    mode : {"servo", "ideal"}, optional
+        The servos' model, as the ``sim`` backend's (default: its default, the robot file's servos
+        where it names them). With ``"servo"`` the controller streams the trajectory to the servos at
+        their control rate, one cycle late, as a host does, and the arm sags and lags as the
+        ``sim`` backend's does; with ``"ideal"`` the PD servos track the trajectory's position and
+        velocity at every physics step.
     """
 
     def __init__(
@@ -110,6 +161,7 @@ class SimArm:
         rate: float = DEFAULT_RATE,
         state_dir: str | Path | None = None,
         timestep: float = DEFAULT_TIMESTEP,
+        mode: str | None = None,
     ) -> None:
         r = float(rate)
         if not (np.isfinite(r) and 1.0 <= r <= 1000.0):
@@ -117,8 +169,8 @@ class SimArm:
         self.robot = robot
         self.on_state = on_state
         self._started = False
-        # the ideal servos: this controller drives the position/velocity actuators itself
-        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep, mode="ideal")
+        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep, mode=mode)
+        self.mode: str = self._sim.mode
         self._sim.connect()
         self.steps_per_tick = max(1, round(1.0 / (r * timestep)))
         self.tick = self.steps_per_tick * timestep
@@ -127,19 +179,34 @@ class SimArm:
         names = robot.joint_names
         self._qadr = np.array([m.joint(n).qposadr[0] for n in names])
         self._vadr = np.array([m.joint(n).dofadr[0] for n in names])
-        self._apos = np.array([m.actuator(f"{n}/q").id for n in names])
-        self._avel = np.array([m.actuator(f"{n}/qd").id for n in names])
         if robot.gripper is not None:
             self._fq = m.joint(FINGERS[0]).qposadr[0]
             self._fv = m.joint(FINGERS[0]).dofadr[0]
             self._fa = np.array([m.actuator(f"{f}/q").id for f in FINGERS])
+            self._force_limited = m.actuator_forcelimited[self._fa].copy()
+            self._force_range = m.actuator_forcerange[self._fa].copy()
         d = self._sim.data
+        # the servo model: goals streamed at the servos' control rate, each acted on `latency` cycles later
+        if self.mode == "servo":
+            servo = robot_servos(robot)[0]
+            self._period, latency = 1.0 / servo.control_rate, servo.latency
+        else:
+            self._period, latency = 0.0, 0
+        self._stream: deque[tuple[Array, Array]] = deque(maxlen=latency + 1)
+        self._next_cycle = float(d.time)
         self._lock = threading.Lock()
         self._path: Trajectory | None = None
         self._path_t0 = 0.0
-        self._hold: Array = d.qpos[self._qadr].copy()
+        self._end = float(d.time)
+        self._ended_at = 0.0  # how far into its trajectory the arm was when it last stopped following one
+        self._serial = 0
+        # the joints the servos hold: with the servo model the goal the arm sags short of
+        self._hold: Array = self._sim.commanded_joints().copy()
         self._grip: tuple[float, float, float, float] | None = None  # start, goal, t0, duration
+        self._grip_goal = float(d.ctrl[self._fa[0]]) if robot.gripper is not None else 0.0
         self._quit = threading.Event()
+        self._ticked = threading.Condition()
+        self._ticks = 0
         self._thread: threading.Thread | None = None
         self._closed = False
 
@@ -156,17 +223,23 @@ class SimArm:
             self._thread.start()
 
     def close(self) -> None:
-        """Stop stepping and save where the arm is (idempotent); an arm that never started
-        (serving could not begin) has not moved, and saves nothing."""
+        """Stop stepping and save where the arm is and the joints its servos hold (idempotent); an
+        arm that never started (serving could not begin) has not moved, and saves nothing."""
         self._quit.set()
+        with self._ticked:
+            self._ticked.notify_all()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
         if not self._closed:
             self._closed = True
             if self._started:
-                s = self.state()
-                save_state(self._sim.path, SimState(self.robot.name, self.robot.joint_names, tuple(s.q), s.gripper))
+                with self._lock:
+                    s = self._snapshot()
+                    held = self._path.goal if self._path is not None else self._hold
+                goal = tuple(float(x) for x in held) if self.mode == "servo" else None
+                state = SimState(self.robot.name, self.robot.joint_names, tuple(s.q), s.gripper, goal)
+                save_state(self._sim.path, state)
             self._sim.close()
 
     def __enter__(self) -> SimArm:
@@ -176,67 +249,152 @@ class SimArm:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ------------------------------------------------------------------ commands
+    # ------------------------------------------------------------------ reading
     def state(self) -> ArmState:
         """Where the arm is now."""
         with self._lock:
             return self._snapshot()
 
-    def follow(self, times: Sequence[float], positions: Array) -> Trajectory:
+    def desired(self) -> Desired:
+        """Where the controller wants the arm now (the trajectory sampled at this instant)."""
+        with self._lock:
+            return self._desired_now()
+
+    def held(self) -> Array:
+        """The joints the servos hold (or follow) now: the trajectory's present point while one
+        runs, else the held position (with the servo model the arm sags short of it)."""
+        return self.desired().q
+
+    def gripper_state(self) -> GripperState:
+        """The gripper now (a robot with a gripper only)."""
+        gripper.of(self.robot)
+        with self._lock:
+            d = self._sim.data
+            return GripperState(
+                float(d.qpos[self._fq]),
+                float(d.qvel[self._fv]),
+                float(d.actuator_force[self._fa[0]]),
+                self._grip is not None,
+                self._grip_goal,
+            )
+
+    def wait_tick(self, timeout: float) -> bool:
+        """Wait (at most ``timeout`` s) until the arm has stepped once more; False if it did not
+        (or the arm is closing)."""
+        with self._ticked:
+            seen = self._ticks
+            return self._ticked.wait_for(lambda: self._ticks != seen or self._quit.is_set(), timeout) and (
+                not self._quit.is_set()
+            )
+
+    # ------------------------------------------------------------------ commands
+    def follow(self, times: Sequence[float] | Array, positions: Array) -> Trajectory:
         """Replace the present motion by the trajectory through ``positions`` ``(K, n)`` at
         ``times`` ``(K,)`` s from now; returns it. Raises (and changes nothing) when it is not
-        allowed (:func:`trajectory_from_points`)."""
+        allowed (:func:`trajectory_from_points`; a first point at time 0 must be where the arm is
+        or where its servos hold it)."""
         with self._lock:
-            traj = trajectory_from_points(self.robot, self._sim.data.qpos[self._qadr].copy(), times, positions)
+            measured = self._sim.data.qpos[self._qadr].copy()
+            traj = trajectory_from_points(self.robot, self._desired_now().q, times, positions, measured=measured)
             self._adopt(traj)
         return traj
 
     def run(self, trajectory: Trajectory) -> None:
-        """Replace the present motion by ``trajectory``, which must start where the arm is."""
+        """Replace the present motion by ``trajectory``, which must start where the servos hold the
+        arm (with ideal servos: where it is)."""
         with self._lock:
-            validate_trajectory(self.robot, trajectory, start=self._sim.data.qpos[self._qadr])
+            validate_trajectory(self.robot, trajectory, start=self._desired_now().q)
             self._adopt(trajectory)
 
     def _adopt(self, traj: Trajectory) -> None:
+        self._serial += 1
+        now = float(self._sim.data.time)
         if len(traj.t) == 1:
-            self._path, self._hold = None, traj.goal
+            self._path, self._hold, self._end, self._ended_at = None, traj.goal, now, 0.0
         else:
-            self._path, self._path_t0 = traj, float(self._sim.data.time)
+            self._path, self._path_t0, self._end = traj, now, now + traj.duration
 
     def hold(self) -> None:
-        """Stop the present motion and hold where the arm is."""
+        """Stop the present motion and hold where the arm is. With the servo model the servos are
+        sent where the arm is less the sag they would let it sink by (:func:`predicted_sag`), so
+        that it neither sinks nor runs on to the trajectory's point it lagged behind."""
         with self._lock:
-            self._path = None
-            self._hold = self._sim.data.qpos[self._qadr].copy()
+            q = self._sim.data.qpos[self._qadr].copy()
+            if self.mode == "servo":
+                q = np.clip(q - np.nan_to_num(predicted_sag(self.robot, q)), self.robot.lower, self.robot.upper)
+            self._ended_at = self._desired_now().elapsed
+            self._hold, self._path, self._end = q, None, float(self._sim.data.time)
+            self._serial += 1
 
-    def gripper(self, position: float) -> float:
-        """Move the gripper to ``position`` (m) at its velocity limit; returns how long it takes (s)."""
+    def gripper(self, position: float, max_effort: float = 0.0) -> float:
+        """Move the gripper to ``position`` (m) at its velocity limit, each finger pushing with at most
+        ``max_effort`` N (0: the model's own force, unlimited); returns how long it takes (s)."""
         g = gripper.of(self.robot)
         x = float(position)
         if not (np.isfinite(x) and g.lower <= x <= g.upper):
             raise InputError(f"gripper position {x} m is outside its range {g.lower:.4f} m to {g.upper:.4f} m")
+        effort = float(max_effort)
+        if not (np.isfinite(effort) and effort >= 0.0):
+            raise InputError(f"the gripper's max effort must be 0 (no limit) or a positive force in N, got {effort}")
         with self._lock:
-            d = self._sim.data
+            d, m = self._sim.data, self._sim.model
+            if effort > 0.0:
+                m.actuator_forcelimited[self._fa] = 1
+                m.actuator_forcerange[self._fa] = (-effort, effort)
+            else:
+                m.actuator_forcelimited[self._fa] = self._force_limited
+                m.actuator_forcerange[self._fa] = self._force_range
             start = float(d.ctrl[self._fa[0]])
             duration = abs(x - start) / g.velocity
             self._grip = (start, x, float(d.time), duration)
+            self._grip_goal = x
         return duration
 
+    def gripper_hold(self) -> None:
+        """Stop the gripper where it is."""
+        with self._lock:
+            d = self._sim.data
+            x = float(d.qpos[self._fq])
+            self._grip = None
+            self._grip_goal = x
+            d.ctrl[self._fa] = x
+
     # ------------------------------------------------------------------ stepping
+    def _desired_now(self) -> Desired:
+        """(under the lock)"""
+        now = float(self._sim.data.time)
+        late = max(0.0, now - self._end)
+        if self._path is not None:
+            t = now - self._path_t0
+            if t < self._path.duration:
+                q, qd = self._path.interpolate([t])
+                return Desired(t, q[0], qd[0], True, self._serial)
+            return Desired(self._path.duration, self._path.goal, np.zeros(self.robot.dof), False, self._serial, late)
+        return Desired(self._ended_at, self._hold.copy(), np.zeros(self.robot.dof), False, self._serial, late)
+
+    def sample(self) -> tuple[Desired, ArmState]:
+        """What the controller wants and where the arm is, at the same instant."""
+        with self._lock:
+            return self._desired_now(), self._snapshot()
+
     def _control(self) -> None:
         d = self._sim.data
         now = float(d.time)
-        if self._path is not None:
-            t = now - self._path_t0
-            if t >= self._path.duration:
-                self._hold, self._path = self._path.goal, None
-            else:
-                q, qd = self._path.interpolate([t])
-                d.ctrl[self._apos] = q[0]
-                d.ctrl[self._avel] = qd[0]
-        if self._path is None:
-            d.ctrl[self._apos] = self._hold
-            d.ctrl[self._avel] = 0.0
+        if self._path is not None and now - self._path_t0 >= self._path.duration:
+            self._hold, self._ended_at = self._path.goal, self._path.duration
+            self._path = None
+        if self.mode == "servo":
+            if now >= self._next_cycle - 1e-9:  # a control cycle: the host streams the next goal
+                self._next_cycle += self._period
+                if self._next_cycle < now:
+                    self._next_cycle = now + self._period
+                want = self._desired_now()
+                self._stream.append((want.q, want.qd))
+                self._sim._command(*self._stream[0])
+            self._sim._control()
+        else:
+            want = self._desired_now()
+            self._sim._command(want.q, want.qd)
         if self._grip is not None:
             start, goal, t0, duration = self._grip
             f = 1.0 if duration <= 0.0 else min(1.0, (now - t0) / duration)
@@ -260,6 +418,9 @@ class SimArm:
                     self._control()
                     mj.mj_step(m, d)
                 snapshot = self._snapshot()
+            with self._ticked:
+                self._ticks += 1
+                self._ticked.notify_all()
             if self.on_state is not None:
                 self.on_state(snapshot)
             deadline += self.tick

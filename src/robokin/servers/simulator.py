@@ -10,6 +10,12 @@ It offers what ROBOTIS's stacks offer for the OpenMANIPULATOR-X, under the names
   ``joint_trajectory_controller`` follows it: a new trajectory replaces the one running, one
   with no points stops the arm where it is;
 - the gripper as a ``JointTrajectory`` on the gripper's topic (the gripper joint's last point);
+- ROS 2 only, ros2_control's actions: ``control_msgs/action/FollowJointTrajectory`` on
+  ``/arm_controller/follow_joint_trajectory`` (a ``joint_trajectory_controller``'s: feedback,
+  path and goal tolerances, result codes, cancel, preemption) and
+  ``control_msgs/action/GripperCommand`` on ``/gripper_controller/gripper_cmd`` (a
+  ``GripperActionController``'s: position and max effort; reached or stalled), with the rules of
+  :mod:`robokin.servers.trajectory_goals` (needs ``robokin ros build-interfaces``);
 - ROS 1 only, ROBOTIS's Noetic controller's services ``/goal_joint_space_path`` and
   ``/goal_tool_control`` (``open_manipulator_msgs/SetJointPosition``); a ``path_time`` shorter
   than the joints' velocity and acceleration limits allow is stretched to the shortest allowed.
@@ -17,6 +23,12 @@ It offers what ROBOTIS's stacks offer for the OpenMANIPULATOR-X, under the names
 Every command is validated against the robot's limits first; a refused one is reported on
 stderr, one line each, and nothing moves. The arm starts where the ``sim`` backend left it and is
 saved there when the server stops.
+
+The arm runs the ``sim`` backend's servo model by default (``mode="servo"``, ``--sim servo``: the
+robot file's P-only servos, which sag and lag behind a trajectory as the real ones do) or ideal
+servos (``--sim ideal``: stiff, gravity compensated). The arm controller's default goal tolerance
+per joint follows: :data:`~robokin.servers.trajectory_goals.SERVO_GOAL_TOLERANCE` with the servo
+model, :data:`~robokin.servers.trajectory_goals.IDEAL_GOAL_TOLERANCE` with ideal servos.
 """
 
 from __future__ import annotations
@@ -30,9 +42,11 @@ from typing import Any
 
 import numpy as np
 
+from robokin import validate
 from robokin.backends.ros.config import RosConfig, ros_config
 from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
 from robokin.backends.ros.transport import Publisher, Transport, open_transport
+from robokin.backends.sim import MODES
 from robokin.errors import RobokinError
 from robokin.loader import load
 from robokin.model import Robot
@@ -40,6 +54,7 @@ from robokin.motion.profile import MIN_DURATION
 from robokin.motion.trajectory import plan_joint_move
 from robokin.servers.serving import serve_until_stopped, until_signal
 from robokin.servers.simarm import DEFAULT_RATE, ArmState, SimArm
+from robokin.servers.trajectory_goals import IDEAL_GOAL_TOLERANCE, SERVO_GOAL_TOLERANCE, Tolerances
 
 #: the simulator's node name
 NODE_NAME = "robokin_sim"
@@ -64,6 +79,10 @@ class RosServer:
         Where the simulator keeps the arm between processes.
     log : callable
         Receives one line per refused command.
+    mode : {"servo", "ideal"}, optional
+        The servos' model (default: the simulator's, the servo model where the robot file has one).
+    goal_tolerance : float, optional
+        The arm controller's default goal tolerance per joint (rad or m; default by ``mode``).
     **names
         ROS names, as :func:`robokin.backends.ros.config.ros_config` takes them.
     """
@@ -76,6 +95,8 @@ class RosServer:
         rate: float = DEFAULT_RATE,
         state_dir: str | Path | None = None,
         log: Callable[[str], None] = _stderr,
+        mode: str | None = None,
+        goal_tolerance: float | None = None,
         **names: Any,
     ) -> None:
         self.robot = robot
@@ -88,7 +109,11 @@ class RosServer:
         )
         self._publisher: Publisher[JointStateMsg] | None = None
         self._transport: Transport | None = None
-        self.arm = SimArm(robot, on_state=self._publish, rate=rate, state_dir=state_dir)
+        self._actions: Any = None
+        self.arm = SimArm(robot, on_state=self._publish, rate=rate, state_dir=state_dir, mode=mode)
+        servo = self.arm.mode == "servo"
+        tol = (SERVO_GOAL_TOLERANCE if servo else IDEAL_GOAL_TOLERANCE) if goal_tolerance is None else goal_tolerance
+        self.tolerances = Tolerances.defaults(robot.dof, goal=validate.positive(tol, "goal_tolerance"))
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -104,7 +129,15 @@ class RosServer:
                 t.serve_joint_path(c.joint_path_service, self._on_joint_path)
                 if c.gripper_joint is not None:
                     t.serve_joint_path(c.tool_control_service, self._on_tool_control)
+            else:
+                from robokin.servers.rclpy_actions import SimActions  # rclpy and control_msgs, now
+
+                # on the topics' context (one DDS participant): a client finds the topics and actions together
+                self._actions = SimActions(self.arm, c, self.tolerances, self.log, context=getattr(t, "context", None))
         except BaseException:
+            if self._actions is not None:
+                self._actions.close()
+                self._actions = None
             t.close()
             raise
         self.arm.start()
@@ -112,6 +145,9 @@ class RosServer:
     def close(self) -> None:
         """Stop the arm (saving where it is) and leave ROS."""
         self.arm.close()
+        if self._actions is not None:
+            self._actions.close()
+            self._actions = None
         if self._transport is not None:
             self._transport.close()
             self._transport = None
@@ -119,13 +155,17 @@ class RosServer:
     def describe(self) -> str:
         """One line saying what is offered where."""
         c = self.config
+        servos = "servo model" if self.arm.mode == "servo" else "ideal servos"
         parts = [
-            f"serving {self.robot.name} as a ROS {c.version} robot: joint states on {c.joint_states} "
+            f"serving {self.robot.name} ({servos}) as a ROS {c.version} robot: joint states on {c.joint_states} "
             f"at {1.0 / self.arm.tick:g} Hz",
             f"arm trajectories on {c.trajectory_topic}",
         ]
         if c.gripper_joint is not None:
             parts.append(f"gripper trajectories on {c.gripper_topic}")
+        if self._actions is not None:
+            actions = [c.trajectory_action] + ([c.gripper_action] if c.gripper_joint is not None else [])
+            parts.append(f"actions {', '.join(actions)}")
         if c.version == 1:
             services = [c.joint_path_service] + ([c.tool_control_service] if c.gripper_joint is not None else [])
             parts.append(f"services {', '.join(services)}")
@@ -194,7 +234,7 @@ class RosServer:
             return self._refuse(
                 where, f"unknown joints {', '.join(unknown)}; this arm's are {', '.join(self.config.joints)}"
             )
-        start = self.arm.state().q
+        start = self.arm.held()
         goal = start.copy()
         for n, x in zip(req.joint_names, req.positions, strict=True):
             goal[self._columns[n]] = x
@@ -239,7 +279,8 @@ def serve(
     ready : callable, optional
         Called with the :class:`RosServer` once everything is offered.
     **options
-        ``rate``, ``state_dir``, ``log`` and ROS names, as :class:`RosServer` takes them.
+        ``rate``, ``state_dir``, ``log``, ``mode``, ``goal_tolerance`` and ROS names, as
+        :class:`RosServer` takes them.
     """
     serve_until_stopped(RosServer(robot, version, **options), stop, ready)
 
@@ -255,7 +296,8 @@ def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m robokin.servers.simulator --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]``."""
+    """``python -m robokin.servers.simulator --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]
+    [--sim servo|ideal]``."""
     p = argparse.ArgumentParser(prog="python -m robokin.servers.simulator", description=__doc__.split("\n")[0])
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--ros1", dest="version", action="store_const", const=1, help="serve on ROS 1 (rospy)")
@@ -263,9 +305,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--robot", default="omx", help="built-in robot name or robot file (default: omx)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="joint states per second (default: 100)")
     p.add_argument("--state-dir", help="where the simulator keeps the arm between processes")
+    p.add_argument("--sim", choices=MODES, help="the servos' model (default: servo where the robot file has one)")
     args = p.parse_args(argv)
     try:
-        return serve_until_signal(load(args.robot), args.version, rate=args.rate, state_dir=args.state_dir)
+        robot = load(args.robot)
+        return serve_until_signal(robot, args.version, rate=args.rate, state_dir=args.state_dir, mode=args.sim)
     except RobokinError as e:
         print(f"robokin: error: {e}", file=sys.stderr)
         return e.exit_code

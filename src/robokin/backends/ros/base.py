@@ -1,7 +1,20 @@
-"""What the ROS 1 and ROS 2 backends share: joint states in, trajectories (or ROBOTIS's services)
-out, and every wait bounded.
+"""What the ROS 1 and ROS 2 backends share: joint states in, trajectories (or ROBOTIS's services,
+or control_msgs' actions) out, and every wait bounded.
 
-The arm is read from ``sensor_msgs/JointState`` messages and commanded in one of two ways:
+The arm is read from ``sensor_msgs/JointState`` messages and commanded in one of these ways:
+
+- ``command="action"`` (ROS 2, ros2_control's ``joint_trajectory_controller``, which ROBOTIS's
+  Humble/Jazzy stack and MoveIt use): the validated trajectory as a
+  ``control_msgs/action/FollowJointTrajectory`` goal on ``trajectory_action``, with tolerances
+  from the plan (:func:`plan_tolerances`: per joint, the path and goal tolerance cover where the
+  robot's P-only servos are predicted to carry the arm, its sag and lag, and a margin; the goal
+  time tolerance is ``settle_timeout``); the feedback is the move's progress, the result ends
+  it (every failure one sentence, :func:`result_text`), and a cancel (Ctrl-C) cancels the goal,
+  which the controller answers by holding the arm where it is. The gripper goes through
+  ``control_msgs/action/GripperCommand`` on ``gripper_action`` (position and ``gripper_effort``;
+  the result says whether it reached its goal or stalled on something, :attr:`RosBackend.last_gripper`);
+- ``command="auto"`` (the ROS 2 default): the action where the controller offers it, else the
+  topic (:attr:`RosBackend.via` says which, :meth:`RosBackend.command_text` in a sentence);
 
 - ``command="topic"`` (ROS 2, and ROS 1 with a ``joint_trajectory_controller``): the whole
   validated trajectory as one ``trajectory_msgs/JointTrajectory``, every sample with its
@@ -40,10 +53,35 @@ import numpy as np
 from robokin import validate
 from robokin.backends.base import Backend, Progress
 from robokin.backends.ros.config import RosConfig, ros_config
-from robokin.backends.ros.messages import JointPathRequest, TrajectoryMsg, TrajectoryPoint
+from robokin.backends.ros.messages import (
+    GOAL_TOLERANCE_VIOLATED,
+    INVALID_GOAL,
+    INVALID_JOINTS,
+    OLD_HEADER_TIMESTAMP,
+    PATH_TOLERANCE_VIOLATED,
+    RESULT_CODES,
+    SUCCESSFUL,
+    ActionResult,
+    GripperGoal,
+    GripperResult,
+    JointPathRequest,
+    JointToleranceMsg,
+    TrajectoryFeedback,
+    TrajectoryGoal,
+    TrajectoryMsg,
+    TrajectoryPoint,
+)
 from robokin.backends.ros.states import JointStates, Sample
-from robokin.backends.ros.transport import JointPathHandler, Publisher, Transport, open_transport
-from robokin.errors import BackendError
+from robokin.backends.ros.transport import (
+    GoalHandle,
+    GripperActionClient,
+    JointPathHandler,
+    Publisher,
+    TrajectoryActionClient,
+    Transport,
+    open_transport,
+)
+from robokin.errors import BackendError, MissingExtraError
 from robokin.geometry import Array
 from robokin.locking import ResourceLock, ros_lock
 from robokin.model import Robot
@@ -67,6 +105,67 @@ HOLD_TIME = 0.1
 SEGMENT_TOLERANCE = 1e-3
 #: the shortest time given to a gripper command (s)
 MIN_GRIPPER_TIME = 0.05
+#: ``command="auto"``: once the controller's topic is found, seconds to wait for its action too
+#: (DDS discovers a node's endpoints one by one)
+AUTO_GRACE = 2.0
+#: an action goal's path tolerance beyond the deviation the servo model predicts (rad or m): their
+#: transients, friction band and the command stream's latency, which it leaves out
+PATH_MARGIN = 0.05
+#: ... and the seconds of each joint's top speed added for the latency of the controller's loop
+PATH_LAG = 0.03
+#: an action goal's goal tolerance beyond the predicted sag (rad or m): the servos' friction band
+#: and the pulse they cannot resolve
+SAG_MARGIN = 0.01
+
+
+def plan_tolerances(robot: Robot, trajectory: Trajectory, goal_tolerance: float) -> tuple[Array, Array]:
+    """``(path, goal)`` ``(n,)``: the tolerances per joint (rad or m) an action goal of ``trajectory``
+    is sent with. With P-only servos (:func:`robokin.motion.torque.predicted_path`) the path
+    tolerance is the farthest the servos are predicted to carry each joint off the plan, plus
+    :data:`PATH_MARGIN` and :data:`PATH_LAG` s of its top speed; the goal tolerance is the predicted
+    sag at the goal plus :data:`SAG_MARGIN`, at least ``goal_tolerance``. Otherwise: no path
+    tolerance (0: the controller's default) and ``goal_tolerance``."""
+    from robokin.motion.torque import predicted_path, predicted_sag
+
+    n = robot.dof
+    goal = np.full(n, goal_tolerance)
+    path = predicted_path(robot, trajectory)
+    if path is None:
+        return np.zeros(n), goal
+    speed = np.max(np.abs(trajectory.qd), axis=0)
+    off = np.max(np.abs(path - trajectory.q), axis=0)
+    sag = np.abs(np.nan_to_num(predicted_sag(robot, trajectory.goal)))
+    return off + PATH_MARGIN + PATH_LAG * speed, np.maximum(goal, sag + SAG_MARGIN)
+
+
+def result_text(action: str, result: ActionResult) -> str:
+    """One sentence saying why a FollowJointTrajectory goal on ``action`` did not succeed."""
+    code, why = result.error_code, result.error_string.strip().rstrip(".") or "no reason given"
+    name = RESULT_CODES.get(code, f"error code {code}")
+    if result.status == "rejected":
+        return f"the controller rejected the trajectory sent to {action}; check its log (and its joint names)"
+    if result.status == "canceled":
+        return f"the controller canceled the trajectory sent to {action} ({why}); check who else commands the arm"
+    if code == INVALID_JOINTS:
+        return (
+            f"the controller at {action} does not know the joints robokin sent ({name}: {why}); "
+            "set the arm's ROS joint names ([hardware.ros] joints)"
+        )
+    if code == INVALID_GOAL:
+        return f"the controller at {action} refused or dropped the trajectory ({name}: {why})"
+    if code == OLD_HEADER_TIMESTAMP:
+        return f"the controller at {action} found the trajectory's start time already past ({name}: {why})"
+    if code == PATH_TOLERANCE_VIOLATED:
+        return (
+            f"the arm left its trajectory by more than the path tolerance ({name}: {why}); "
+            "check what it may be pushing against"
+        )
+    if code == GOAL_TOLERANCE_VIOLATED:
+        return (
+            f"the arm did not reach its goal within the goal tolerance in time ({name}: {why}); "
+            "check what it may be pushing against"
+        )
+    return f"the controller at {action} aborted the trajectory ({name}: {why})"
 
 
 class RosBackend(Backend):
@@ -93,6 +192,8 @@ class RosBackend(Backend):
         Only read the joint states: take no lock (so it works while another process drives the
         arm), wait for no controller, and refuse every command (moves and the gripper) with a
         BackendError; :meth:`stop` sends nothing.
+    gripper_effort : float
+        The ``max_effort`` (N) of GripperCommand goals (0: no limit).
     **names
         ROS names and the command mode, as :func:`robokin.backends.ros.config.ros_config` takes them
         (``joints``, ``joint_states``, ``trajectory_topic``, ``gripper_topic``, ``command``, ...).
@@ -112,11 +213,26 @@ class RosBackend(Backend):
         still_band: float = STILL_BAND,
         realtime: bool = True,
         read_only: bool = False,
+        gripper_effort: float = 0.0,
         **names: Any,
     ) -> None:
         super().__init__(robot)
         self.config: RosConfig = ros_config(robot, self.version, timeout=timeout, **names)
         self.read_only = bool(read_only)
+        self.gripper_effort = float(validate.finite_scalar(gripper_effort, "gripper_effort"))
+        if self.gripper_effort < 0.0:
+            raise BackendError(f"gripper_effort is a force in N, 0 (no limit) or more, got {gripper_effort}")
+        self._arm_action: TrajectoryActionClient | None = None
+        self._hand_action: GripperActionClient | None = None
+        self._goal: GoalHandle[ActionResult] | None = None
+        #: how the arm is commanded once connected: "action", "topic" or "service" (None before)
+        self.via: str | None = None
+        #: how the gripper is commanded: "action" or "topic" (None until its first command)
+        self.gripper_via: str | None = None
+        #: why ``command="auto"`` chose the topic although actions were asked about (or None)
+        self.note: str | None = None
+        #: the last GripperCommand result (reached_goal, stalled, position, effort), or None
+        self.last_gripper: GripperResult | None = None
         self.goal_tolerance = validate.positive(goal_tolerance, "goal_tolerance")
         self.settle_timeout = validate.positive(settle_timeout, "settle_timeout")
         self.still_band = validate.positive(still_band, "still_band")
@@ -134,6 +250,18 @@ class RosBackend(Backend):
     @property
     def uses_service(self) -> bool:
         return self.config.command == "service"
+
+    def command_text(self) -> str:
+        """One sentence saying how the arm is commanded (after connecting)."""
+        c = self.config
+        if self.via == "action":
+            return f"the arm through the FollowJointTrajectory action {c.trajectory_action}"
+        if self.via == "service":
+            return f"the arm through ROBOTIS's service {c.joint_path_service}"
+        if self.via == "topic":
+            why = f" ({self.note})" if self.note else ""
+            return f"the arm through JointTrajectory messages on {c.trajectory_topic}{why}"
+        return "nothing: read-only" if self.read_only else "not connected yet"
 
     @property
     def controller(self) -> str:
@@ -161,14 +289,62 @@ class RosBackend(Backend):
                 self._arm = t.trajectory_publisher(c.trajectory_topic)
                 if c.gripper_joint is not None:
                     self._hand = t.trajectory_publisher(c.gripper_topic)
+                if c.command in ("auto", "action"):
+                    self._make_action_clients(t)
             self.states.wait_first(c.timeout)
             if self.uses_service:
                 self._joint_path = t.joint_path_client(c.joint_path_service, c.timeout)
-            else:
+                self.via = "service"
+            elif self._arm_action is None:
                 self._await_subscriber(self._arm, c.trajectory_topic, "arm")
+                self.via = "topic"
+            else:
+                self.via = self._choose(self._arm_action, self._arm, c.trajectory_action, c.trajectory_topic, "arm")
         except BaseException:
             self._drop()
             raise
+
+    def _make_action_clients(self, t: Transport) -> None:
+        c = self.config
+        try:
+            self._arm_action = t.trajectory_action_client(c.trajectory_action)
+            if c.gripper_joint is not None:
+                self._hand_action = t.gripper_action_client(c.gripper_action)
+        except MissingExtraError as e:
+            if c.command == "action":
+                raise
+            self.note = f"robokin cannot use the actions: {e}"
+
+    def _choose(
+        self, client: Any, publisher: Publisher[TrajectoryMsg] | None, action: str, topic: str, what: str
+    ) -> str:
+        """ "action" once ``client`` finds its server, "topic" when only ``topic`` is listened to
+        (after :data:`AUTO_GRACE` s; ``command="auto"``); BackendError after ``timeout`` s."""
+        assert publisher is not None
+        c = self.config
+        deadline = time.monotonic() + c.timeout
+        topic_since: float | None = None
+        after: Sample | None = None
+        while not client.ready():
+            now = time.monotonic()
+            if c.command == "auto" and publisher.subscribers() > 0:
+                topic_since = now if topic_since is None else topic_since
+                if now - topic_since >= AUTO_GRACE:
+                    self.note = f"no action server at {action}"
+                    return "topic"
+            if now > deadline:
+                if c.command == "action":
+                    raise BackendError(
+                        f"no action server at {action} after {c.timeout:g} s; check that the "
+                        f"{what}'s controller (or robokin sim serve --ros{self.version}) is running, or use "
+                        "command = 'topic'"
+                    )
+                raise BackendError(
+                    f"neither an action server at {action} nor a subscriber of {topic} after {c.timeout:g} s; "
+                    f"check that the {what}'s controller (or robokin sim serve --ros{self.version}) is running"
+                )
+            after = self.states.wait_next(after)
+        return "action"
 
     def _await_subscriber(self, publisher: Publisher[TrajectoryMsg] | None, topic: str, what: str) -> None:
         """Wait (at most ``timeout`` s) until the controller listens on ``topic``."""
@@ -185,10 +361,15 @@ class RosBackend(Backend):
             after = self.states.wait_next(after)
 
     def _drop(self) -> None:
+        for client in (self._arm_action, self._hand_action):
+            if client is not None:
+                client.close()
         if self._transport is not None:
             self._transport.close()
         self._transport = self._arm = self._hand = None
         self._joint_path = self._tool = None
+        self._arm_action = self._hand_action = None
+        self._goal = None
 
     def _close(self) -> None:
         self._drop()
@@ -254,6 +435,11 @@ class RosBackend(Backend):
         c = self.config
         if self.read_only:
             return  # nothing of ours moves
+        if self.via == "action":
+            goal = self._goal
+            if goal is not None:
+                goal.cancel()  # the controller holds the arm where it is
+            return
         if self.uses_service:
             if self._joint_path is not None:
                 q = self.states.fresh().q
@@ -293,6 +479,8 @@ class RosBackend(Backend):
         self._refuse_if_read_only("moves")
         if len(trajectory.t) == 1:
             return True, 0.0
+        if self.via == "action":
+            return self._execute_action(trajectory, progress, cancelled)
         T = trajectory.duration
         self._send(trajectory)
         t0 = self.sent_at
@@ -328,13 +516,119 @@ class RosBackend(Backend):
             progress(1.0)
         return True, T
 
+    def _pause(self) -> Callable[[], object]:
+        """A wait for the next joint state (BackendError when they stop), while a server answers."""
+        last: list[Sample | None] = [None]
+
+        def pause() -> None:
+            last[0] = self.states.wait_next(last[0])
+
+        return pause
+
+    def _execute_action(
+        self, trajectory: Trajectory, progress: Progress | None, cancelled: Callable[[], bool]
+    ) -> tuple[bool, float]:
+        """The trajectory as a FollowJointTrajectory goal (see the module's notes)."""
+        c = self.config
+        assert self._arm_action is not None
+        T = trajectory.duration
+        path, goal = plan_tolerances(self.robot, trajectory, self.goal_tolerance)
+        message = TrajectoryGoal(
+            self._trajectory_msg(trajectory),
+            tuple(JointToleranceMsg(n, float(x)) for n, x in zip(c.joints, path, strict=True) if x > 0.0),
+            tuple(JointToleranceMsg(n, float(x)) for n, x in zip(c.joints, goal, strict=True)),
+            self.settle_timeout,
+        )
+        latest: list[float] = []
+
+        def on_feedback(f: TrajectoryFeedback) -> None:
+            latest[:] = [f.desired.time_from_start]
+
+        self.sent_at = time.monotonic()
+        handle = self._arm_action.send(message, on_feedback, c.timeout, self._pause())
+        if not handle.accepted:
+            raise BackendError(result_text(c.trajectory_action, ActionResult("rejected")))
+        self._goal = handle
+        deadline = self.sent_at + T + 2.0 * self.settle_timeout + c.timeout
+        shown, stopped_at = -1.0, None
+        s: Sample | None = None
+        try:
+            while (result := handle.result()) is None:
+                if stopped_at is None and cancelled():
+                    handle.cancel()
+                    stopped_at = min(time.monotonic() - self.sent_at, T)
+                if time.monotonic() > deadline:
+                    handle.cancel()
+                    raise BackendError(
+                        f"the controller at {c.trajectory_action} gave no result {deadline - self.sent_at:.1f} s after "
+                        "the goal was sent; check its controller"
+                    )
+                if progress is not None and latest and stopped_at is None and latest[0] / T > shown:
+                    shown = min(latest[0] / T, 1.0)
+                    progress(shown)
+                s = self.states.wait_next(s)
+        finally:
+            self._goal = None
+            if handle.result() is None:  # given up (no joint states, no result): leave nothing running
+                handle.cancel()
+        if stopped_at is not None or (result.status == "canceled" and cancelled()):
+            self._come_to_rest()
+            return False, stopped_at if stopped_at is not None else min(time.monotonic() - self.sent_at, T)
+        if result.status != "succeeded" or result.error_code != SUCCESSFUL:
+            raise BackendError(result_text(c.trajectory_action, result))
+        if progress is not None:
+            progress(1.0)
+        return True, T
+
     # ------------------------------------------------------------------ gripper
+    def _gripper_action(self, position: float, travel: float) -> float:
+        """The gripper through a GripperCommand goal; its measured position at the end."""
+        c = self.config
+        assert self._hand_action is not None
+        self.sent_at = time.monotonic()
+        handle = self._hand_action.send(GripperGoal(position, self.gripper_effort), None, c.timeout, self._pause())
+        if not handle.accepted:
+            raise BackendError(
+                f"the gripper's controller at {c.gripper_action} rejected the command to {position:.4f} m; "
+                "check its log"
+            )
+        deadline = self.sent_at + travel + self.settle_timeout + c.timeout
+        s: Sample | None = None
+        while (result := handle.result()) is None:
+            if time.monotonic() > deadline:
+                handle.cancel()
+                raise BackendError(
+                    f"the gripper's controller at {c.gripper_action} gave no result within "
+                    f"{deadline - self.sent_at:.1f} s; check it"
+                )
+            s = self.states.wait_next(s)
+        self.last_gripper = result
+        if result.status != "succeeded" and not result.stalled:
+            raise BackendError(
+                f"the gripper's controller at {c.gripper_action} {result.status} the command to {position:.4f} m "
+                f"at {result.position:.4f} m; check its log"
+            )
+        return self._read_gripper()
+
+    def _gripper_uses_action(self) -> bool:
+        """Decide (once) how the gripper is commanded: the action where it is offered."""
+        c = self.config
+        if self.gripper_via is None:
+            if self._hand_action is None:
+                self.gripper_via = "topic"
+            else:
+                client, topic = self._hand_action, c.gripper_topic
+                self.gripper_via = self._choose(client, self._hand, c.gripper_action, topic, "gripper")
+        return self.gripper_via == "action"
+
     def _gripper(self, position: float) -> float:
         self._refuse_if_read_only("gripper commands")
         c, g = self.config, self.robot.gripper
         assert g is not None and c.gripper_joint is not None
         start = self._read_gripper()
         travel = max(abs(position - start) / g.velocity, MIN_GRIPPER_TIME)
+        if not self.uses_service and self._gripper_uses_action():
+            return self._gripper_action(position, travel)
         if self.uses_service:
             if self._tool is None:
                 assert self._transport is not None

@@ -15,6 +15,7 @@ options (which win over the file)::
 
     [hardware.ros.ros2]
     trajectory_topic = "/arm_controller/joint_trajectory"
+    command = "auto"                         # or "action" or "topic"
 
 ``joints`` maps robokin's joint names to ROS names (a joint left out keeps its own name; the
 version's table adds to the common one); the
@@ -32,8 +33,8 @@ from typing import Any
 from robokin.errors import InputError, RobotFileError
 from robokin.model import Robot
 
-#: how the ROS 1 backend commands the arm
-COMMANDS = ("service", "topic")
+#: how each ROS version's backend may command the arm (the default first)
+COMMANDS = {1: ("service", "topic"), 2: ("auto", "action", "topic")}
 
 
 @dataclass(frozen=True)
@@ -58,9 +59,14 @@ class RosConfig:
         The ``trajectory_msgs/JointTrajectory`` topic of the arm's controller.
     gripper_topic : str
         The ``trajectory_msgs/JointTrajectory`` topic of the gripper's controller.
+    trajectory_action : str
+        The arm controller's ``control_msgs/action/FollowJointTrajectory`` action.
+    gripper_action : str
+        The gripper controller's ``control_msgs/action/GripperCommand`` action.
     command : str
-        ROS 1 only: ``"service"`` (ROBOTIS's Noetic controller: ``joint_path_service`` and
-        ``tool_control_service``) or ``"topic"`` (JointTrajectory messages). ROS 2: ``"topic"``.
+        ROS 1: ``"service"`` (ROBOTIS's Noetic controller: ``joint_path_service`` and
+        ``tool_control_service``) or ``"topic"`` (JointTrajectory messages). ROS 2: ``"auto"``
+        (the actions where the controllers offer them, else the topics), ``"action"`` or ``"topic"``.
     joint_path_service, tool_control_service : str
         ROS 1: the ``open_manipulator_msgs/SetJointPosition`` services of the arm and the gripper.
     planning_group : str
@@ -80,6 +86,8 @@ class RosConfig:
     joint_states: str = "/joint_states"
     trajectory_topic: str = "/arm_controller/joint_trajectory"
     gripper_topic: str = "/gripper_controller/joint_trajectory"
+    trajectory_action: str = "/arm_controller/follow_joint_trajectory"
+    gripper_action: str = "/gripper_controller/gripper_cmd"
     command: str = "topic"
     joint_path_service: str = "/goal_joint_space_path"
     tool_control_service: str = "/goal_tool_control"
@@ -104,7 +112,7 @@ DEFAULTS: dict[int, dict[str, Any]] = {
     2: {
         "trajectory_topic": "/arm_controller/joint_trajectory",
         "gripper_topic": "/gripper_controller/joint_trajectory",
-        "command": "topic",
+        "command": "auto",
         "gripper_joint": "gripper_left_joint",
         "gripper_mimic": ("gripper_right_joint",),
         # Fast DDS may take 3 s to discover a peer the first time a process looks
@@ -116,6 +124,8 @@ _STRINGS = (
     "joint_states",
     "trajectory_topic",
     "gripper_topic",
+    "trajectory_action",
+    "gripper_action",
     "command",
     "joint_path_service",
     "tool_control_service",
@@ -223,8 +233,8 @@ def ros_config(robot: Robot, version: int, **options: Any) -> RosConfig:
                 if not (math.isfinite(t) and t > 0.0):
                     raise InputError(f"timeout in {where} must be a positive number of seconds, got {value!r}")
                 values[key] = t
-    if values["command"] not in COMMANDS or (version == 2 and values["command"] != "topic"):
-        allowed = ", ".join(COMMANDS) if version == 1 else "topic"
+    if values["command"] not in COMMANDS[version]:
+        allowed = ", ".join(COMMANDS[version])
         raise InputError(f"command must be one of {allowed} for ROS {version}, got {values['command']!r}")
     names = tuple(joints[n] for n in robot.joint_names)
     if len(set(names)) != len(names):

@@ -1,14 +1,15 @@
 """The ``ros2`` backend: an arm behind ROS 2 (rclpy), e.g. ROBOTIS's Humble or Jazzy stack.
 
-It sends ``trajectory_msgs/JointTrajectory`` messages to ``/arm_controller/joint_trajectory``
-(the ``arm_controller``'s topic) and the gripper's to ``/gripper_controller/joint_trajectory``,
-and reads ``/joint_states``. ``rclpy`` and the messages come from PyPI's ROS 2 wheels
-(``pip install 'robokin[ros2]'``), in a venv of their own: they shadow ROS 1's message modules.
-
-ROBOTIS's ``/arm_controller/follow_joint_trajectory`` action and ``/gripper_controller/gripper_cmd``
-(``control_msgs``) are not used: no wheel of ``control_msgs`` exists. A gripper driven by
-ROBOTIS's ``GripperActionController`` therefore needs a ``joint_trajectory_controller`` for the
-gripper joint instead (``robokin sim serve --ros2`` offers one).
+With ``command="auto"`` (the default) it sends ``control_msgs/action/FollowJointTrajectory`` goals
+to ``/arm_controller/follow_joint_trajectory`` and ``control_msgs/action/GripperCommand`` goals to
+``/gripper_controller/gripper_cmd`` where the controllers offer them (ros2_control's
+``joint_trajectory_controller`` and ``GripperActionController``, as ROBOTIS's stack and MoveIt use),
+and otherwise ``trajectory_msgs/JointTrajectory`` messages to ``/arm_controller/joint_trajectory``
+and ``/gripper_controller/joint_trajectory``; ``command="action"`` or ``"topic"`` chooses
+(:attr:`~robokin.backends.ros.base.RosBackend.via` says what is used). It reads ``/joint_states``.
+``rclpy`` and the messages come from PyPI's ROS 2 wheels (``pip install 'robokin[ros2]'``), in a
+venv of their own (they shadow ROS 1's message modules); ``control_msgs`` from
+``robokin ros build-interfaces``.
 
 One process at a time drives a controller of a ROS 2 domain: the lock is keyed by
 ``ROS_DOMAIN_ID`` (0 when unset) and the ``trajectory_topic``.

@@ -1,5 +1,6 @@
 """The small interface each ROS version implements for robokin: topics of joint states and
-trajectories, and (ROS 1) ROBOTIS's joint-path services.
+trajectories, (ROS 1) ROBOTIS's joint-path services, and (ROS 2) control_msgs' trajectory and
+gripper actions as a client.
 
 Open one with :func:`open_transport`; its module (and ``rospy`` or ``rclpy``) is imported then.
 Callbacks run on the transport's own threads and must return quickly.
@@ -11,10 +12,22 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar, Generic, TypeVar
 
-from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
+from robokin.backends.ros.messages import (
+    ActionResult,
+    GripperGoal,
+    GripperResult,
+    JointPathRequest,
+    JointStateMsg,
+    TrajectoryFeedback,
+    TrajectoryGoal,
+    TrajectoryMsg,
+)
 from robokin.errors import BackendError
 
 M = TypeVar("M")
+G = TypeVar("G")
+F = TypeVar("F")
+R = TypeVar("R")
 
 #: a handler of ROBOTIS's SetJointPosition requests; returns ``is_planned``
 JointPathHandler = Callable[[JointPathRequest], bool]
@@ -32,6 +45,51 @@ class Publisher(ABC, Generic[M]):
 
     @abstractmethod
     def close(self) -> None: ...
+
+
+class GoalHandle(ABC, Generic[R]):
+    """One goal sent to an action server."""
+
+    #: False when the server rejected the goal (then :meth:`result` is at once a "rejected" one)
+    accepted: bool
+
+    @abstractmethod
+    def result(self) -> R | None:
+        """The goal's result once it has ended, else None (returns at once)."""
+
+    @abstractmethod
+    def cancel(self) -> None:
+        """Ask the server to cancel the goal (returns at once; the result says how it ended)."""
+
+
+class ActionClient(ABC, Generic[G, F, R]):
+    """A client of one action."""
+
+    @abstractmethod
+    def ready(self) -> bool:
+        """True once a server of the action has been found."""
+
+    @abstractmethod
+    def send(
+        self,
+        goal: G,
+        feedback: Callable[[F], None] | None,
+        timeout: float,
+        pause: Callable[[], object] | None = None,
+    ) -> GoalHandle[R]:
+        """Send ``goal`` and wait (at most ``timeout`` s) until the server accepts or rejects it,
+        calling ``pause`` (a short wait that raises when something else has gone wrong, e.g. the
+        next joint state) until it answers; ``feedback`` is called (on the transport's thread)
+        with each feedback message. BackendError when the server does not answer in time."""
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+
+#: a client of control_msgs/action/FollowJointTrajectory
+TrajectoryActionClient = ActionClient[TrajectoryGoal, TrajectoryFeedback, ActionResult]
+#: a client of control_msgs/action/GripperCommand
+GripperActionClient = ActionClient[GripperGoal, None, GripperResult]
 
 
 class Transport(ABC):
@@ -61,9 +119,17 @@ class Transport(ABC):
         is offered (waiting at most ``timeout`` s); each call also gives up after ``timeout`` s."""
         raise BackendError(f"ROS {self.version} has no open_manipulator_msgs here, so robokin cannot call {service}")
 
+    def trajectory_action_client(self, action: str) -> TrajectoryActionClient:
+        """A client of the ``control_msgs/action/FollowJointTrajectory`` action ``action``."""
+        raise BackendError(f"robokin's ROS {self.version} transport has no action clients, so it cannot use {action}")
+
+    def gripper_action_client(self, action: str) -> GripperActionClient:
+        """A client of the ``control_msgs/action/GripperCommand`` action ``action``."""
+        raise BackendError(f"robokin's ROS {self.version} transport has no action clients, so it cannot use {action}")
+
     @abstractmethod
     def close(self) -> None:
-        """Drop every subscription, publisher and service of this transport (idempotent)."""
+        """Drop every subscription, publisher, service and action client of this transport (idempotent)."""
 
 
 def open_transport(version: int, node_name: str, timeout: float) -> Transport:
