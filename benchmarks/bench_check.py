@@ -31,6 +31,7 @@ import robokin  # noqa: E402
 from robokin.collision import accel, check  # noqa: E402
 from robokin.collision.pairs import FIXED, SELF, TABLE_PAIR  # noqa: E402
 from robokin.extras import installed  # noqa: E402
+from robokin.motion.torque import predicted_path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from run import time_runs  # noqa: E402  (the suite's timing: gc off, warm-up, repeats)
@@ -71,7 +72,8 @@ def _unchecked_move(robot: robokin.Robot, a: np.ndarray, b: np.ndarray) -> Any:
     t = np.linspace(0.0, DURATION, int(DURATION * 100) + 1)
     s = t / DURATION
     f = 10 * s**3 - 15 * s**4 + 6 * s**5
-    return Trajectory(t, a + f[:, None] * (b - a), np.zeros((len(t), len(a))))
+    df = (30 * s**2 - 60 * s**3 + 30 * s**4) / DURATION
+    return Trajectory(t, a + f[:, None] * (b - a), df[:, None] * (b - a))
 
 
 class CoalChecker:
@@ -143,7 +145,8 @@ def _time(fn: Any, repeats: int) -> float:
 
 
 def run(quick: bool) -> list[dict[str, Any]]:
-    """One row: the median time to check one planned 2 s move, robokin against coal."""
+    """Two rows: the median time to check one planned 2 s move, robokin against coal; and the plan with
+    the path its servos carry the arm along, as every move is checked."""
     compiled = installed("numba")  # the fast extra: the compiled path from the start
     accel.use(compiled)
     robot = robokin.load("omx").with_scene(scene())
@@ -165,6 +168,12 @@ def run(quick: bool) -> list[dict[str, Any]]:
         per_move_numpy.append(_time(lambda tr=tr: check.first_contact(robot, tr.t, tr.q), max(3, repeats // 3)))
         accel.use(compiled)
     t_ours, t_numpy = statistics.median(per_move), statistics.median(per_move_numpy)
+
+    def both(tr: Any) -> None:  # what validate_trajectory checks: the plan, then where the servos carry it
+        if check.first_contact(robot, tr.t, tr.q) is None:
+            check.first_contact(robot, tr.t, predicted_path(robot, tr))
+
+    t_both = statistics.median([_time(lambda tr=tr: both(tr), repeats) for tr in trajs])
     t_coal = statistics.median([_time(lambda tr=tr: peer.first_hit(tr), 1 if quick else 3) for tr in trajs])
     pairs = peer.pairs.count
     path = "numba kernels (the fast extra)" if compiled else "NumPy"
@@ -178,7 +187,15 @@ def run(quick: bool) -> list[dict[str, Any]]:
             "met": t_ours < 0.005,
             "per_move_ms": [round(x * 1e3, 2) for x in per_move],
             "per_move_numpy_ms": [round(x * 1e3, 2) for x in per_move_numpy],
-        }
+        },
+        {
+            "metric": "the same moves, and where their servos carry the arm (motion.torque.predicted_path)",
+            "robokin": f"{t_both * 1e3:.1f} ms ({path}; the plan and the predicted path, as every move is checked)",
+            "peer": f"coal, the plan alone {t_coal * 1e3:.0f} ms",
+            "ratio": t_coal / t_both,
+            "target": "< 5 ms (for the plan)",
+            "met": t_both < 0.005,
+        },
     ]
 
 

@@ -52,11 +52,12 @@ def test_json_carries_the_two_bodies_the_time_the_tool_and_the_depth(run):
 
 def test_the_clearance_option_and_the_table_switch_change_what_is_allowed(run):
     assert run("home").returncode == 0
-    # the tool 30 mm above the table, pointing down: the fingertips (20.7 mm past the tool point) 9 mm above it
-    assert run("move", "0.2", "0", "0.03", "90", "--deg").returncode == 0
+    # the tool 45 mm above the table, pointing down: the fingertips (20.7 mm past the tool point) 24 mm
+    # above it, and about 17 mm where the servos' sag settles them (7.3 mm lower)
+    assert run("move", "0.2", "0", "0.045", "90", "--deg").returncode == 0
     assert run("home").returncode == 0
-    r = run("--clearance", "12", "move", "0.2", "0", "0.03", "90", "--deg")
-    assert (r.returncode == 9 and "12 mm" in r.stderr) or "into" in r.stderr, r.stderr
+    r = run("--clearance", "20", "move", "0.2", "0", "0.045", "90", "--deg")
+    assert r.returncode == 9 and "20 mm" in r.stderr, r.stderr
     assert run("--no-table", "move", "0.2", "0", "0.0", "90", "--deg").returncode == 0
 
 

@@ -36,6 +36,7 @@ from robokin.backends.state import SimState, load_state, save_state
 from robokin.cli.session import Session
 from robokin.cli.shell import Shell
 from robokin.motion.limits import SNAP
+from robokin.motion.plan import plan_pose_move
 from tests import _reliability
 from tests.cli.test_fuzz import DURATIONS, FLAGS, NUMBERS
 from tests.support.servo_rest import FRICTION_BAND, rest
@@ -199,7 +200,11 @@ def test_fuzz_shell_setpos_reaches_the_target_or_refuses(
     if err:
         assert SHELL_ERROR.match(err), err
         assert np.array_equal(before, after)
-        assert OMX.ik([x, y, z], pitch, near=before).best is None, "refused a target IK can reach"
+        if OMX.ik([x, y, z], pitch, near=before).best is not None:
+            # reachable, but refused by the collision check: the API's planner refuses it the same way
+            assert "collision" in err or "collides" in err, err
+            with pytest.raises(robokin.CollisionError):
+                plan_pose_move(OMX, session.backend().commanded_joints(), [x, y, z], pitch)
     else:
         np.testing.assert_allclose(OMX.fk(held)[:3, 3], [x, y, z], atol=1e-6)
         assert _limits_ok(held, SNAP)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -17,6 +18,9 @@ from robokin.scene import TABLE, Scene
 from robokin.shapes import Shape, box, sphere
 
 OMX = robokin.load("omx")
+#: the OMX on servos that rest on their goals: its plans are checked alone, with no predicted path
+#: of sagging servos beside them (tests/motion/test_predicted_path.py checks that)
+RIGID = dataclasses.replace(OMX, servos=())
 HOME = np.array([0.0, -1.0, 1.0, 0.0])
 DOWN = math.pi / 2
 
@@ -227,7 +231,7 @@ def test_a_clearance_margin_is_honoured_to_the_tenth_of_a_millimetre() -> None:
     assert lowest[0] > 0.15  # under the gripper, far from the base
     ball = sphere(0.01, _at(float(lowest[0]), float(lowest[1]), float(lowest[2]) - 0.006 - 0.01), name="ball")
     for margin, ok in ((0.005, True), (0.0065, False)):
-        robot = OMX.with_scene(Scene((ball,), table=False, margin=margin))
+        robot = RIGID.with_scene(Scene((ball,), table=False, margin=margin))
         d = check.measure(robot, goal[None]).distance.min()
         assert d == pytest.approx(0.006, abs=1e-6)
         if ok:
@@ -251,7 +255,7 @@ def test_a_start_within_the_margin_may_move_away_but_not_closer() -> None:
 
 
 def test_a_box_on_a_straight_line_blocks_the_line_while_a_joint_move_goes_round_it() -> None:
-    robot = OMX.with_scene(Scene((box((0.03, 0.03, 0.03), _at(0.15, 0.0, 0.1), name="block"),)))
+    robot = OMX.with_scene(Scene((box((0.025, 0.025, 0.025), _at(0.15, 0.0, 0.1), name="block"),)))
     a = robot.ik([0.15, -0.1, 0.1], DOWN, near=HOME).best
     assert a is not None
     with pytest.raises(CollisionError, match=r"the line is blocked \d+% along it, with the tool at .*: .* block"):

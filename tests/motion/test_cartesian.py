@@ -126,6 +126,6 @@ def test_an_impossible_pose_move_is_refused_with_the_ik_reason(omx, target, pitc
 
 
 def test_a_joint_plan_targets_the_fk_of_its_goal(omx):
-    plan = plan_joints(omx, omx.pose("home"), [0.1, 0.2, 0.3, 0.4])
-    np.testing.assert_allclose(plan.target, omx.fk([0.1, 0.2, 0.3, 0.4]))
+    plan = plan_joints(omx, omx.pose("home"), [0.1, 0.1, 0.3, 0.4])
+    np.testing.assert_allclose(plan.target, omx.fk([0.1, 0.1, 0.3, 0.4]))
     assert plan.ik is None and plan.kind == "joint"

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -133,17 +134,27 @@ def run(tmp_path):
     return go
 
 
-def test_a_move_the_sag_takes_into_the_table_is_refused_and_nothing_moves(run, tmp_path):
+def test_a_move_the_sag_takes_into_the_table_is_refused_and_nothing_moves(omx, run, tmp_path):
     assert run("home").returncode == 0
     before = json.loads(run("state", "--json").stdout)
-    r = run("move", *LOW, "--deg")
+    # by joints: the plan is clear, the path the servos would take is not
+    goal = omx.ik([float(v) for v in LOW[:3]], math.radians(float(LOW[3])), near=omx.pose("home")).best
+    assert goal is not None
+    joints = [repr(v) for v in goal.tolist()]
+    r = run("joints", *joints)
     assert r.returncode == 9, r.stdout + r.stderr
-    assert "Traceback" not in r.stderr
-    assert r.stderr.count("\n") == 1
+    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1
     assert "the plan clears everything, but its servos would carry the arm behind it" in r.stderr
     assert "finger_left would go" in r.stderr and "into the table" in r.stderr
-    j = json.loads(run("move", *LOW, "--deg", "--json").stdout)
+    j = json.loads(run("joints", *joints, "--json").stdout)
     assert j["predicted"] is True and j["collision"] == ["finger_left", "table"]
+    # by the tool's position: IK already flags the solution, where its servos' sag would settle it
+    r = run("move", *LOW, "--deg")
+    assert r.returncode == 9 and r.stderr.count("\n") == 1, r.stderr
+    settles = r"finger_left 1\.[0-9] mm into the table where its servos' sag settles it"
+    assert re.search(settles, r.stderr), r.stderr
+    ik = run("ik", *LOW, "--deg", "--all")
+    assert re.search("collides: " + settles, ik.stdout + ik.stderr), ik.stdout
     after = json.loads(run("state", "--json").stdout)
     assert after["q"] == before["q"] and after["holding"] == before["holding"]
     # 10 mm higher the sagged fingers clear the table by the margin, and the move is made

@@ -502,7 +502,9 @@ def test_small_valid_drawings_end_where_the_plan_ends(state_dir: Path, files: di
 @_settings(6)
 @given(
     shape=st.sampled_from(["line", "circle", "square", "rhombus", "heart"]),
-    centre=st.tuples(st.floats(0.17, 0.23), st.floats(-0.06, 0.06), st.floats(0.03, 0.08)),
+    # 40 mm and up: the fingertips 20.7 mm below the tool stay clear of the table by the margin
+    # where the servos' sag (7.3 mm) carries them
+    centre=st.tuples(st.floats(0.17, 0.23), st.floats(-0.06, 0.06), st.floats(0.04, 0.08)),
     size=st.floats(0.005, 0.015),
     speed=st.sampled_from([None, 0.05, 0.1]),
 )

@@ -125,8 +125,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
                 raise
             raise no_closed_form(robot, e) from None
         from robokin.collision.check import collision_free
+        from robokin.motion.torque import rest_configuration
 
-        result = collision_free(robot, result, robot.ik_near(near))
+        result = collision_free(robot, result, robot.ik_near(near), rest=lambda q: rest_configuration(robot, q))
         if args.json:
             output.emit_json(
                 {"robot": robot.name, "target": {"position": [x, y, z], "pitch": pitch}} | result.as_dict()

@@ -587,22 +587,48 @@ def in_collision(
     return out
 
 
-def collision_note(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> str | None:
-    """For one configuration: None if clear, else "finger_left 3.2 mm into the table"-like words."""
+#: what :func:`collision_note` adds when the arm is clear at a configuration but not where it settles
+SETTLED = " where its servos' sag settles it"
+
+
+def collision_note(
+    robot: Robot,
+    q: object,
+    *,
+    opening: float | None = None,
+    scene: Scene | None = None,
+    rest: Callable[[Array], Array | None] | None = None,
+) -> str | None:
+    """For one configuration: None if clear, else "finger_left 3.2 mm into the table"-like words.
+    ``rest(q)``: where the arm settles while its servos hold ``q`` (None: on ``q``); the way from
+    ``q`` to it is checked too (:func:`robokin.motion.torque.rest_configuration`)."""
     qq = np.asarray(q, dtype=float).reshape(1, -1)
     c = first_contact(robot, np.zeros(1), qq, opening=opening, scene=scene)
+    if c is None and rest is not None:
+        settled = rest(qq[0])
+        if settled is not None:
+            c = first_contact(robot, np.array([0.0, 1.0]), np.stack([qq[0], settled]), opening=opening, scene=scene)
+            if c is not None:
+                return closeness(c.a, c.b, c.distance, c.margin, terse=True) + SETTLED
     if c is None:
         return None
     return closeness(c.a, c.b, c.distance, c.margin, terse=True)
 
 
 def collision_free(
-    robot: Robot, ik: IKResult, near: object, *, opening: float | None = None, scene: Scene | None = None
+    robot: Robot,
+    ik: IKResult,
+    near: object,
+    *,
+    opening: float | None = None,
+    scene: Scene | None = None,
+    rest: Callable[[Array], Array | None] | None = None,
 ) -> IKResult:
-    """``ik`` with each solution flagged when it collides, and ``best`` the solution within limits
-    and clear of everything nearest ``near`` (``blocked`` and a reason when every one collides)."""
+    """``ik`` with each solution flagged when it collides (or, given ``rest``, where the arm settles
+    holding it: :func:`collision_note`), and ``best`` the solution within limits and clear of
+    everything nearest ``near`` (``blocked`` and a reason when every one collides)."""
     cands = ik.candidates
     if not cands:
         return ik
-    notes = [collision_note(robot, q, opening=opening, scene=scene) for q, _, _ in cands]
+    notes = [collision_note(robot, q, opening=opening, scene=scene, rest=rest) for q, _, _ in cands]
     return ik.with_collisions(notes, np.asarray(near, dtype=float).reshape(-1).tolist())

@@ -79,8 +79,9 @@ def plan_pose_move(
         return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "line", ik)
     from robokin.collision.check import collision_free
     from robokin.motion.limits import start_configuration
+    from robokin.motion.torque import rest_configuration
 
     q0 = start_configuration(robot, start)
-    ik = collision_free(robot, robot.ik(p, w, near=q0), q0)
+    ik = collision_free(robot, robot.ik(p, w, near=q0), q0, rest=lambda q: rest_configuration(robot, q))
     traj = plan_joint_move(robot, start, ik.require(), duration=duration, profile=profile, rate=rate)
     return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "joint", ik)

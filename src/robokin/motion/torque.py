@@ -234,3 +234,15 @@ def _forward_only(path: Array, qd: Array) -> Array:
             floor = s * out[a - 1, i] if a > 0 else -np.inf
             out[a:b, i] = s * np.maximum.accumulate(np.maximum(s * out[a:b, i], floor))
     return out
+
+
+def rest_configuration(robot: Robot, q: object) -> Array | None:
+    """``(n,)`` where the arm settles while its P-only servos hold ``q`` (``q`` plus
+    :func:`predicted_sag`, stopped at the joint limits), or None when :func:`spring_servos` does not apply."""
+    if spring_servos(robot) is None:
+        return None
+    goal = np.asarray(validate.joint_values(q, robot.joint_names), dtype=float)
+    # a goal beyond a limit (an IK candidate flagged for it) is not pulled onto the limit
+    lo, hi = np.minimum(robot.lower, goal), np.maximum(robot.upper, goal)
+    out: Array = np.clip(goal + predicted_sag(robot, goal), lo, hi)
+    return out

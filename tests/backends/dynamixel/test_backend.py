@@ -220,7 +220,7 @@ def test_a_trajectory_beyond_a_limit_is_refused_before_any_write(omx, emu, arm):
 
 
 def test_stop_from_another_thread_holds_where_the_arm_is(omx, emu, arm):
-    traj = plan_joint_move(arm.robot, arm.read_joints(), [1.2, 0.8, -0.8, 1.2])
+    traj = plan_joint_move(arm.robot, arm.read_joints(), [1.2, 0.5, -0.5, 1.2])
     after_goal_writes(emu, 11, 25, arm.stop)
     result = arm.execute(traj)
     assert not result.completed
