@@ -279,7 +279,8 @@ def table(rows: list[dict[str, Any]]) -> str:
     lines.append("")
     lines.append(
         "robokin: the default path, with the numba kernels (the fast extra) where installed and compiled "
-        "for the pair (box-box); NumPy alone: the reference with the accelerator off, in the same rounds. "
+        "for the pair (box-box, cylinder-box, cylinder-cylinder); NumPy alone: the reference with the accelerator "
+        "off, in the same rounds. "
         "coal: one preallocated `ComputeDistance(shape1, shape2)` functor per pair kind, `Transform3s` "
         "rotation/translation set per pair, signed distance on; MuJoCo: `mj_geomDistance` on a two-geom "
         "model with `geom_xpos`/`geom_xmat` written per pair (distmax 10 m); both in a Python loop over "

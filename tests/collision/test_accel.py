@@ -14,7 +14,8 @@ import pytest
 
 import robokin
 from robokin.collision import _numba as nb
-from robokin.collision import accel, check
+from robokin.collision import _numba_cyl as nc
+from robokin.collision import accel, check, distance
 from robokin.collision.distance import pair_distance
 from robokin.collision.pairs import Measure, box_gap
 from robokin.motion.trajectory import Trajectory
@@ -235,6 +236,112 @@ def test_the_compiled_box_pairs_give_numpys_distances_and_points() -> None:
     for name in ("distance", "point_a", "point_b"):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=TOL, rtol=0, err_msg=name)
     assert 0.2 < (want.distance < 0).mean() < 0.8
+
+
+def _cylinder_problems(kind_a: str, n: int, seed: int) -> tuple[np.ndarray, ...]:
+    """Random box/cylinder - cylinder pairs (about half overlapping) and the edge cases: parallel
+    axes, turned about a common axis, touching (a cap on a face or a cap, sides side by side, a rim
+    on a rim), the same centre (deep), equal shapes at one pose, tiny and flat and needle sizes.
+    Returns ``Ta, Tb, ha, hb`` and where the shapes are equal cylinders at one pose (``tied``)."""
+    rng = np.random.default_rng(seed)
+    Ta, Tb = _poses(rng, n)
+    ha, hb = rng.uniform(0.005, 0.05, (n, 3)), rng.uniform(0.005, 0.05, (n, 3))
+    if kind_a == "cylinder":
+        ha[:, 2] = 0.0
+    hb[:, 2] = 0.0
+    ra, la = (ha[:, 0], ha[:, 1]) if kind_a == "cylinder" else (ha[:, 0], ha[:, 2])
+    rb, lb = hb[:, 0], hb[:, 1]
+    e = n // 16
+    parts = [slice(k * e, (k + 1) * e) for k in range(10)]
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    Tb[parts[0], :3, :3] = Ta[parts[0], :3, :3]  # parallel axes
+    Tb[parts[1], :3, :3] = Ta[parts[1], :3, :3] @ quarter  # turned about A's z
+    s = parts[2]  # B's cap on A's top (a face or a cap), touching, shifted sideways a little
+    Tb[s, :3, :3] = Ta[s, :3, :3] @ quarter
+    shift = rng.uniform(-0.5, 0.5, (e, 1)) * np.minimum(ra, rb)[s, None]
+    Tb[s, :3, 3] = Ta[s, :3, 3] + Ta[s, :3, 2] * (la[s] + lb[s])[:, None] + Ta[s, :3, 0] * shift
+    s = parts[3]  # side by side along A's x, parallel, touching (cylinders) or on a face (boxes)
+    Tb[s, :3, :3] = Ta[s, :3, :3]
+    Tb[s, :3, 3] = Ta[s, :3, 3] + Ta[s, :3, 0] * (ra[s] + rb[s])[:, None]
+    s = parts[4]  # rim on rim: B's axis tilted, its rim at A's top rim
+    Tb[s, :3, 3] = Ta[s, :3, 3] + Ta[s, :3, 2] * (la[s] + lb[s])[:, None] + Ta[s, :3, 0] * (ra[s] + rb[s])[:, None]
+    s = parts[5]  # deep: the same centre
+    Tb[s, :3, 3] = Ta[s, :3, 3]
+    s = parts[6]  # slightly overlapping (the GJK check)
+    Tb[s, :3, :3] = Ta[s, :3, :3]
+    Tb[s, :3, 3] = Ta[s, :3, 3] + Ta[s, :3, 2] * (la[s] + lb[s] - 3e-6)[:, None]
+    s = parts[7]  # tiny, flat and needle sizes
+    hb[s, 0] = rng.choice([1e-5, 0.02], e)
+    hb[s, 1] = rng.choice([1e-5, 0.03], e)
+    ha[s, 0] = rng.choice([1e-5, 0.02], e)
+    if kind_a == "cylinder":
+        ha[s, 1] = rng.choice([1e-5, 0.03], e)
+        ha[parts[8]], Ta[parts[8]] = hb[parts[8]], Tb[parts[8]]  # equal cylinders at one pose
+    # two cylinders with parallel axes (and equal ones at one pose) have a continuum of equally
+    # near (or deep) witness points: which one is named is decided by rounding-level ties between
+    # candidates, and NumPy's own choice there changes with its CPU dispatch (np.arctan2 is SVML's
+    # with AVX-512, the C library's without); the distances still agree to 1e-12
+    tied = np.zeros(n, dtype=bool)
+    if kind_a == "cylinder":
+        tied = np.abs(np.einsum("ni,ni->n", Ta[:, :3, 2], Tb[:, :3, 2])) > 1.0 - 1e-9
+    return Ta, Tb, ha, hb, tied
+
+
+def _same_witnesses(got: tuple[np.ndarray, ...], want: tuple[np.ndarray, ...], problem: tuple[np.ndarray, ...]) -> None:
+    """The same signed distances and points (1e-12); where tied (see :func:`_cylinder_problems`)
+    the same distances, and each path's points are witnesses: ``|d|`` apart, each on or inside its
+    own shape."""
+    Ta, Tb, ha, hb, tied = problem
+    kind_a = "cylinder" if (ha[:, 2] == 0.0).all() else "box"
+    d, pa, pb = got
+    np.testing.assert_allclose(d, want[0], atol=TOL, rtol=0, err_msg="distance")
+    np.testing.assert_allclose(pa[~tied], want[1][~tied], atol=TOL, rtol=0, err_msg="point_a")
+    np.testing.assert_allclose(pb[~tied], want[2][~tied], atol=TOL, rtol=0, err_msg="point_b")
+    if not tied.any():
+        return
+    at = np.tile(np.eye(4), (int(tied.sum()), 1, 1))
+    for p, q, w in ((pa, pb, d), (want[1], want[2], want[0])):
+        np.testing.assert_allclose(np.linalg.norm(p - q, axis=-1)[tied], np.abs(w[tied]), atol=TOL, rtol=0)
+        for kind, h, T, x in ((kind_a, ha, Ta, p), ("cylinder", hb, Tb, q)):
+            at[:, :3, 3] = x[tied]
+            inside = pair_distance(kind, h[tied], T[tied], "sphere", np.zeros(3), at).distance
+            assert inside.max() < 1e-12, inside.max()
+
+
+def _core_of(kind: str, half: np.ndarray, T: np.ndarray) -> distance._Core:
+    n = len(T)
+    flat = distance._flat
+    return distance._core(
+        kind, flat(half, (n,), n, (3,)), flat(T[:, :3, :3], (n,), n, (3, 3)), flat(T[:, :3, 3], (n,), n, (3,))
+    )
+
+
+@pytest.mark.parametrize(("kind_a", "seed"), [("box", 31), ("box", 33), ("cylinder", 32), ("cylinder", 34)])
+def test_the_compiled_cylinder_pairs_give_numpys_distances_and_points(kind_a: str, seed: int) -> None:
+    """The compiled box-cylinder and cylinder-cylinder cores against NumPy's ``_solve`` on the
+    same cores: signed distance, both points and the direction (1e-12); then pair_distance both
+    ways (the compiled path wherever it dispatches to these kernels)."""
+    n = 4000
+    Ta, Tb, ha, hb, tied = _cylinder_problems(kind_a, n, seed)
+    A, B = _core_of(kind_a, ha, Ta), _core_of("cylinder", hb, Tb)
+    accel.use(False)
+    want = distance._core_pair(A, B)
+    accel.use(None)
+    fn = nc.box_cyl if kind_a == "box" else nc.cyl_cyl
+    c = np.ascontiguousarray
+    got = fn(c(A.c), c(A.R), c(A.h), c(B.c), c(B.R), c(B.h))
+    problem = (Ta, Tb, ha, hb, tied)
+    _same_witnesses((got[0], got[1].T, got[2].T), (want[0], want[1].T, want[2].T), problem)
+    np.testing.assert_allclose(got[3][:, ~tied], want[3][:, ~tied], atol=1e-9, rtol=0, err_msg="direction")
+    d = want[0]
+    assert 0.2 < (d < 0).mean() < 0.8
+    assert ((d > -1e-5) & (d < 0)).sum() > 10 and (np.abs(d) < 1e-9).sum() > 10  # GJK's and touching
+    accel.use(False)
+    ref = pair_distance(kind_a, ha, Ta, "cylinder", hb, Tb)
+    accel.use(True)
+    fast = pair_distance(kind_a, ha, Ta, "cylinder", hb, Tb)
+    accel.use(None)
+    _same_witnesses(tuple(fast), tuple(ref), problem)
 
 
 def test_the_compiled_check_with_a_carried_cube_an_opening_and_another_robot() -> None:

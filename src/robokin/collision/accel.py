@@ -1,8 +1,9 @@
 """Whether the collision code uses its compiled accelerator: numba kernels (the ``fast`` extra).
 
 The NumPy code is the reference and what a default install runs. With numba installed, the check
-of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._numba`) and box-box
-distances too (:mod:`robokin.collision._numba_boxes`), with the same answers (tested to 1e-12).
+of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._numba`), box-box
+distances too (:mod:`robokin.collision._numba_boxes`) and cylinder-box and cylinder-cylinder ones
+(:mod:`robokin.collision._numba_cyl`), with the same answers (tested to 1e-12).
 
 Starting the compiled code costs a process about 1.5-2 s once (importing numba, loading the
 cached kernels), while the NumPy check of a planned move takes 20-40 ms and the compiled one
@@ -75,3 +76,11 @@ def boxes() -> ModuleType:
     from robokin.collision import _numba_boxes
 
     return _numba_boxes
+
+
+def cylinders() -> ModuleType:
+    """The compiled cylinder-box and cylinder-cylinder distances (:mod:`robokin.collision._numba_cyl`;
+    imports numba)."""
+    from robokin.collision import _numba_cyl
+
+    return _numba_cyl
