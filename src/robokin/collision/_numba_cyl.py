@@ -614,6 +614,56 @@ def _circle_value(coef: Array, f: int, nl: int, ns: int, c: float, s: float) -> 
 
 
 @njit(cache=True, nogil=True)
+def _circle_values2(coef: Array, f: int, nl: int, c1: float, s1: float, c2: float, s2: float) -> tuple[float, float]:
+    """:func:`_circle_value` at two angles, unrolled for the two layouts (a box and a cylinder:
+    ``nl`` 4, ``ns`` 1; two cylinders: 2, 2), each sum in the reference's order."""
+    if nl == 4:
+        a0, b0, a1, b1, a2, b2, a3, b3 = (
+            coef[0, f],
+            coef[1, f],
+            coef[2, f],
+            coef[3, f],
+            coef[4, f],
+            coef[5, f],
+            coef[6, f],
+            coef[7, f],
+        )
+        p, q, r, x, y = coef[8, f], coef[9, f], coef[10, f], coef[11, f], coef[12, f]
+        t1 = -abs(p * c1 + q * s1)
+        t2 = -abs(p * c2 + q * s2)
+        t1 += abs(a0 * c1 + b0 * s1)
+        t2 += abs(a0 * c2 + b0 * s2)
+        t1 += abs(a1 * c1 + b1 * s1)
+        t2 += abs(a1 * c2 + b1 * s2)
+        t1 += abs(a2 * c1 + b2 * s1)
+        t2 += abs(a2 * c2 + b2 * s2)
+        t1 += abs(a3 * c1 + b3 * s1)
+        t2 += abs(a3 * c2 + b3 * s2)
+        ax1 = x * c1 + y * s1
+        ax2 = x * c2 + y * s2
+        t1 += r * math.sqrt(max(1.0 - ax1 * ax1, 0.0))
+        t2 += r * math.sqrt(max(1.0 - ax2 * ax2, 0.0))
+        return t1, t2
+    a0, b0, a1, b1, p, q = coef[0, f], coef[1, f], coef[2, f], coef[3, f], coef[4, f], coef[5, f]
+    r, x, y, r2, x2, y2 = coef[6, f], coef[7, f], coef[8, f], coef[9, f], coef[10, f], coef[11, f]
+    t1 = -abs(p * c1 + q * s1)
+    t2 = -abs(p * c2 + q * s2)
+    t1 += abs(a0 * c1 + b0 * s1)
+    t2 += abs(a0 * c2 + b0 * s2)
+    t1 += abs(a1 * c1 + b1 * s1)
+    t2 += abs(a1 * c2 + b1 * s2)
+    ax1 = x * c1 + y * s1
+    ax2 = x * c2 + y * s2
+    t1 += r * math.sqrt(max(1.0 - ax1 * ax1, 0.0))
+    t2 += r * math.sqrt(max(1.0 - ax2 * ax2, 0.0))
+    ax1 = x2 * c1 + y2 * s1
+    ax2 = x2 * c2 + y2 * s2
+    t1 += r2 * math.sqrt(max(1.0 - ax1 * ax1, 0.0))
+    t2 += r2 * math.sqrt(max(1.0 - ax2 * ax2, 0.0))
+    return t1, t2
+
+
+@njit(cache=True, nogil=True)
 def _circle_samples(coef: Array, f: int, nl: int, ns: int, c: Array, s: Array, val: Array, slope: Array) -> None:
     """:func:`robokin.collision.distance._circle_value_slope` of circle ``f`` at the angles of
     cosines and sines ``c``, ``s`` (S,): the values and slopes written to ``val``, ``slope`` (S,).
@@ -666,28 +716,26 @@ def _circle_min(
     out_c, out_s = 1.0, 0.0
     bound = out_v + lip * step
     n = 0
-    for k in range(S):  # the samples that are local minima
+    # the samples that are local minima, then the minima between two samples (appended without
+    # branches: written always, counted where they are)
+    for k in range(S):
         kp, kn = (k - 1) % S, (k + 1) % S
         for f in range(F):
             v, vp, vn = vals[f, k], vals[f, kp], vals[f, kn]
-            if ((v < vp and v <= vn) or (v <= vp and v < vn)) and v <= bound:
-                ent[n] = f
-                ecs[n, 0], ecs[n, 1] = gcos[k], gsin[k]
-                n += 1
-    for k in range(S):  # minima between two samples
+            at = (((v < vp) & (v <= vn)) | ((v <= vp) & (v < vn))) & (v <= bound)
+            ent[n] = f
+            ecs[n, 0], ecs[n, 1] = gcos[k], gsin[k]
+            n += 1 if at else 0
+    for k in range(S):
         kp, kn, kn2 = (k - 1) % S, (k + 1) % S, (k + 2) % S
         for f in range(F):
-            v, vn = vals[f, k], vals[f, kn]
-            if not (sl[f, k] <= 0.0 and sl[f, kn] > 0.0 and min(v, vn) <= bound):
-                continue
-            vp, vn2 = vals[f, kp], vals[f, kn2]
-            at_k = ((v < vp and v <= vn) or (v <= vp and v < vn)) and v <= bound
-            at_n = ((vn < v and vn <= vn2) or (vn <= v and vn < vn2)) and vn <= bound
-            if at_k or at_n:
-                continue
+            v, vp, vn, vn2 = vals[f, k], vals[f, kp], vals[f, kn], vals[f, kn2]
+            at_k = (((v < vp) & (v <= vn)) | ((v <= vp) & (v < vn))) & (v <= bound)
+            at_n = (((vn < v) & (vn <= vn2)) | ((vn <= v) & (vn < vn2))) & (vn <= bound)
+            btw = (sl[f, k] <= 0.0) & (sl[f, kn] > 0.0) & (min(v, vn) <= bound) & ~at_k & ~at_n
             ent[n] = f
             ecs[n, 0], ecs[n, 1] = mcos[k], msin[k]
-            n += 1
+            n += 1 if btw else 0
     for i in range(n):
         eva[i] = _circle_value(coef, ent[i], nl, ns, ecs[i, 0], ecs[i, 1])
     width = step
@@ -699,8 +747,7 @@ def _circle_min(
             ca, sa, va = ecs[i, 0], ecs[i, 1], eva[i]
             cp, sp = ca * ch - sa * sh, sa * ch + ca * sh
             cm, sm = ca * ch + sa * sh, sa * ch - ca * sh
-            vp = _circle_value(coef, ent[i], nl, ns, cp, sp)
-            vm = _circle_value(coef, ent[i], nl, ns, cm, sm)
+            vp, vm = _circle_values2(coef, ent[i], nl, cp, sp, cm, sm)
             up = vp < va
             dn = (vm < va) & (vm < vp)
             ecs[i, 0] = cm if dn else (cp if up else ca)
