@@ -22,7 +22,11 @@ def test_the_omx_needs_no_table_the_defaults_are_robotis_names():
     assert one.joints == two.joints == ("joint1", "joint2", "joint3", "joint4")
     assert (one.command, one.gripper_joint, one.trajectory_topic) == ("service", "gripper", "/arm_controller/command")
     assert (one.joint_path_service, one.tool_control_service) == ("/goal_joint_space_path", "/goal_tool_control")
-    assert (two.command, two.gripper_joint) == ("topic", "gripper_left_joint")
+    assert (two.command, two.gripper_joint) == ("auto", "gripper_left_joint")
+    assert (two.trajectory_action, two.gripper_action) == (
+        "/arm_controller/follow_joint_trajectory",
+        "/gripper_controller/gripper_cmd",
+    )
     assert two.gripper_mimic == ("gripper_right_joint",)
     assert two.trajectory_topic == "/arm_controller/joint_trajectory"
     assert one.joint_states == two.joint_states == "/joint_states"
@@ -49,7 +53,7 @@ def test_a_robot_without_a_gripper_has_no_gripper_joint():
 
 def test_an_unknown_key_in_the_table_names_the_known_ones(tmp_path):
     robot = load_with(tmp_path, '[hardware.ros]\ntopic = "/x"\n')
-    with pytest.raises(RobotFileError, match=r"unknown keys topic; known keys: command, gripper_joint"):
+    with pytest.raises(RobotFileError, match=r"unknown keys topic; known keys: command, gripper_action, gripper_joint"):
         ros_config(robot, 1)
 
 

@@ -8,6 +8,7 @@ simulator (ideal servos, domain 0) and its names do not meet this one.
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 import time
@@ -21,8 +22,9 @@ from robokin.backends.ros.base import plan_tolerances, result_text
 from robokin.backends.ros.messages import RESULT_CODES, ActionResult
 from robokin.backends.ros.ros2 import Ros2Backend
 from robokin.motion import plan_joint_move
+from robokin.motion.torque import predicted_sag, predicted_tool_drop
 from tests.ros.faults import not_one_sentence_error
-from tests.ros.served import FakeJointStates, Served
+from tests.ros.served import FakeJointStates, Served, run_cli
 
 #: this module's ROS domain
 DOMAIN = "23"
@@ -151,7 +153,7 @@ def test_an_action_goal_drives_the_served_arm_to_its_goal_with_feedback(arm, wat
     final = still(watch)
     error = goal - final
     # the servo model's P-only servos rest short of the goal by their sag, within the default tolerance
-    sag = robokin.motion.torque.predicted_sag(omx, goal)
+    sag = predicted_sag(omx, goal)
     assert np.max(np.abs(error)) < 0.06, error
     np.testing.assert_allclose(final - goal, sag, atol=0.012)
     assert result.result.error_string.startswith("goal reached")
@@ -354,6 +356,17 @@ def test_the_backend_moves_through_the_action_with_progress_and_the_gripper_acti
         b.execute(plan_joint_move(omx, b.read_joints(), omx.pose("home")))
     error = np.round(goal - q, 4)
     print(f"\nbackend move through the action: {took:.2f} s for {done.motion_time:.2f} s of motion; error {error}")
+
+
+def test_robokin_move_drives_the_servo_model_through_the_action_to_its_predicted_sag(servo, domain, watch, omx):
+    done = run_cli(["move", "0.2", "0.05", "0.12", "1.2", "--backend", "ros2", "--json"], domain)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    report = json.loads(done.stdout)
+    assert report["completed"]
+    # the tool rests below the target by the sag the servos' stiffness predicts, to a few mm
+    drop = predicted_tool_drop(omx, report["goal"])
+    assert report["error"]["position"] == pytest.approx(drop, abs=4e-3)
+    print(f"\nrobokin move on the servo model: {report['error']['position'] * 1e3:.1f} mm off, sag {drop * 1e3:.1f} mm")
 
 
 def test_cancelling_the_backends_move_cancels_the_goal_and_the_arm_holds(servo, watch, omx):

@@ -306,6 +306,17 @@ class SimArm:
             validate_trajectory(self.robot, trajectory, start=self._desired_now().q)
             self._adopt(trajectory)
 
+    def run_from_held(self, plan: Callable[[Array], Trajectory]) -> Trajectory:
+        """Replace the present motion by ``plan(start)``, planned from where the servos hold (or
+        follow) the arm at this instant, ``start``; returns it. Raises (and changes nothing) when
+        planning or validating fails. The arm does not step while ``plan`` runs."""
+        with self._lock:
+            start = self._desired_now().q
+            trajectory = plan(start)
+            validate_trajectory(self.robot, trajectory, start=start)
+            self._adopt(trajectory)
+        return trajectory
+
     def _adopt(self, traj: Trajectory) -> None:
         self._serial += 1
         now = float(self._sim.data.time)

@@ -48,10 +48,11 @@ from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, Traje
 from robokin.backends.ros.transport import Publisher, Transport, open_transport
 from robokin.backends.sim import MODES
 from robokin.errors import RobokinError
+from robokin.geometry import Array
 from robokin.loader import load
 from robokin.model import Robot
 from robokin.motion.profile import MIN_DURATION
-from robokin.motion.trajectory import plan_joint_move
+from robokin.motion.trajectory import Trajectory, plan_joint_move
 from robokin.servers.serving import serve_until_stopped, until_signal
 from robokin.servers.simarm import DEFAULT_RATE, ArmState, SimArm
 from robokin.servers.trajectory_goals import IDEAL_GOAL_TOLERANCE, SERVO_GOAL_TOLERANCE, Tolerances
@@ -234,17 +235,20 @@ class RosServer:
             return self._refuse(
                 where, f"unknown joints {', '.join(unknown)}; this arm's are {', '.join(self.config.joints)}"
             )
-        start = self.arm.held()
-        goal = start.copy()
-        for n, x in zip(req.joint_names, req.positions, strict=True):
-            goal[self._columns[n]] = x
-        try:
+        given = {self._columns[n]: x for n, x in zip(req.joint_names, req.positions, strict=True)}
+
+        def plan(start: Array) -> Trajectory:
+            goal = start.copy()
+            for i, x in given.items():
+                goal[i] = x
             fastest = plan_joint_move(self.robot, start, goal)
             # a path_time below the shortest duration a plan may be given (a nearly null move): the fastest plan
             if req.path_time > max(fastest.duration, MIN_DURATION):
-                self.arm.run(plan_joint_move(self.robot, start, goal, duration=req.path_time))
-            else:
-                self.arm.run(fastest)
+                return plan_joint_move(self.robot, start, goal, duration=req.path_time)
+            return fastest
+
+        try:
+            self.arm.run_from_held(plan)  # from where the servos are at this instant, even mid-move
         except RobokinError as e:
             return self._refuse(where, str(e))
         return True
