@@ -59,6 +59,7 @@ REFUSED = {
     "robokin move 0.25 0 0 90 --deg --line": (9, "finger_left would go 20.7 mm into the table"),
     "robokin --scene examples/desk.toml ik 0.1 0.2 0.05 90 --deg --all": (9, "mm into mug"),
     "robokin --payload 1.2 joints 0 0 0 0": (10, "just to hold the arm"),
+    "robokin move 0.2 0 0.027 90 --deg": (9, "into the table where its servos' sag settles it"),
 }
 
 

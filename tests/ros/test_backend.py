@@ -55,7 +55,8 @@ def wait_for_subscriber(publisher, backend, timeout: float) -> None:
 # ---------------------------------------------------------------------- robokin move
 def test_robokin_move_ends_within_2_mm_of_the_target(served, graph, ros, command, tmp_path, omx):
     robot_file = tmp_path / f"omx-{ros.name}.toml"
-    robot_file.write_text(omx_with_ros_table(f'[hardware.ros.{ros.name}]\ncommand = "{command}"\n'))
+    # a fresh process discovers the served simulator in 1 to 3 s, longer on a loaded machine
+    robot_file.write_text(omx_with_ros_table(f'[hardware.ros.{ros.name}]\ncommand = "{command}"\ntimeout = 30.0\n'))
     target = [0.2, 0.05, 0.12]
     args = ["--robot", str(robot_file), "move", *map(str, target), "1.2", "--backend", ros.name, "--json"]
     done = run_cli(args, graph)

@@ -198,8 +198,10 @@ def run_plan(
         print(f"note: {note}", file=sys.stderr if args.json else sys.stdout, flush=True)
     with interrupt_cancels() as cancel:
         if not args.json:
+            via = getattr(backend, "command_text", None)  # ROS: the action, the service or the topic
+            through = f", {via()}" if callable(via) else ""
             print(
-                f"{plan.kind} move of {traj.duration:.2f} s on {backend.name} (Ctrl-C stops)"
+                f"{plan.kind} move of {traj.duration:.2f} s on {backend.name}{through} (Ctrl-C stops)"
                 if traj.duration > 0
                 else f"already there: no move on {backend.name}",
                 flush=True,
@@ -409,19 +411,24 @@ def cmd_gripper(args: argparse.Namespace) -> int:
 
     with session_for(args) as session:
         width, q = gripper_target(session.robot, args.width, args.mm)
-        reached = session.backend().gripper(q)
+        backend = session.backend()
+        reached = backend.gripper(q)
+        outcome = getattr(backend, "last_gripper", None)  # a GripperCommand action's result (ROS 2)
     g = gripper.of(session.robot)
     opening = gripper.width(g, reached)
+    stalled = bool(getattr(outcome, "stalled", False))
     if args.json:
-        output.emit_json(
-            {
-                "robot": session.robot.name,
-                "target_width": width,
-                "width": opening,
-                "target_joint": q,
-                "gripper_joint": reached,
-            }
-        )
+        fields: dict[str, object] = {
+            "robot": session.robot.name,
+            "target_width": width,
+            "width": opening,
+            "target_joint": q,
+            "gripper_joint": reached,
+        }
+        if outcome is not None:
+            fields |= {"stalled": stalled, "reached_goal": bool(getattr(outcome, "reached_goal", False))}
+        output.emit_json(fields)
     else:
-        print(f"gripper   {reports.gripper_text(session.robot, opening, reached)} (asked {width * 1000:.2f} mm)")
+        held = "; stalled (held by something between the fingers)" if stalled else ""
+        print(f"gripper   {reports.gripper_text(session.robot, opening, reached)} (asked {width * 1000:.2f} mm){held}")
     return 0
