@@ -1612,6 +1612,11 @@ def _core_pair(A: _Core, B: _Core) -> tuple[Array, Array, Array, Array]:
         return _cyl_point(A, B)
     if kb == "segment":
         return _solve(A, B, _sep_cyl_seg, _cyl_depth, lift=1e-9)
+    if accel.enabled():  # the same algorithms compiled (robokin.collision._numba_cyl)
+        c = np.ascontiguousarray
+        fn = accel.cylinders().box_cyl if ka == "box" else accel.cylinders().cyl_cyl
+        res: tuple[Array, Array, Array, Array] = fn(c(A.c), c(A.R), c(A.h), c(B.c), c(B.R), c(B.h))
+        return res
     if ka == "box":
         return _solve(A, B, _sep_box_cyl_checked, _cyl_depth, lift=1e-7, resep=_sep_box_cyl)
     return _solve(A, B, _sep_cyl_cyl_checked, _cyl_depth, lift=1e-7, resep=_sep_cyl_cyl)
