@@ -10,16 +10,23 @@ poses of :meth:`robokin.model.Robot.fk_frames`; gravity enters as an upward acce
 The links' masses are ``robot.inertials`` (:class:`robokin.model.Inertial`), summed per link by
 :func:`link_bodies`, with ``robot.payload`` a point mass at the tool point on the last link. With
 servos known (``robot.servos``), each joint also needs ``armature * qdd`` to turn its motor's rotor.
+
+When robokin's accelerator is on (:func:`robokin.collision.accel.enabled`: numba, the ``fast``
+extra), the same algorithm runs compiled (:mod:`robokin.collision._numba_dynamics`) on what this
+module has validated and computed (the frames, the link bodies): the NumPy code stays the
+reference and the default, and the two agree to 1e-12 of the torques (tests/test_dynamics_accel.py).
 """
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from robokin import validate
+from robokin.collision import accel
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import MAX_PAYLOAD, Robot
@@ -76,6 +83,25 @@ def link_bodies(robot: Robot, payload: float | None = None) -> Bodies:
         if bodies:
             mass[i], com[i], inertia[i] = combined(bodies)
     return Bodies(mass, com, inertia)
+
+
+#: each robot's link bodies by payload, for :func:`inverse_dynamics` (a robot is immutable; the
+#: arrays are read-only): summing them cost more than the compiled dynamics of a 2 s move
+_BODIES: weakref.WeakKeyDictionary[Robot, dict[float, Bodies]] = weakref.WeakKeyDictionary()
+
+
+def _bodies(robot: Robot, payload: float | None) -> Bodies:
+    """:func:`link_bodies` of ``robot`` with ``payload``, computed once (read-only arrays)."""
+    m = _payload(robot, payload)
+    per = _BODIES.setdefault(robot, {})
+    bodies = per.get(m)
+    if bodies is None:
+        bodies = link_bodies(robot, m)
+        for a in bodies:
+            a.flags.writeable = False
+        if len(per) < 16:  # a few payloads per robot; a sweep over many is not kept
+            per[m] = bodies
+    return bodies
 
 
 def combined(parts: Sequence[tuple[float, Array, Array]]) -> tuple[float, Array, Array]:
@@ -150,10 +176,12 @@ def inverse_dynamics(
     g = validate.finite_array(gravity, "gravity")
     if g.shape != (3,):
         raise InputError(f"gravity is a 3-vector (m/s^2, world frame), got shape {g.shape}")
-    bodies = link_bodies(robot, payload)
+    bodies = _bodies(robot, payload)
     joints = robot.chain.joints
     n, N = robot.dof, qa.shape[0]
     F = robot.fk_frames(qa)  # (N, n + 2, 4, 4)
+    if accel.enabled():  # the same algorithm compiled (robokin.collision._numba_dynamics)
+        return _compiled(robot, F, qda, qdda, g, bodies, armature).reshape(lead + (n,))
     R = F[:, 1 : n + 1, :3, :3]  # each moving link's rotation (N, n, 3, 3)
     p = F[:, 1 : n + 1, :3, 3]  # each joint's point (N, n, 3)
     axes = np.stack([j.axis for j in joints])  # (n, 3) in the link frames
@@ -198,6 +226,20 @@ def inverse_dynamics(
         arm = np.array([0.0 if s is None else s.armature for s in robot.servos])
         tau = tau + arm * qdda
     return tau.reshape(lead + (n,))
+
+
+def _compiled(robot: Robot, F: Array, qd: Array, qdd: Array, g: Array, bodies: Bodies, armature: bool) -> Array:
+    """:func:`inverse_dynamics`'s ``(N, n)`` torques from the validated ``(N, n)`` rates, the frames
+    ``F`` and the link bodies, by the compiled kernel."""
+    joints = robot.chain.joints
+    axes = np.array([j.axis for j in joints], dtype=float)
+    prismatic = np.array([j.kind == "prismatic" for j in joints])
+    arm = np.array([0.0 if s is None or not armature else s.armature for s in robot.servos], dtype=float)
+    gravity = np.ascontiguousarray(g, dtype=float)
+    tau: Array = accel.dynamics().rnea(
+        F, qd, qdd, bodies.mass, bodies.com, bodies.inertia, axes, prismatic, gravity, arm
+    )
+    return tau
 
 
 def gravity_torques(robot: Robot, q: object, *, payload: float | None = None) -> Array:

@@ -3,7 +3,9 @@
 The NumPy code is the reference and what a default install runs. With numba installed, the check
 of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._numba`), box-box
 distances too (:mod:`robokin.collision._numba_boxes`) and cylinder-box and cylinder-cylinder ones
-(:mod:`robokin.collision._numba_cyl`), with the same answers (tested to 1e-12).
+(:mod:`robokin.collision._numba_cyl`), with the same answers (tested to 1e-12). The same switch
+runs :func:`robokin.dynamics.inverse_dynamics` compiled (:mod:`robokin.collision._numba_dynamics`):
+the torque check and the predicted path of every move.
 
 Starting the compiled code costs a process about 1.5-2 s once (importing numba, loading the
 cached kernels), while the NumPy check of a planned move takes 20-40 ms and the compiled one
@@ -84,3 +86,11 @@ def cylinders() -> ModuleType:
     from robokin.collision import _numba_cyl
 
     return _numba_cyl
+
+
+def dynamics() -> ModuleType:
+    """The compiled inverse dynamics (:mod:`robokin.collision._numba_dynamics`, used by
+    :func:`robokin.dynamics.inverse_dynamics`; imports numba)."""
+    from robokin.collision import _numba_dynamics
+
+    return _numba_dynamics
