@@ -1,4 +1,5 @@
-"""Rigid-body dynamics of a robot's chain: the joint torques a motion needs (pure NumPy).
+"""Rigid-body dynamics of a robot's chain: the joint torques a motion needs (pure NumPy; with the
+fast extra's accelerator on, the same algorithm compiled: :mod:`robokin.collision._numba_dynamics`).
 
 :func:`inverse_dynamics` is the recursive Newton-Euler algorithm, vectorised over any leading
 shape ``(..., n)``: a forward pass takes each link's angular velocity and acceleration and the
