@@ -30,6 +30,9 @@ from tests.ros.served import FakeJointStates, Served, run_cli
 DOMAIN = "23"
 #: seconds any one answer may take on a loaded 2-core machine
 ANSWER = 20.0
+#: the connect timeout of the backends here: a new participant finds the served simulator in 1 to 3 s,
+#: but once in a few runs (loaded or not) its first joint states took longer than the default 10 s
+DISCOVERY = 30.0
 JOINTS = ["joint1", "joint2", "joint3", "joint4"]
 
 
@@ -89,7 +92,7 @@ def hand(node):
 @pytest.fixture(scope="module")
 def watch(servo, omx):
     """The served arm's joint states (a read-only backend: no lock)."""
-    with Ros2Backend(omx, read_only=True) as b:
+    with Ros2Backend(omx, read_only=True, timeout=DISCOVERY) as b:
         yield b
 
 
@@ -337,7 +340,7 @@ def test_a_gripper_held_by_an_object_ends_stalled_after_the_stall_timeout():
 # ---------------------------------------------------------------------- robokin's backend
 def test_the_backend_moves_through_the_action_with_progress_and_the_gripper_action(servo, arm, watch, omx):
     progress = []
-    with Ros2Backend(omx) as b:
+    with Ros2Backend(omx, timeout=DISCOVERY) as b:
         assert b.via == "action"
         assert b.command_text() == (
             "the arm through the FollowJointTrajectory action /arm_controller/follow_joint_trajectory"
@@ -371,7 +374,7 @@ def test_robokin_move_drives_the_servo_model_through_the_action_to_its_predicted
 
 def test_cancelling_the_backends_move_cancels_the_goal_and_the_arm_holds(servo, watch, omx):
     cancel = threading.Event()
-    with Ros2Backend(omx) as b:
+    with Ros2Backend(omx, timeout=DISCOVERY) as b:
         assert b.via == "action"
         start = b.read_joints()
         goal = np.array([-1.0, -0.3, 0.4, 0.6])
@@ -403,7 +406,7 @@ def test_auto_falls_back_to_the_topic_and_says_so(domain, omx):
             joint_states="/topic_only/joint_states",
             trajectory_topic="/topic_only/command",
             trajectory_action="/topic_only/follow",
-            timeout=10.0,
+            timeout=DISCOVERY,
         ) as b:
             assert b.via == "topic"
             assert b.command_text() == (
