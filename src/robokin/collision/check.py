@@ -521,9 +521,7 @@ def check_trajectory(
     c = first_contact(robot, t, np.asarray(traj.q, dtype=float), opening=opening, scene=scene)
     if c is not None:
         duration = float(t[-1]) if len(t) > 1 else None
-        if predicted:
-            raise collision_error(c, duration, PREDICTED, predicted=True)
-        raise collision_error(c, duration)
+        raise collision_error(c, duration, PREDICTED if predicted else "collision: ", predicted=predicted)
 
 
 def check_configuration(robot: Robot, q: object, *, opening: float | None = None, scene: Scene | None = None) -> None:
