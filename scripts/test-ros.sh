@@ -2,7 +2,7 @@
 # Build both ROS test environments from scratch and run the ROS tests; exits non-zero on any
 # failure or skipped test.
 #
-#   ROS 1: Debian's rospy + rosmaster (apt), a venv from /usr/bin/python3 with
+#   ROS 1: Debian's rospy + rosmaster + actionlib (apt), a venv from /usr/bin/python3 with
 #          --system-site-packages (.venv-ros1), tests/ros with ROBOKIN_ROS_TESTS=ros1 and
 #          ROS_HOSTNAME=127.0.0.1 (the tests start their own rosmaster on 127.0.0.1 on a free port,
 #          and the served simulator).
@@ -50,7 +50,7 @@ ROS2_BUILD_WHEELS=(
 TEST_TOOLS=("pytest>=8" "pytest-timeout>=2.3")
 APT_PACKAGES=(
     python3-rospy python3-rosmaster python3-sensor-msgs python3-trajectory-msgs python3-genpy python3-genmsg
-    python3-venv iproute2 util-linux build-essential python3-dev
+    python3-actionlib python3-actionlib-msgs python3-venv iproute2 util-linux build-essential python3-dev
 )
 
 quiet_pip() { "$@" 2>&1 | { grep -v -e "^WARNING: Location" -e "^\[notice\]" || true; }; }

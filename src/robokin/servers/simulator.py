@@ -10,12 +10,13 @@ It offers what ROBOTIS's stacks offer for the OpenMANIPULATOR-X, under the names
   ``joint_trajectory_controller`` follows it: a new trajectory replaces the one running, one
   with no points stops the arm where it is;
 - the gripper as a ``JointTrajectory`` on the gripper's topic (the gripper joint's last point);
-- ROS 2 only, ros2_control's actions: ``control_msgs/action/FollowJointTrajectory`` on
+- the controllers' actions: ``control_msgs`` FollowJointTrajectory on
   ``/arm_controller/follow_joint_trajectory`` (a ``joint_trajectory_controller``'s: feedback,
-  path and goal tolerances, result codes, cancel, preemption) and
-  ``control_msgs/action/GripperCommand`` on ``/gripper_controller/gripper_cmd`` (a
-  ``GripperActionController``'s: position and max effort; reached or stalled), with the rules of
-  :mod:`robokin.servers.trajectory_goals` (needs ``robokin ros build-interfaces``);
+  path and goal tolerances, result codes, cancel, preemption) and GripperCommand on
+  ``/gripper_controller/gripper_cmd`` (a ``GripperActionController``'s: position and max effort;
+  reached or stalled), with the rules of :mod:`robokin.servers.trajectory_goals`: on ROS 2
+  ros2_control's (:mod:`robokin.servers.rclpy_actions`; needs ``robokin ros build-interfaces``),
+  on ROS 1 actionlib's (:mod:`robokin.servers.rospy_actions`; Debian's ``python3-actionlib``);
 - ROS 1 only, ROBOTIS's Noetic controller's services ``/goal_joint_space_path`` and
   ``/goal_tool_control`` (``open_manipulator_msgs/SetJointPosition``); a ``path_time`` shorter
   than the joints' velocity and acceleration limits allow is stretched to the shortest allowed.
@@ -123,6 +124,11 @@ class RosServer:
         self._transport = t = open_transport(c.version, NODE_NAME, c.timeout)
         try:
             self._publisher = t.joint_state_publisher(c.joint_states)
+            if c.version == 1:
+                from robokin.servers.rospy_actions import SimActions1  # actionlib, now
+
+                # first: a client that finds the topic or the services finds the actions already there
+                self._actions = SimActions1(self.arm, c, self.tolerances, self.log)
             t.subscribe_trajectory(c.trajectory_topic, self._on_trajectory)
             if c.gripper_joint is not None:
                 t.subscribe_trajectory(c.gripper_topic, self._on_gripper_trajectory)

@@ -3,18 +3,23 @@ or control_msgs' actions) out, and every wait bounded.
 
 The arm is read from ``sensor_msgs/JointState`` messages and commanded in one of these ways:
 
-- ``command="action"`` (ROS 2, ros2_control's ``joint_trajectory_controller``, which ROBOTIS's
-  Humble/Jazzy stack and MoveIt use): the validated trajectory as a
-  ``control_msgs/action/FollowJointTrajectory`` goal on ``trajectory_action``, with tolerances
+- ``command="action"`` (ros2_control's or ros_control's ``joint_trajectory_controller``, which
+  ROBOTIS's Humble/Jazzy stack, Gazebo and MoveIt use; ROS 1 through actionlib): the validated
+  trajectory as a ``control_msgs`` FollowJointTrajectory goal on ``trajectory_action``, with tolerances
   from the plan (:func:`plan_tolerances`: per joint, the path and goal tolerance cover where the
   robot's P-only servos are predicted to carry the arm, its sag and lag, and a margin; the goal
   time tolerance is ``settle_timeout``); the feedback is the move's progress, the result ends
   it (every failure one sentence, :func:`result_text`), and a cancel (Ctrl-C) cancels the goal,
   which the controller answers by holding the arm where it is. The gripper goes through
-  ``control_msgs/action/GripperCommand`` on ``gripper_action`` (position and ``gripper_effort``;
+  ``control_msgs`` GripperCommand on ``gripper_action`` (position and ``gripper_effort``;
   the result says whether it reached its goal or stalled on something, :attr:`RosBackend.last_gripper`);
-- ``command="auto"`` (the ROS 2 default): the action where the controller offers it, else the
-  topic (:attr:`RosBackend.via` says which, :meth:`RosBackend.command_text` in a sentence);
+- ``command="auto"`` (the default): the best the arm offers (:attr:`RosBackend.via` says which,
+  :meth:`RosBackend.command_text` in a sentence). ROS 2: the action where the controller offers
+  it, else the topic. ROS 1: what the master lists, the FollowJointTrajectory action (its
+  ``status`` published and its ``goal`` subscribed to) before ROBOTIS's ``/goal_joint_space_path``
+  service before a subscriber of the trajectory topic (a lesser one once it has been alone for
+  :data:`AUTO_GRACE_ROS1` s); the gripper through its GripperCommand action where that is offered
+  too, else as the arm (ROBOTIS's ``/goal_tool_control`` with the service, else its topic);
 
 - ``command="topic"`` (ROS 2, and ROS 1 with a ``joint_trajectory_controller``): the whole
   validated trajectory as one ``trajectory_msgs/JointTrajectory``, every sample with its
@@ -108,6 +113,11 @@ MIN_GRIPPER_TIME = 0.05
 #: ``command="auto"``: once the controller's topic is found, seconds to wait for its action too
 #: (DDS discovers a node's endpoints one by one)
 AUTO_GRACE = 2.0
+#: ROS 1, ``command="auto"``: once ROBOTIS's service or the trajectory topic is found, seconds to
+#: wait for the action too (a controller registers its topics and services one by one)
+AUTO_GRACE_ROS1 = 1.0
+#: ... and seconds between two questions to the master
+DETECT_PERIOD = 0.05
 #: an action goal's path tolerance beyond the deviation the servo model predicts (rad or m): their
 #: transients, friction band and the command stream's latency, which it leaves out
 PATH_MARGIN = 0.05
@@ -227,7 +237,7 @@ class RosBackend(Backend):
         self._goal: GoalHandle[ActionResult] | None = None
         #: how the arm is commanded once connected: "action", "topic" or "service" (None before)
         self.via: str | None = None
-        #: how the gripper is commanded: "action" or "topic" (None until its first command)
+        #: how the gripper is commanded: "action", "service" or "topic" (None until its first command)
         self.gripper_via: str | None = None
         #: why ``command="auto"`` chose the topic although actions were asked about (or None)
         self.note: str | None = None
@@ -249,7 +259,9 @@ class RosBackend(Backend):
 
     @property
     def uses_service(self) -> bool:
-        return self.config.command == "service"
+        """Whether the arm is commanded through ROBOTIS's service (``command="service"``, or what
+        ``"auto"`` found on ROS 1)."""
+        return self.via == "service" if self.via is not None else self.config.command == "service"
 
     def command_text(self) -> str:
         """One sentence saying how the arm is commanded (after connecting)."""
@@ -257,7 +269,8 @@ class RosBackend(Backend):
         if self.via == "action":
             return f"the arm through the FollowJointTrajectory action {c.trajectory_action}"
         if self.via == "service":
-            return f"the arm through ROBOTIS's service {c.joint_path_service}"
+            why = f" ({self.note})" if self.note else ""
+            return f"the arm through ROBOTIS's service {c.joint_path_service}{why}"
         if self.via == "topic":
             why = f" ({self.note})" if self.note else ""
             return f"the arm through JointTrajectory messages on {c.trajectory_topic}{why}"
@@ -289,10 +302,18 @@ class RosBackend(Backend):
                 self._arm = t.trajectory_publisher(c.trajectory_topic)
                 if c.gripper_joint is not None:
                     self._hand = t.trajectory_publisher(c.gripper_topic)
-                if c.command in ("auto", "action"):
+                if c.command == "action" or (c.command == "auto" and self.version != 1):
                     self._make_action_clients(t)
             self.states.wait_first(c.timeout)
-            if self.uses_service:
+            if c.command == "auto" and self.version == 1:
+                self.via = self._detect(t)
+                if self.via == "service":
+                    self._joint_path = t.joint_path_client(c.joint_path_service, c.timeout)
+                elif self.via == "topic":
+                    self._await_subscriber(self._arm, c.trajectory_topic, "arm")
+                else:
+                    self.via = self._choose(self._arm_action, self._arm, c.trajectory_action, c.trajectory_topic, "arm")
+            elif self.uses_service:
                 self._joint_path = t.joint_path_client(c.joint_path_service, c.timeout)
                 self.via = "service"
             elif self._arm_action is None:
@@ -314,6 +335,49 @@ class RosBackend(Backend):
             if c.command == "action":
                 raise
             self.note = f"robokin cannot use the actions: {e}"
+
+    def _detect(self, t: Transport) -> str:
+        """ROS 1, ``command="auto"``: what the master says the arm offers, the best of the
+        FollowJointTrajectory action (its ``status`` published, its ``goal`` subscribed to),
+        ROBOTIS's joint-path service and a subscriber of the trajectory topic; a lesser one is
+        taken once it has been there :data:`AUTO_GRACE_ROS1` s without a better one. Makes the
+        action clients for "action" (the gripper's when its action is offered too); BackendError
+        naming what was looked for after ``timeout`` s of none."""
+        c = self.config
+        deadline = time.monotonic() + c.timeout
+        lesser_since: float | None = None
+        unusable: MissingExtraError | None = None
+        while True:
+            offered = t.offered(c.timeout)
+            if offered.action(c.trajectory_action) and unusable is None:
+                try:
+                    self._arm_action = t.trajectory_action_client(c.trajectory_action)
+                    if c.gripper_joint is not None and offered.action(c.gripper_action):
+                        self._hand_action = t.gripper_action_client(c.gripper_action)
+                    return "action"
+                except MissingExtraError as e:
+                    self._arm_action = self._hand_action = None
+                    unusable = e
+            service = c.joint_path_service in offered.services
+            topic = c.trajectory_topic in offered.subscribed
+            now = time.monotonic()
+            if service or topic:
+                lesser_since = now if lesser_since is None else lesser_since
+                if unusable is not None or now - lesser_since >= AUTO_GRACE_ROS1:
+                    why = f"robokin cannot use {c.trajectory_action}: {unusable}" if unusable else ""
+                    why = why or f"no action server at {c.trajectory_action}"
+                    self.note = why if service else f"{why}; no service {c.joint_path_service}"
+                    return "service" if service else "topic"
+            if now > deadline:
+                if unusable is not None:
+                    raise unusable
+                raise BackendError(
+                    f"found neither the FollowJointTrajectory action {c.trajectory_action}, nor ROBOTIS's service "
+                    f"{c.joint_path_service}, nor a subscriber of {c.trajectory_topic} on the master within "
+                    f"{c.timeout:g} s; check that the arm's controller (or robokin sim serve --ros1) is running, "
+                    "or set its names ([hardware.ros] or the backend's options)"
+                )
+            time.sleep(DETECT_PERIOD)  # the master has no way to announce what appears: ask it again
 
     def _choose(
         self, client: Any, publisher: Publisher[TrajectoryMsg] | None, action: str, topic: str, what: str
@@ -630,6 +694,7 @@ class RosBackend(Backend):
         if not self.uses_service and self._gripper_uses_action():
             return self._gripper_action(position, travel)
         if self.uses_service:
+            self.gripper_via = "service"
             if self._tool is None:
                 assert self._transport is not None
                 self._tool = self._transport.joint_path_client(c.tool_control_service, c.timeout)

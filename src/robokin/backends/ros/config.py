@@ -10,7 +10,7 @@ options (which win over the file)::
     joint_states = "/joint_states"
 
     [hardware.ros.ros1]
-    command = "service"                      # or "topic": a JointTrajectory to trajectory_topic
+    command = "auto"                         # or "action", "service" (ROBOTIS's) or "topic"
     gripper_joint = "gripper"
 
     [hardware.ros.ros2]
@@ -34,7 +34,7 @@ from robokin.errors import InputError, RobotFileError
 from robokin.model import Robot
 
 #: how each ROS version's backend may command the arm (the default first)
-COMMANDS = {1: ("service", "topic"), 2: ("auto", "action", "topic")}
+COMMANDS = {1: ("auto", "action", "service", "topic"), 2: ("auto", "action", "topic")}
 
 
 @dataclass(frozen=True)
@@ -64,9 +64,12 @@ class RosConfig:
     gripper_action : str
         The gripper controller's ``control_msgs/action/GripperCommand`` action.
     command : str
-        ROS 1: ``"service"`` (ROBOTIS's Noetic controller: ``joint_path_service`` and
-        ``tool_control_service``) or ``"topic"`` (JointTrajectory messages). ROS 2: ``"auto"``
-        (the actions where the controllers offer them, else the topics), ``"action"`` or ``"topic"``.
+        How the arm is commanded (:data:`COMMANDS`). ``"auto"`` (the default of both versions): the
+        best the arm offers; ROS 1: the FollowJointTrajectory action, else ROBOTIS's service, else
+        the topic, as the master lists them; ROS 2: the actions where the controllers offer them,
+        else the topics. ``"action"``: the ``control_msgs`` actions (ROS 1 through actionlib);
+        ``"service"`` (ROS 1 only): ROBOTIS's Noetic controller's ``joint_path_service`` and
+        ``tool_control_service``; ``"topic"``: JointTrajectory messages.
     joint_path_service, tool_control_service : str
         ROS 1: the ``open_manipulator_msgs/SetJointPosition`` services of the arm and the gripper.
     planning_group : str
@@ -105,7 +108,7 @@ DEFAULTS: dict[int, dict[str, Any]] = {
     1: {
         "trajectory_topic": "/arm_controller/command",
         "gripper_topic": "/gripper_controller/command",
-        "command": "service",
+        "command": "auto",
         "gripper_joint": "gripper",
         "gripper_mimic": (),
     },

@@ -11,7 +11,14 @@ node listens on loopback only.
 Topics are shared by the transports of a process and kept for its life: rospy loses a
 connection when a node stops advertising a topic and advertises it again soon after (the
 subscriber may never connect again), so one ``rospy.Publisher`` and one ``rospy.Subscriber`` per
-topic serve every transport, and closing a transport only detaches its callbacks.
+topic serve every transport, and closing a transport only detaches its callbacks. For the same
+reason one ``actionlib.ActionClient`` per action serves every transport of the process.
+
+The ``control_msgs`` actions (``FollowJointTrajectory``, ``GripperCommand``) are clients of Debian's
+``actionlib`` (``python3-actionlib``) with the message classes of
+:mod:`robokin.backends.ros.control_msgs1` (built at run time: no Debian package ships control_msgs).
+:meth:`Ros1Transport.offered` asks the master what the graph offers (published and subscribed
+topics, services), which the backend's ``command="auto"`` decides by.
 """
 
 from __future__ import annotations
@@ -26,8 +33,27 @@ from http.client import HTTPConnection
 from typing import Any
 
 from robokin import extras
-from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg, TrajectoryPoint
-from robokin.backends.ros.transport import JointPathHandler, Publisher, Transport
+from robokin.backends.ros.messages import (
+    ActionResult,
+    GripperGoal,
+    GripperResult,
+    JointPathRequest,
+    JointStateMsg,
+    TrajectoryFeedback,
+    TrajectoryGoal,
+    TrajectoryMsg,
+    TrajectoryPoint,
+)
+from robokin.backends.ros.transport import (
+    ActionClient,
+    GoalHandle,
+    GripperActionClient,
+    JointPathHandler,
+    Offered,
+    Publisher,
+    TrajectoryActionClient,
+    Transport,
+)
 from robokin.errors import BackendError
 
 #: where rospy looks for the master when ROS_MASTER_URI is not set
@@ -42,6 +68,8 @@ _topics_lock = threading.Lock()
 _publishers: dict[tuple[str, str], Any] = {}
 #: (topic, message type) -> the callbacks of the process's one rospy.Subscriber
 _fanouts: dict[tuple[str, str], _Fanout] = {}
+#: (action, action type) -> the process's actionlib.ActionClient
+_action_clients: dict[tuple[str, str], Any] = {}
 
 
 class _Fanout:
@@ -92,6 +120,12 @@ def _advertise(rospy: Any, topic: str, cls: Any) -> Any:
 #: what needs rospy and ROS 1's messages, as the error says (Debian's packages, not pip:
 #: :data:`robokin.extras.ROS1_HINT`)
 NEEDS_ROS1 = "ROS 1"
+#: what needs actionlib, as the error says, and how to install it
+NEEDS_ACTIONS = "ROS 1's trajectory and gripper actions"
+ACTIONLIB_HINT = (
+    "apt-get install python3-actionlib python3-actionlib-msgs, then run robokin in a venv made with "
+    "/usr/bin/python3 -m venv --system-site-packages"
+)
 
 
 def _rospy() -> Any:
@@ -309,12 +343,200 @@ class Ros1Transport(Transport):
         self._keep(proxy.close)
         return call
 
+    # ------------------------------------------------------------------ the graph
+    def offered(self, timeout: float) -> Offered:
+        """The master's ``getSystemState``: who publishes and subscribes what, and the services."""
+        uri = master_uri()
+        proxy = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport(timeout))
+        try:
+            answer: Any = proxy.getSystemState(self._rospy.get_name())
+            code, _, (published, subscribed, services) = answer
+        except (OSError, xmlrpc.client.Error, ValueError, TypeError) as e:
+            raise BackendError(
+                f"the ROS master at {uri} did not say what it offers ({e or type(e).__name__}); check it"
+            ) from None
+        if code != 1:
+            raise BackendError(f"the ROS master at {uri} did not say what it offers; check it")
+
+        def names(entries: Any) -> frozenset[str]:
+            return frozenset(str(name) for name, nodes in entries if nodes)
+
+        return Offered(names(published), names(subscribed), names(services))
+
+    # ------------------------------------------------------------------ actions (actionlib)
+    def trajectory_action_client(self, action: str) -> TrajectoryActionClient:
+        from robokin.backends.ros import control_msgs1
+
+        fjt = control_msgs1.follow_joint_trajectory()
+        return _ActionClient(self._rospy, action, fjt.action, self._trajectory_goal, self._feedback, _fjt)
+
+    def gripper_action_client(self, action: str) -> GripperActionClient:
+        from robokin.backends.ros import control_msgs1
+
+        gripper = control_msgs1.gripper_command()
+        return _ActionClient(self._rospy, action, gripper.action, self._gripper_goal, None, _gripper)
+
+    def _trajectory_goal(self, g: TrajectoryGoal) -> Any:
+        from robokin.backends.ros import control_msgs1
+
+        fjt = control_msgs1.follow_joint_trajectory()
+        rospy = self._rospy
+        goal = fjt.goal()
+        traj = goal.trajectory
+        traj.header.stamp = rospy.Time.from_sec(g.start) if g.start else rospy.Time(0)
+        traj.joint_names = list(g.trajectory.joint_names)
+        traj.points = [
+            fjt.point(
+                positions=list(p.positions),
+                velocities=list(p.velocities),
+                time_from_start=rospy.Duration.from_sec(p.time_from_start),
+            )
+            for p in g.trajectory.points
+        ]
+        for name, entries in (("path_tolerance", g.path_tolerance), ("goal_tolerance", g.goal_tolerance)):
+            values = [
+                fjt.tolerance(name=t.name, position=t.position, velocity=t.velocity, acceleration=t.acceleration)
+                for t in entries
+            ]
+            setattr(goal, name, values)
+        goal.goal_time_tolerance = rospy.Duration.from_sec(g.goal_time_tolerance)
+        return goal
+
+    @staticmethod
+    def _gripper_goal(g: GripperGoal) -> Any:
+        from robokin.backends.ros import control_msgs1
+
+        goal = control_msgs1.gripper_command().goal()
+        goal.command.position, goal.command.max_effort = float(g.position), float(g.max_effort)
+        return goal
+
+    def _feedback(self, fb: Any) -> TrajectoryFeedback:
+        rospy = self._rospy
+        return TrajectoryFeedback(
+            tuple(fb.joint_names), _point(rospy, fb.desired), _point(rospy, fb.actual), _point(rospy, fb.error)
+        )
+
     def close(self) -> None:
         with self._lock:
             handles, self._handles = self._handles, []
         for close in reversed(handles):
             with contextlib.suppress(Exception):  # dropping a topic of a node that is going away
                 close()
+
+
+#: actionlib_msgs/GoalStatus's final states, by robokin's names (PREEMPTED and RECALLED: canceled)
+_STATUS = {2: "canceled", 3: "succeeded", 4: "aborted", 5: "rejected", 8: "canceled"}
+
+
+def _status(code: int) -> str:
+    return _STATUS.get(int(code), "aborted")
+
+
+def _fjt(status: int, result: Any) -> ActionResult:
+    if result is None:
+        return ActionResult(_status(status))
+    return ActionResult(_status(status), int(result.error_code), str(result.error_string))
+
+
+def _gripper(status: int, result: Any) -> GripperResult:
+    if result is None:
+        return GripperResult(_status(status))
+    return GripperResult(
+        _status(status), float(result.position), float(result.effort), bool(result.stalled), bool(result.reached_goal)
+    )
+
+
+def _shared_action_client(action: str, spec: Any) -> Any:
+    """The process's actionlib.ActionClient of ``action`` (see the module's notes)."""
+    key = (action, spec._type)
+    with _topics_lock:
+        if key not in _action_clients:
+            actionlib = extras.require("actionlib", NEEDS_ACTIONS, "ros1", hint=ACTIONLIB_HINT)
+            _action_clients[key] = actionlib.ActionClient(action, spec)
+        return _action_clients[key]
+
+
+class _GoalHandle(GoalHandle[Any]):
+    """One goal of an actionlib client (its ClientGoalHandle, kept: actionlib forgets a goal
+    whose handles are gone)."""
+
+    def __init__(self, handle: Any, convert: Callable[[int, Any], Any]) -> None:
+        self._handle, self._convert = handle, convert
+        self._states = extras.require("actionlib", NEEDS_ACTIONS, "ros1", hint=ACTIONLIB_HINT).CommState
+        self.accepted = True
+
+    def done(self) -> bool:
+        return bool(self._handle.get_comm_state() == self._states.DONE)
+
+    def answered(self) -> bool:
+        """The server has accepted the goal (or ended it) by now."""
+        states = self._states
+        return bool(self._handle.get_comm_state() not in (states.WAITING_FOR_GOAL_ACK, states.PENDING))
+
+    def result(self) -> Any:
+        if not self.done():
+            return None
+        return self._convert(self._handle.get_terminal_state(), self._handle.get_result())
+
+    def cancel(self) -> None:
+        if not self.done():
+            self._handle.cancel()
+
+
+class _ActionClient(ActionClient[Any, Any, Any]):
+    def __init__(
+        self,
+        rospy: Any,
+        name: str,
+        spec: Any,
+        make: Callable[[Any], Any],
+        feedback: Callable[[Any], Any] | None,
+        result: Callable[[int, Any], Any],
+    ) -> None:
+        self._rospy, self._name = rospy, name
+        self._make, self._feedback, self._convert = make, feedback, result
+        self._client = _shared_action_client(name, spec)
+
+    def ready(self) -> bool:
+        return bool(self._client.wait_for_server(self._rospy.Duration.from_sec(0.001)))
+
+    def send(
+        self,
+        goal: Any,
+        feedback: Callable[[Any], None] | None,
+        timeout: float,
+        pause: Callable[[], object] | None = None,
+    ) -> GoalHandle[Any]:
+        message = self._make(goal)
+        on_feedback = None
+        if feedback is not None and self._feedback is not None:
+            convert = self._feedback
+
+            def on_feedback(_: Any, msg: Any) -> None:
+                feedback(convert(msg))
+
+        handle = _GoalHandle(self._client.send_goal(message, feedback_cb=on_feedback), self._convert)
+        deadline = time.monotonic() + timeout
+        try:
+            while not handle.answered() and time.monotonic() < deadline:
+                if pause is None:
+                    time.sleep(0.005)  # actionlib has no event to wait on: poll its state machine
+                else:
+                    pause()
+        except BaseException:
+            handle.cancel()
+            raise
+        if not handle.answered():
+            handle.cancel()
+            raise BackendError(
+                f"the action server {self._name} did not answer a goal within {timeout:g} s; check its controller"
+            )
+        if handle.done() and handle.result().status == "rejected":
+            handle.accepted = False
+        return handle
+
+    def close(self) -> None:
+        """Nothing to do: the process keeps its action clients (see the module's notes)."""
 
 
 def open_transport(node_name: str, timeout: float) -> Ros1Transport:

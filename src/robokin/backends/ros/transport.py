@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import ClassVar, Generic, TypeVar
+from typing import ClassVar, Generic, NamedTuple, TypeVar
 
 from robokin.backends.ros.messages import (
     ActionResult,
@@ -31,6 +31,21 @@ R = TypeVar("R")
 
 #: a handler of ROBOTIS's SetJointPosition requests; returns ``is_planned``
 JointPathHandler = Callable[[JointPathRequest], bool]
+
+
+class Offered(NamedTuple):
+    """What a ROS 1 graph offers, as its master says: the topics someone publishes, the topics
+    someone subscribes to, and the services (each a frozenset of names)."""
+
+    published: frozenset[str]
+    subscribed: frozenset[str]
+    services: frozenset[str]
+
+    def action(self, action: str) -> bool:
+        """True when an action server of ``action`` is there (its ``status`` published and its
+        ``goal`` subscribed to, as actionlib's servers do)."""
+        ns = action.rstrip("/")
+        return f"{ns}/status" in self.published and f"{ns}/goal" in self.subscribed
 
 
 class Publisher(ABC, Generic[M]):
@@ -118,6 +133,10 @@ class Transport(ABC):
         """A caller of the ``open_manipulator_msgs/SetJointPosition`` service ``service``, once it
         is offered (waiting at most ``timeout`` s); each call also gives up after ``timeout`` s."""
         raise BackendError(f"ROS {self.version} has no open_manipulator_msgs here, so robokin cannot call {service}")
+
+    def offered(self, timeout: float) -> Offered:
+        """What the graph offers now (ROS 1: its master's answer within ``timeout`` s)."""
+        raise BackendError(f"ROS {self.version} has no master to ask what the graph offers")
 
     def trajectory_action_client(self, action: str) -> TrajectoryActionClient:
         """A client of the ``control_msgs/action/FollowJointTrajectory`` action ``action``."""
