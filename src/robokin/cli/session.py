@@ -47,6 +47,7 @@ class Session:
         watch: bool = False,
         raise_limits: bool = False,
         sim: str | None = None,
+        ros_command: str | None = None,
     ) -> None:
         self.robot = robot
         #: sim: the servos' model (``--sim servo|ideal``; default the simulator's)
@@ -60,6 +61,8 @@ class Session:
         #: only reading the arm (``robokin state``): a ROS backend is opened read-only, without the
         #: controller's lock, so it works while another process moves the arm
         self.watch = watch
+        #: ros1, ros2: how the arm is commanded (``--ros-command auto|action|service|topic``)
+        self.ros_command = ros_command
         self.verbose = False
         self._backend: Backend | None = None
 
@@ -79,13 +82,27 @@ class Session:
             "--baud": self.baud is not None,
             "--raise-limits": self.raise_limits,
             "--sim": self.sim is not None,
+            "--ros-command": self.ros_command is not None,
         }
-        accepted = {"sim": ("--realtime", "--sim"), "dynamixel": ("--port", "--baud", "--raise-limits")}.get(
-            self.backend_name, ()
-        )
+        accepted = {
+            "sim": ("--realtime", "--sim"),
+            "dynamixel": ("--port", "--baud", "--raise-limits"),
+            "ros1": ("--ros-command",),
+            "ros2": ("--ros-command",),
+        }.get(self.backend_name, ())
         for flag, used in given.items():
             if used and flag not in accepted:
                 raise InputError(f"{flag} does not apply to the {self.backend_name} backend")
+        if self.ros_command is not None:
+            from robokin.backends.ros.config import COMMANDS  # names only: no ROS is imported
+
+            allowed = COMMANDS[1 if self.backend_name == "ros1" else 2]
+            if self.ros_command not in allowed:
+                raise InputError(
+                    f"--ros-command must be one of {', '.join(allowed)} for the {self.backend_name} backend, "
+                    f"got {parse.shown(self.ros_command)}"
+                )
+            options["command"] = self.ros_command
         if self.realtime:
             options["realtime"] = True
         if self.sim is not None:
@@ -146,6 +163,8 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
             )
         if getattr(args, "raise_limits", False) and not shared.raise_limits:
             raise InputError("--raise-limits applies to the whole shell: start robokin shell with it")
+        if getattr(args, "ros_command", None) not in (None, shared.ros_command):
+            raise InputError("--ros-command applies to the whole shell: start robokin shell with it")
         yield shared
         return
     baud = getattr(args, "baud", None)
@@ -158,6 +177,7 @@ def session_for(args: argparse.Namespace) -> Iterator[Session]:
         watch=getattr(args, "watch", False),
         raise_limits=getattr(args, "raise_limits", False),
         sim=getattr(args, "sim", None),
+        ros_command=getattr(args, "ros_command", None),
     )
     try:
         yield session
@@ -203,6 +223,13 @@ def add_backend_options(p: argparse.ArgumentParser) -> None:
         choices=("servo", "ideal"),
         help="sim: the servos' model: 'servo' (the robot file's XM430s: torque-speed line, no gravity "
         "compensation, the arm sags) or 'ideal' (stiff, gravity-compensated, no torque limit; for teaching)",
+    )
+    p.add_argument(
+        "--ros-command",
+        metavar="HOW",
+        help="ros1, ros2: how the arm is commanded: auto (the default: the best the arm offers), action "
+        "(control_msgs' FollowJointTrajectory and GripperCommand), service (ros1: ROBOTIS's /goal_joint_space_path) "
+        "or topic (JointTrajectory messages)",
     )
     p.add_argument("--port", help="dynamixel: the serial device (default: the robot file's, else /dev/ttyUSB0)")
     p.add_argument("--baud", metavar="BPS", help="dynamixel: the bus speed (default: the robot file's)")
