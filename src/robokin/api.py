@@ -165,7 +165,10 @@ class Arm:
         """The validated plan of :meth:`move_to`, without moving."""
         from robokin.motion.plan import plan_pose_move
 
-        return plan_pose_move(self.robot, self.commanded, xyz, pitch, line=line, duration=duration, profile=profile)
+        opening = self.backend.gripper_opening()
+        return plan_pose_move(
+            self.robot, self.commanded, xyz, pitch, line=line, duration=duration, profile=profile, opening=opening
+        )
 
     def move_to(
         self, xyz: object, pitch: float, *, line: bool = False, duration: float | None = None, profile: str = "quintic"
@@ -188,7 +191,8 @@ class Arm:
         """A straight joint-space move to ``q`` (rad or m, within the limits)."""
         from robokin.motion.plan import plan_joints
 
-        return self.run(plan_joints(self.robot, self.commanded, q, duration=duration, profile=profile))
+        opening = self.backend.gripper_opening()
+        return self.run(plan_joints(self.robot, self.commanded, q, duration=duration, profile=profile, opening=opening))
 
     def home(self, pose: str = "home", *, duration: float | None = None, profile: str = "quintic") -> MoveResult:
         """A joint move to a named pose of the robot file (default ``home``)."""

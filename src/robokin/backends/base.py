@@ -200,6 +200,13 @@ class Backend(ABC):
             check_opening(self.robot, self._read_joints(), gripper.width(g, now), gripper.width(g, x))
         return float(self._gripper(x))
 
+    def gripper_opening(self) -> float | None:
+        """The gripper's opening now (m) as :meth:`execute`'s collision check takes it: what a planner
+        should check a move with (then that check passes the very same trajectory at once); None
+        for a robot without a gripper."""
+        self._require_open()
+        return self._opening()
+
     def _opening(self) -> float | None:
         """The gripper's opening now (m), which the collision check places the fingers at; None
         (fully open, the widest) for a robot without a gripper."""

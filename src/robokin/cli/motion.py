@@ -132,9 +132,12 @@ def cmd_move(args: argparse.Namespace) -> int:
         check_watch(session, args)  # before the backend opens
         robot = session.planning_robot()  # within the servos' own limits on the dynamixel backend
         q0 = session.backend().commanded_joints()
+        opening = session.backend().gripper_opening()  # as the backend's own check will take it
         with parse.unit_hints(session.robot, xyz, args.mm), session.explained():
             try:
-                plan = plan_pose_move(robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile)
+                plan = plan_pose_move(
+                    robot, q0, xyz, pitch, line=args.line, duration=duration, profile=args.profile, opening=opening
+                )
             except RobokinError as e:
                 if session.robot.has_closed_form or not isinstance(e, UnsupportedError):
                     raise
@@ -154,9 +157,9 @@ def cmd_joints(args: argparse.Namespace) -> int:
         q = parse.joint_values(args.q, session.robot, args.deg)
         goal_configuration(session.robot, q)  # the robot file's limits, before the backend opens
         robot = session.planning_robot()
-        q0 = session.backend().commanded_joints()
+        q0, opening = session.backend().commanded_joints(), session.backend().gripper_opening()
         with session.explained():
-            plan = plan_joints(robot, q0, q, duration=duration, profile=args.profile)
+            plan = plan_joints(robot, q0, q, duration=duration, profile=args.profile, opening=opening)
         return run_plan(session, plan, args)
 
 
@@ -169,9 +172,9 @@ def cmd_home(args: argparse.Namespace) -> int:
         check_watch(session, args)  # before the backend opens
         goal = goal_configuration(session.robot, session.robot.pose(args.pose))
         robot = session.planning_robot()
-        q0 = session.backend().commanded_joints()
+        q0, opening = session.backend().commanded_joints(), session.backend().gripper_opening()
         with session.explained():
-            plan = plan_joints(robot, q0, goal, duration=duration, profile=args.profile)
+            plan = plan_joints(robot, q0, goal, duration=duration, profile=args.profile, opening=opening)
         return run_plan(session, plan, args)
 
 

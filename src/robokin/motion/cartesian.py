@@ -161,6 +161,7 @@ def plan_line(
     duration: float | None = None,
     profile: str = "quintic",
     rate: float = DEFAULT_RATE,
+    opening: float | None = None,
 ) -> Trajectory:
     """A validated straight-line move of the tool from where ``start`` puts it to ``position``.
 
@@ -181,6 +182,9 @@ def plan_line(
         first quarter, cruises, and decelerates for the last quarter).
     rate : float
         Samples per second.
+    opening : float, optional
+        The gripper's opening (m) the collision check places the fingers at: the arm's, when it
+        is known (:class:`robokin.Arm` passes it); default fully open.
 
     Returns
     -------
@@ -246,5 +250,5 @@ def plan_line(
     qd = _interp(st, s, dq) * sdt[:, None]
     qd[0] = qd[-1] = 0.0
     traj = Trajectory(t, q, qd)
-    validate_trajectory(robot, traj, start=q0)
+    validate_trajectory(robot, traj, start=q0, opening=opening)
     return traj

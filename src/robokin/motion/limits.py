@@ -7,7 +7,11 @@ the joint limits can reach an arm even when a caller builds a trajectory by hand
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+import weakref
+from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -29,6 +33,43 @@ START_TOLERANCE = 0.01
 VELOCITY_TOLERANCE = 1e-6
 #: a trajectory ends at rest: its last velocities are below this (rad/s or m/s)
 REST = 1e-6
+#: how many passed trajectories :func:`validate_trajectory` remembers (see :func:`_passed`)
+REMEMBERED = 8
+
+_passed_lock = threading.Lock()
+_passed_log: deque[tuple[weakref.ref[Robot], float | None, bytes]] = deque(maxlen=REMEMBERED)
+
+
+def _digest(t: Array, q: Array, qd: Array) -> bytes:
+    """A fingerprint of a trajectory's exact numbers (its shapes and every bit of its values)."""
+    h = hashlib.blake2b(digest_size=20)
+    for a in (t, q, qd):
+        c = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(repr(c.shape).encode())
+        h.update(c.tobytes())
+    return h.digest()
+
+
+def _opening_key(robot: Robot, opening: float | None) -> float | None:
+    """The gripper opening a check uses, with None (fully open) made explicit."""
+    if robot.gripper is None:
+        return None
+    return robot.collision.default_opening() if opening is None else float(opening)
+
+
+def _passed(robot: Robot, opening: float | None, digest: bytes) -> bool:
+    """Whether this very trajectory (the same numbers) already passed every check of
+    :func:`validate_trajectory` but the start's, for this very robot (the same object: a robot
+    is immutable, and a new scene or payload makes a new one) and gripper opening. A planner
+    validates what it returns and the backend again before it sends it: the second time, only
+    the start (where the arm is now) is checked again."""
+    with _passed_lock:
+        return any(r() is robot and o == opening and d == digest for r, o, d in _passed_log)
+
+
+def _remember(robot: Robot, opening: float | None, digest: bytes) -> None:
+    with _passed_lock:
+        _passed_log.append((weakref.ref(robot), opening, digest))
 
 
 def value_text(joint: Joint, value: float) -> str:
@@ -126,9 +167,14 @@ def validate_trajectory(
     :mod:`robokin.collision.check`), both the plan and, for P-only servos, the path they would carry
     the arm along (:func:`robokin.motion.torque.predicted_path`). Messages name the joint or the two
     bodies, the time and the value.
+
+    A trajectory that passed for this robot and opening (the same numbers, bit for bit) is not
+    checked again but for its start: the backend's check of what a planner just validated costs
+    a fingerprint (:func:`_passed`).
     """
     t, q, qd = _check_shapes(robot, traj)
     joints = robot.chain.joints
+    digest, key = _digest(t, q, qd), _opening_key(robot, opening)
     if start is not None:
         s = _configuration(robot, start, "the arm's position")
         gap = np.abs(q[0] - s)
@@ -138,6 +184,8 @@ def validate_trajectory(
                 f"the trajectory starts {gap[i]:.4f} from where {joints[i].name} is "
                 f"({value_text(joints[i], float(s[i]))}); it must start within {START_TOLERANCE} of it"
             )
+    if _passed(robot, key, digest):
+        return
     lo, hi = robot.lower - LIMIT_TOLERANCE, robot.upper + LIMIT_TOLERANCE
     bad = (q < lo) | (q > hi)
     if np.any(bad):
@@ -173,3 +221,4 @@ def validate_trajectory(
     path = predicted_path(robot, traj)
     if path is not None:  # and where P-only servos carry the arm: behind the plan, sagging
         check_trajectory(robot, traj._replace(q=path), opening=opening, predicted=True)
+    _remember(robot, key, digest)

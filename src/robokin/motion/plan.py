@@ -45,9 +45,10 @@ def plan_joints(
     duration: float | None = None,
     profile: str = "quintic",
     rate: float = DEFAULT_RATE,
+    opening: float | None = None,
 ) -> MotionPlan:
     """:func:`~robokin.motion.trajectory.plan_joint_move` with its target pose."""
-    traj = plan_joint_move(robot, start, goal, duration=duration, profile=profile, rate=rate)
+    traj = plan_joint_move(robot, start, goal, duration=duration, profile=profile, rate=rate, opening=opening)
     return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "joint", None)
 
 
@@ -61,6 +62,7 @@ def plan_pose_move(
     duration: float | None = None,
     profile: str = "quintic",
     rate: float = DEFAULT_RATE,
+    opening: float | None = None,
 ) -> MotionPlan:
     """A validated move that puts the tool at ``position`` (m) with ``pitch`` (rad, +pi/2 = down).
 
@@ -70,11 +72,12 @@ def plan_pose_move(
     Raises :class:`~robokin.UnreachableError` or
     :class:`~robokin.JointLimitError` with the reason when the target cannot be reached, and
     :class:`~robokin.CollisionError` when the way there (or every solution) collides.
+    ``opening`` is the gripper's (m) for the check of the way (default fully open).
     """
     p = validate.position(position)
     w = validate.finite_scalar(pitch, "pitch")
     if line:
-        traj = plan_line(robot, start, p, w, duration=duration, profile=profile, rate=rate)
+        traj = plan_line(robot, start, p, w, duration=duration, profile=profile, rate=rate, opening=opening)
         ik = robot.ik(p, w, near=traj.goal)
         return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "line", ik)
     from robokin.collision.check import collision_free
@@ -83,5 +86,5 @@ def plan_pose_move(
 
     q0 = start_configuration(robot, start)
     ik = collision_free(robot, robot.ik(p, w, near=q0), q0, rest=lambda q: rest_configuration(robot, q))
-    traj = plan_joint_move(robot, start, ik.require(), duration=duration, profile=profile, rate=rate)
+    traj = plan_joint_move(robot, start, ik.require(), duration=duration, profile=profile, rate=rate, opening=opening)
     return MotionPlan(traj, traj.goal, robot.fk(traj.goal), "joint", ik)

@@ -133,6 +133,7 @@ def plan_joint_move(
     duration: float | None = None,
     profile: str = "quintic",
     rate: float = DEFAULT_RATE,
+    opening: float | None = None,
 ) -> Trajectory:
     """A validated straight joint-space move from ``start`` to ``goal``.
 
@@ -148,6 +149,9 @@ def plan_joint_move(
     profile : "quintic" or "trapezoid"
     rate : float
         Samples per second.
+    opening : float, optional
+        The gripper's opening (m) the collision check places the fingers at: the arm's, when it
+        is known (:class:`robokin.Arm` passes it); default fully open.
 
     Without a ``duration``, a move whose fastest timing needs more torque than a joint's servo has
     (:mod:`robokin.motion.torque`: a long sweep near the servos' no-load speed) is slowed down,
@@ -195,7 +199,7 @@ def plan_joint_move(
             if torque_problem(robot, traj) is None or longer > prof.MAX_DURATION:
                 break
             traj = _sampled(prof.with_duration(shape, longer, a), hz, q0, q1)
-    validate_trajectory(robot, traj, start=q0)
+    validate_trajectory(robot, traj, start=q0, opening=opening)
     return traj
 
 

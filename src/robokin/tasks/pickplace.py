@@ -234,14 +234,20 @@ def pick_and_place(
 
     def move(xyz: list[float], *, line: bool = False) -> None:
         try:
-            plan = plan_pose_move(backend.robot, backend.commanded_joints(), xyz, PITCH, line=line)
+            plan = plan_pose_move(
+                backend.robot, backend.commanded_joints(), xyz, PITCH, line=line, opening=backend.gripper_opening()
+            )
         except CollisionError:
             if line:
                 raise
             # the straight joint move would sweep through something (the cube): go by home, above it all
-            home = plan_joints(backend.robot, backend.commanded_joints(), robot.pose("home"))
+            home = plan_joints(
+                backend.robot, backend.commanded_joints(), robot.pose("home"), opening=backend.gripper_opening()
+            )
             backend.execute(home.trajectory, progress=progress, cancel=cancel)
-            plan = plan_pose_move(backend.robot, backend.commanded_joints(), xyz, PITCH, line=line)
+            plan = plan_pose_move(
+                backend.robot, backend.commanded_joints(), xyz, PITCH, line=line, opening=backend.gripper_opening()
+            )
         backend.execute(plan.trajectory, progress=progress, cancel=cancel)
 
     def grip(value: str) -> float:  # the joint value (m of finger travel), not the width
@@ -257,7 +263,9 @@ def pick_and_place(
     if float(np.abs(backend.commanded_joints() - robot.pose("home")).max()) > 1e-3:
         # start from home, above where the cube will be (it appears at its place, not in the arm's way)
         with backend.world(world):
-            plan = plan_joints(backend.robot, backend.commanded_joints(), robot.pose("home"))
+            plan = plan_joints(
+                backend.robot, backend.commanded_joints(), robot.pose("home"), opening=backend.gripper_opening()
+            )
             backend.execute(plan.trajectory, progress=progress, cancel=cancel)
     start = place_cube(backend, a)
     with backend.world(world.with_obstacles(_cube_at(backend))):
@@ -279,7 +287,9 @@ def pick_and_place(
         grip("open")
         move([b[0], b[1], HOVER], line=True)
         if home:
-            plan = plan_joints(backend.robot, backend.commanded_joints(), robot.pose("home"))
+            plan = plan_joints(
+                backend.robot, backend.commanded_joints(), robot.pose("home"), opening=backend.gripper_opening()
+            )
             backend.execute(plan.trajectory, progress=progress, cancel=cancel)
     end = cube_position(backend)
     goal = np.array([b[0], b[1], CUBE_HALF])
