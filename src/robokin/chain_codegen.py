@@ -22,6 +22,8 @@ by hand for one arm.
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,6 +43,7 @@ class Builder:
     def __init__(self) -> None:
         self.lines: list[str] = []
         self._seen: dict[str, str] = {}
+        self._negated: dict[str, str] = {}  # name -> the variable it is the negation of
 
     def emit(self, code: str) -> str:
         name = self._seen.get(code)
@@ -48,6 +51,8 @@ class Builder:
             name = f"t{len(self._seen)}"
             self._seen[code] = name
             self.lines.append(f"    {name} = {code}")
+            if code.startswith("-") and code[1:].isidentifier():
+                self._negated[name] = code[1:]
         return name
 
     def dot(self, pairs: Sequence[tuple[Expr, Expr]]) -> Expr:
@@ -62,6 +67,8 @@ class Builder:
                 a, b = b, a
             if a == 0.0:
                 continue
+            if isinstance(a, float) and b in self._negated:  # a * (-x) is (-a) * x, exactly
+                a, b = -a, self._negated[b]
             if a == 1.0:
                 terms.append(str(b))
             elif a == -1.0:
@@ -148,7 +155,12 @@ Axis = tuple[list[Expr], list[Expr]]
 
 
 def walk(
-    b: Builder, chain: Chain, angle: Callable[[int], str] = "q{}".format, *, merge_parallel: bool = True
+    b: Builder,
+    chain: Chain,
+    angle: Callable[[int], str] = "q{}".format,
+    *,
+    merge_parallel: bool = True,
+    first: int = 0,
 ) -> tuple[list[Frame], list[Axis]]:
     """The one walk along ``chain``: the frames (the base, the frame after each joint, the tool)
     and each joint's (world axis, world position), as expressions of ``b``.
@@ -161,12 +173,15 @@ def walk(
     angles: their frame is the group's first frame rotated by ``cos``/``sin`` of the running sum,
     which costs fewer operations than multiplying the rotations one by one. Without it, every joint
     composes its own rotation (what the numeric solver's kernel does, :mod:`robokin.ik.lm_codegen`).
+
+    ``first`` is the index of the chain's first joint in the names (``q{first}``, ``c{first}``...):
+    :func:`tool_frame` walks a chain's tail with it.
     """
     F = _const_frame(chain.base)
     frames = [F]
     axes: list[Axis] = []
     group: tuple[list[list[Expr]], tuple[float, ...], str] | None = None  # (R before, axis, angle)
-    for i, j in enumerate(chain.joints):
+    for i, j in enumerate(chain.joints, start=first):
         F = _compose(b, F, _const_frame(j.origin))
         R, p = F
         axes.append(([b.dot([(R[r][k], float(j.axis[k])) for k in range(3)]) for r in range(3)], p))
@@ -191,6 +206,25 @@ def walk(
     return frames, axes
 
 
+def tool_frame(b: Builder, chain: Chain) -> Frame:
+    """``T_world_tool`` alone, as expressions of ``b``: ``(base origin_1 M_1) (origin_2 M_2 ... tool)``.
+
+    The tail after joint 1 is walked from the identity and joint 1's frame is applied once at the
+    end, instead of carrying joint 1's rotation through every frame of the walk: for an arm whose
+    tail moves in a plane (the OMX's three pitch joints), the tail's entries are a few planar terms
+    and only the last product touches ``c0``, ``s0`` (what a closed form written by hand does).
+    """
+    if not chain.joints:
+        return walk(b, chain)[0][-1]
+    j = chain.joints[0]
+    head = _compose(b, _const_frame(chain.base), _const_frame(j.origin))
+    if j.kind == "revolute":
+        b.lines.append("    c0 = cos(q0)\n    s0 = sin(q0)")
+    head = _compose(b, head, _motion(b, j.kind, j.axis, 0))
+    tail = Chain(chain.joints[1:], np.eye(4), chain.tool, chain.tool_name)
+    return _compose(b, head, walk(b, tail, first=1)[0][-1])
+
+
 def jacobian_entries(b: Builder, chain: Chain, frames: list[Frame], axes: list[Axis]) -> list[Expr]:
     """The 6 x n geometric Jacobian at the tool point, world frame, row-major, rows (vx, vy, vz,
     wx, wy, wz), from what :func:`walk` returned."""
@@ -205,10 +239,51 @@ def jacobian_entries(b: Builder, chain: Chain, frames: list[Frame], axes: list[A
     return [cols[c][r] for r in range(6) for c in range(chain.dof)]
 
 
+_NAME = re.compile(r"[A-Za-z_]\w*")
+
+
+def pruned(lines: list[str], outputs: list[Expr]) -> list[str]:
+    """``lines`` (``"    name = expression"``, possibly several joined by newlines) without the
+    assignments that no output needs, in their order."""
+    need = {e for e in outputs if isinstance(e, str)}
+    kept: list[str] = []
+    for entry in reversed([one for line in lines for one in line.split("\n")]):
+        name, _, code = entry.strip().partition(" = ")
+        if name in need:
+            kept.append(entry)
+            need.update(_NAME.findall(code))
+    return kept[::-1]
+
+
+def _entries(outputs: list[Expr]) -> str:
+    return ", ".join(repr(e) if isinstance(e, float) else e for e in outputs)
+
+
 def _kernel(name: str, chain: Chain, body: Builder, outputs: list[Expr]) -> Callable[..., tuple[Any, ...]]:
     head = [f"def {name}(q, cos, sin):"] + [f"    q{i} = q[{i}]" for i in range(chain.dof)]
-    ret = "    return (" + ", ".join(repr(e) if isinstance(e, float) else e for e in outputs) + ",)"
-    return exec_function(name, "\n".join(head + body.lines + [ret]) + "\n")
+    ret = "    return (" + _entries(outputs) + ",)"
+    return exec_function(name, "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n")
+
+
+def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> Callable[..., Any]:
+    """``fk1(q)``: one configuration, a sequence of n numbers, to its ``(4, 4)`` ndarray; None when
+    the sum of the values is not finite (a NaN or an infinity among them, or finite values whose sum
+    overflows: the caller's general path then says what is wrong, or reduces huge angles). It raises
+    what ``math`` raises on values that are not numbers (TypeError, ValueError, OverflowError).
+
+    The single call of ``Robot.fk``, without a frame more: ``math``'s functions and NumPy's
+    constructor are bound as defaults (local lookups), the 16 entries go to ``np.fromiter``."""
+    n = chain.dof
+    names = [f"q{i}" for i in range(n)]
+    head = [
+        "def fk1(q, cos=cos, sin=sin, isfinite=isfinite, fromiter=fromiter, f8=f8, shape=(4, 4)):",
+        f"    {', '.join(names)}{',' if n == 1 else ''} = q" if n else "    () = q",
+        f"    if not isfinite({' + '.join(names) or '0.0'}):",
+        "        return None",
+    ]
+    ret = "    return fromiter((" + _entries(outputs) + ",), f8, 16).reshape(shape)"
+    env = {"cos": math.cos, "sin": math.sin, "isfinite": math.isfinite, "fromiter": np.fromiter, "f8": np.float64}
+    return exec_function("fk1", "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n", env)
 
 
 @dataclass(frozen=True)
@@ -226,13 +301,16 @@ class CompiledChain:
     fk: Callable[..., tuple[Any, ...]]
     frames: Callable[..., tuple[Any, ...]]
     fk_jacobian: Callable[..., tuple[Any, ...]]
+    #: one configuration (a sequence of n numbers) to its (4, 4) ndarray, or None (see :func:`_single`)
+    fk1: Callable[..., Any]
 
 
 def compile_chain(chain: Chain) -> CompiledChain:
     """The kernels of ``chain`` (each from its own walk, so that each keeps only what it needs)."""
     b = Builder()
-    frames, _ = walk(b, chain)
-    fk = _kernel("fk", chain, b, flat(frames[-1]))
+    tool = flat(tool_frame(b, chain))
+    fk = _kernel("fk", chain, b, tool)
+    fk1 = _single(chain, b, tool)
 
     b = Builder()
     frames, _ = walk(b, chain)
@@ -241,7 +319,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
     b = Builder()
     frames, axes = walk(b, chain)
     fkj = _kernel("fk_jacobian", chain, b, flat(frames[-1]) + jacobian_entries(b, chain, frames, axes))
-    return CompiledChain(fk, frames_fn, fkj)
+    return CompiledChain(fk, frames_fn, fkj, fk1)
 
 
 #: rows per chunk when a kernel runs on a batch: small enough that temporaries stay in cache

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -39,6 +40,8 @@ class Gripper:
     upper: float
     velocity: float
 
+
+_F8 = np.dtype(np.float64)
 
 #: the heaviest payload :meth:`Robot.with_payload` takes (kg): the largest industrial arms carry about 2.3 t
 MAX_PAYLOAD = 10_000.0
@@ -288,21 +291,51 @@ class Robot:
 
     def fk(self, q: object) -> Array:
         """Tool pose ``T_world_tool``: ``(n,) -> (4, 4)``, ``(..., n) -> (..., 4, 4)``."""
-        if type(q) is np.ndarray and q.shape == (self.dof,) and q.dtype == np.float64:
-            q = q.tolist()
-        if type(q) is list and len(q) == self.dof:  # the common single call, checked inline for speed
-            try:
-                if math.isfinite(math.fsum(q)):  # a finite sum <=> every value is a finite number
-                    return np.array(self._fk_kernel(q, math.cos, math.sin)).reshape(4, 4)
+        t = type(q)
+        if t is list or (t is np.ndarray and q.shape == self._one and q.dtype is _F8):  # type: ignore[attr-defined]
+            try:  # the common single call: the generated fk1 checks that the values are finite
+                T: Array | None = self._fk1(q if t is list else q.tolist())  # type: ignore[attr-defined]
+                if T is not None:
+                    return T
             except (TypeError, ValueError, OverflowError):
-                pass  # validate.joint_values says what is wrong
+                pass  # validate.joint_values says what is wrong (or the angles are huge: below)
         v = validate.joint_values(q, self.joint_names)
         if isinstance(v, list):
             try:
                 return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
             except ValueError:  # cos(inf): a sum of huge angles overflowed
                 return np.array(self._fk_kernel(self._reduced(v), math.cos, math.sin)).reshape(4, 4)
-        return self._finite(self._kernels.fk, v, 16).reshape(v.shape[:-1] + (4, 4))
+        return self._fk_batch(v)
+
+    @cached_property
+    def _one(self) -> tuple[int]:
+        return (self.dof,)
+
+    @cached_property
+    def _fk1(self) -> Any:
+        return self._kernels.fk1
+
+    def _fk_batch(self, v: Array) -> Array:
+        """FK of a validated ``(..., n)`` array of finite values: compiled when the accelerator is
+        on (:mod:`robokin.ik.accel`), else the generated kernel on NumPy arrays, whose time counts
+        towards the accelerator's automatic switch."""
+        from robokin.ik import accel
+
+        shape = v.shape[:-1] + (4, 4)
+        if accel.enabled():
+            T: Array = accel.kinematics().fk_batch(v.reshape(-1, self.dof), self._fk_data)
+            return T.reshape(shape)
+        t0 = time.perf_counter()
+        out = self._finite(self._kernels.fk, v, 16).reshape(shape)
+        accel.spent(time.perf_counter() - t0)
+        return out
+
+    @cached_property
+    def _fk_data(self) -> Any:
+        """The chain as the compiled FK reads it (:func:`robokin.ik._numba_kin.chain_data`)."""
+        from robokin.ik import accel
+
+        return accel.kinematics().chain_data(self.chain)
 
     @cached_property
     def _revolute(self) -> tuple[bool, ...]:

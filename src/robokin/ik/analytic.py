@@ -24,6 +24,7 @@ of link ``k`` at q = 0, ``sigma_k = +-1`` the sign of joint ``k``'s axis along `
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -229,9 +230,9 @@ class PlanarArm:
         (l1, h1), (l2, h2), (l3, h3), (l4, h4) = bounds
         n1, n2, n3, n4 = near
         pi = math.pi
-        atan2 = math.atan2
+        atan2, hypot, wrap = math.atan2, math.hypot, _wrap
         dx, dy = x - x1, y - y1
-        rho = math.hypot(dx, dy)  # hypot: no overflow for huge targets (they are only out of reach)
+        rho = hypot(dx, dy)  # hypot: no overflow for huge targets (they are only out of reach)
         theta = psi0 + s1 * n1 if rho < ON_AXIS else atan2(dy, dx)
         beta = pitch - pitch0
         a4 = a4c - beta
@@ -242,7 +243,7 @@ class PlanarArm:
         miss, dist = math.inf, 0.0
         for side, r, names in ((0.0, rho, _FRONT), (pi, -rho, _BACK)):
             dr = r - rt
-            D = math.hypot(dr, dz)
+            D = hypot(dr, dz)
             if D < 1e-300:
                 D = 1e-300
             m = D - hi if D - hi > lo - D else lo - D
@@ -254,36 +255,50 @@ class PlanarArm:
                 continue
             q1 = s1 * (theta + side - psi0)
             if not -pi < q1 <= pi:
-                q1 = _wrap(q1)
+                q1 = wrap(q1)
+            ok1 = l1 <= q1 <= h1
+            e1 = q1 - n1
+            d1 = e1 * e1
             cg = (D * D + k) / (2.0 * L2 * D)
             cg = -1.0 if cg < -1.0 else 1.0 if cg > 1.0 else cg
             sg = math.sqrt(1.0 - cg * cg)
             g2 = atan2(sg, cg)
             g3 = atan2(L2 * sg, D - L2 * cg)
             delta = atan2(dz, dr)
-            up = 1.0 if dr >= 0.0 else -1.0
+            a2d = a2 - delta
+            # "elbow up" is e = +1 when the wrist is ahead of joint 2 (dr >= 0): q2 = a2 - delta - e g2
+            up2, up3 = (g2, g3) if dr >= 0.0 else (-g2, -g3)
             # a straight elbow (g2 = 0) gives one solution, not two equal ones
-            for e, branch in ((up, names[0]), (-up, names[1])) if g2 > 1e-12 else ((up, names[0]),):
-                q2 = a2 - delta - e * g2
-                tilt3 = a3 - q2 - delta + e * g3
+            for eg2, eg3, branch in (
+                ((up2, up3, names[0]), (-up2, -up3, names[1])) if g2 > 1e-12 else ((up2, up3, names[0]),)
+            ):
+                q2 = a2d - eg2
+                tilt3 = a3 - q2 - delta + eg3
                 q3 = s3 * tilt3
                 q4 = s4 * (beta - q2 - tilt3)
                 if not -pi < q2 <= pi:
-                    q2 = _wrap(q2)
+                    q2 = wrap(q2)
                 if not -pi < q3 <= pi:
-                    q3 = _wrap(q3)
+                    q3 = wrap(q3)
                 if not -pi < q4 <= pi:
-                    q4 = _wrap(q4)
+                    q4 = wrap(q4)
                 q = [q1, q2, q3, q4]
-                ok = l1 <= q1 <= h1 and l2 <= q2 <= h2 and l3 <= q3 <= h3 and l4 <= q4 <= h4
-                if not ok and wide:  # a joint whose range passes +-pi may be in range a turn away
-                    q = [_shift_into(v, lo_, hi_) for v, (lo_, hi_) in zip(q, bounds, strict=True)]
-                    ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
-                if ok:
-                    e1, e2, e3, e4 = q[0] - n1, q[1] - n2, q[2] - n3, q[3] - n4
-                    d = e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4  # products: inf for a huge near, no OverflowError
+                if ok1 and l2 <= q2 <= h2 and l3 <= q3 <= h3 and l4 <= q4 <= h4:
+                    e2, e3, e4 = q2 - n2, q3 - n3, q4 - n4
+                    d = d1 + e2 * e2 + e3 * e3 + e4 * e4  # products: inf for a huge near, no OverflowError
                     if best is None or d < best_d:
                         best, best_d = len(raw), d
+                    raw.append((q, True, branch))
+                    continue
+                ok = False
+                if wide:  # a joint whose range passes +-pi may be in range a turn away
+                    q = [_shift_into(v, lo_, hi_) for v, (lo_, hi_) in zip(q, bounds, strict=True)]
+                    ok = l1 <= q[0] <= h1 and l2 <= q[1] <= h2 and l3 <= q[2] <= h3 and l4 <= q[3] <= h4
+                    if ok:
+                        e1_, e2, e3, e4 = q[0] - n1, q[1] - n2, q[2] - n3, q[3] - n4
+                        d = e1_ * e1_ + e2 * e2 + e3 * e3 + e4 * e4
+                        if best is None or d < best_d:
+                            best, best_d = len(raw), d
                 raw.append((q, ok, branch))
         joints = chain.joints
         if best is not None:
@@ -309,6 +324,20 @@ class PlanarArm:
 
         Targets are processed in chunks so that the temporaries stay in cache.
         """
+        from robokin.ik import accel
+
+        if accel.enabled():
+            out = accel.kinematics().ik_batch(
+                self, np.array(chain.bounds), chain.wide_range, xyz, pitch, near, ON_AXIS, REACH_TOLERANCE
+            )
+            return IKBatch(*out)
+        t0 = time.perf_counter()
+        result = self._solve_numpy(chain, xyz, pitch, near)
+        accel.spent(time.perf_counter() - t0)
+        return result
+
+    def _solve_numpy(self, chain: Chain, xyz: Array, pitch: Array, near: Array) -> IKBatch:
+        """:meth:`solve_batch` on NumPy arrays (the reference)."""
         N = xyz.shape[0]
         q = np.empty((N, 4, 4))
         reach = np.empty((N, 4), dtype=bool)
