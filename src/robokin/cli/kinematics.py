@@ -11,14 +11,26 @@ from robokin.cli import output, parse
 from robokin.errors import InputError, RobokinError, UnsupportedError
 from robokin.loader import builtin_models, load
 
+#: the commands of this module, in the order of the help
+COMMANDS = ("fk", "ik", "explain", "models")
 
-def register(sub: Any) -> None:
+
+def register(sub: Any, only: str | None = None) -> None:
+    """Add the commands to ``sub``; with ``only`` (one of :data:`COMMANDS`), that one alone (a
+    command line names one command: its parser needs no other)."""
+    for name in COMMANDS if only is None else (only,):
+        _REGISTER[name](sub)
+
+
+def _register_fk(sub: Any) -> None:
     p = sub.add_parser("fk", help="forward kinematics: joint values -> tool pose")
     p.add_argument("q", nargs="+", metavar="Q", help="joint values (radians, or degrees with --deg)")
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
     p.set_defaults(run=cmd_fk)
 
+
+def _register_ik(sub: Any) -> None:
     p = sub.add_parser("ik", help="inverse kinematics: X Y Z PITCH (or --position / --pose) -> joint values")
     p.add_argument("target", nargs="*", metavar="X Y Z PITCH", help="tool position and pitch (+90° = pointing down)")
     p.add_argument("--position", nargs=3, metavar=("X", "Y", "Z"), help="a position-only target (numeric IK)")
@@ -41,15 +53,22 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (always metres and radians)")
     p.set_defaults(run=cmd_ik)
 
+
+def _register_explain(sub: Any) -> None:
     p = sub.add_parser("explain", help="the DH table, every transform and the closed form, derived symbolically")
     p.add_argument("--q", nargs="+", metavar="Q", help="also evaluate every matrix at these joint values")
     p.add_argument("--deg", action="store_true", help="--q values are in degrees")
     p.add_argument("--latex", action="store_true", help="print LaTeX instead of text")
     p.set_defaults(run=cmd_explain)
 
+
+def _register_models(sub: Any) -> None:
     p = sub.add_parser("models", help="list the robots robokin knows")
     p.add_argument("--json", action="store_true")
     p.set_defaults(run=cmd_models)
+
+
+_REGISTER = {"fk": _register_fk, "ik": _register_ik, "explain": _register_explain, "models": _register_models}
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
@@ -57,7 +76,8 @@ def cmd_fk(args: argparse.Namespace) -> int:
     q = parse.joint_values(args.q, robot, args.deg, strict=False)  # fk computes anything; notes say what looks wrong
     notes = parse.joint_notes(q, robot, args.deg)
     T = robot.fk(q)
-    pitch = float(robot.pitch(q)) if robot.has_closed_form else None
+    arm = robot.planar  # robot.pitch(q) without loading the IK dispatch
+    pitch = None if arm is None else float(arm.pitch(q))
     violations = robot.check_limits(q)
     if args.json:
         for note in notes:
@@ -73,18 +93,19 @@ def cmd_fk(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    con = output.console()
-    con.print(f"[bold]{robot.name}[/bold]  q = {output.fmt_q(q, args.deg)}")
+    page = output.Page()
+    page.print(f"[bold]{robot.name}[/bold]  q = {output.fmt_q(q, args.deg)}")
     x, y, z = (float(v) for v in T[:3, 3])
-    con.print(f"tool position  x = {x:.6f}  y = {y:.6f}  z = {z:.6f} m")
-    con.print(f"               ({x * 1000:.2f}, {y * 1000:.2f}, {z * 1000:.2f}) mm")
+    page.print(f"tool position  x = {x:.6f}  y = {y:.6f}  z = {z:.6f} m")
+    page.print(f"               ({x * 1000:.2f}, {y * 1000:.2f}, {z * 1000:.2f}) mm")
     if pitch is not None:
-        con.print(f"tool pitch     {math.degrees(pitch):.3f}° ({pitch:.6f} rad)   (+90° = pointing straight down)")
-    con.print(output.matrix_table(T, f"T_world_{robot.chain.tool_name}"))
+        page.print(f"tool pitch     {math.degrees(pitch):.3f}° ({pitch:.6f} rad)   (+90° = pointing straight down)")
+    page.matrix(T, f"T_world_{robot.chain.tool_name}")
     for v in violations:
-        con.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
+        page.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
     for note in notes:
-        con.print(f"[yellow]note:[/yellow] {note}")
+        page.print(f"[yellow]note:[/yellow] {note}")
+    page.show()
     return 0
 
 

@@ -13,10 +13,10 @@ and gh do): an empty command line asks what robokin can do; it is no mistake to 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
-import threading
 from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any, NoReturn
@@ -24,55 +24,56 @@ from typing import Any, NoReturn
 from robokin.cli import output
 from robokin.errors import InputError, RobokinError
 
-#: adds a command module's subcommands to the parser's subparsers
-Register = Callable[[Any], None]
+#: adds a command module's subcommands to the parser's subparsers: every one, or (given a command's
+#: name, for a module that can) that command's alone
+Register = Callable[[Any, str | None], None]
 
 
 # one function per command module, importing it only when called: `robokin fk` loads the kinematics
-# commands alone, not the motion, picture or ROS ones (and their imports)
-def _kinematics(sub: Any) -> None:
+# commands alone, not the motion, picture or ROS ones (and their imports), and registers fk alone
+def _kinematics(sub: Any, word: str | None = None) -> None:
     from robokin.cli import kinematics
 
-    kinematics.register(sub)
+    kinematics.register(sub, word)
 
 
-def _motion(sub: Any) -> None:
+def _motion(sub: Any, word: str | None = None) -> None:
     from robokin.cli import motion
 
     motion.register(sub)
 
 
-def _sim(sub: Any) -> None:
+def _sim(sub: Any, word: str | None = None) -> None:
     from robokin.cli import sim
 
     sim.register(sub)
 
 
-def _shell(sub: Any) -> None:
+def _shell(sub: Any, word: str | None = None) -> None:
     from robokin.cli import shell
 
     shell.register(sub)
 
 
-def _hardware(sub: Any) -> None:
+def _hardware(sub: Any, word: str | None = None) -> None:
     from robokin.cli import hardware
 
     hardware.register(sub)
 
 
-def _viz(sub: Any) -> None:
+def _viz(sub: Any, word: str | None = None) -> None:
     from robokin.cli import viz
 
     viz.register(sub)
 
 
-def _tasks(sub: Any) -> None:
+def _tasks(sub: Any, word: str | None = None) -> None:
     from robokin.cli import tasks
 
     tasks.register(sub)
 
 
-def _ros(sub: Any) -> None:
+def _ros(sub: Any, word: str | None = None) -> None:
     from robokin.cli import ros
 
     ros.register(sub)
@@ -202,8 +203,11 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     word = None if argv is None else _command_word(argv)
-    for register in (COMMANDS[word],) if word in COMMANDS else COMMAND_MODULES:
-        register(sub)
+    if word is not None and word in COMMANDS:
+        COMMANDS[word](sub, word)
+    else:
+        for register in COMMAND_MODULES:
+            register(sub, None)
     return parser
 
 
@@ -240,7 +244,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             raise SystemExit(EXIT_TERMINATED)
 
-    if threading.current_thread() is threading.main_thread():
+    with contextlib.suppress(ValueError):  # ValueError: not the main thread, where signal handlers live
         previous_term, installed = signal.signal(signal.SIGTERM, on_sigterm), True
     try:
         code = _main(args_in)
