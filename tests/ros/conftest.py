@@ -25,7 +25,7 @@ from tests.ros.served import VERSION, Served, version_info
 
 #: the files of one version's tests only: the others' are not collected in its run
 ONLY = {
-    1: ("test_config.py", "test_kinematics_services.py", "test_ros1_only.py"),
+    1: ("test_config.py", "test_kinematics_services.py", "test_ros1_only.py", "test_ros1_actions.py"),
     2: ("test_ros2_only.py", "test_ros2_interfaces.py", "test_ros2_kinematics.py", "test_ros2_actions.py"),
 }
 
@@ -53,7 +53,7 @@ def pytest_configure(config) -> None:
 
 
 def pytest_generate_tests(metafunc) -> None:
-    """``command``: each command mode of this run's version (ROS 1: service, topic; ROS 2: topic)."""
+    """``command``: each command mode of this run's version (ROS 1: auto, service, topic; ROS 2: auto, topic)."""
     if "command" in metafunc.fixturenames and VERSION is not None:
         metafunc.parametrize("command", version_info(VERSION).commands)
 

@@ -57,7 +57,7 @@ VERSIONS = {
         1,
         "ros1",
         Ros1Backend,
-        ("service", "topic"),
+        ("auto", "service", "topic"),
         ("joint1", "joint2", "joint3", "joint4", "gripper"),
         (0.0, -1.0, 1.0, 0.0, 0.0),
         discovery=1.0,

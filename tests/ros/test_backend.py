@@ -141,7 +141,9 @@ MAPPED = {
         'joint_path_service = "/mapped/goal_joint_space_path"\n'
         'tool_control_service = "/mapped/goal_tool_control"\n'
         'trajectory_topic = "/mapped/command"\n'
-        'gripper_topic = "/mapped/gripper"\n',
+        'gripper_topic = "/mapped/gripper"\n'
+        'trajectory_action = "/mapped/follow"\n'
+        'gripper_action = "/mapped/gripper_cmd"\n',
         ("waist", "shoulder", "elbow", "wrist", "hand"),
     ),
     2: (
@@ -233,9 +235,14 @@ def test_no_controller_is_one_sentence_within_the_timeout(transport, ros, omx, c
         "topic": ({"trajectory_topic": "/lonely/command"}, rf"^nothing subscribes to /lonely/command after {t:g} s; "),
         "auto": (
             {"trajectory_topic": "/lonely/command", "trajectory_action": "/lonely/follow"},
-            rf"^neither an action server at /lonely/follow nor a subscriber of /lonely/command after {t:g} s; ",
+            rf"^neither an action server at /lonely/follow nor a subscriber of /lonely/command after {t:g} s; "
+            if ros.version == 2
+            else rf"^found neither the FollowJointTrajectory action /lonely/follow, nor ROBOTIS's service "
+            rf"/lonely/goal, nor a subscriber of /lonely/command on the master within {t:g} s; ",
         ),
     }[command]
+    if ros.version == 1 and command == "auto":
+        options["joint_path_service"] = "/lonely/goal"
     try:
         t0 = time.monotonic()
         with pytest.raises(BackendError, match=message) as e:

@@ -20,7 +20,11 @@ def test_the_omx_needs_no_table_the_defaults_are_robotis_names():
     omx = robokin.load("omx")
     one, two = ros_config(omx, 1), ros_config(omx, 2)
     assert one.joints == two.joints == ("joint1", "joint2", "joint3", "joint4")
-    assert (one.command, one.gripper_joint, one.trajectory_topic) == ("service", "gripper", "/arm_controller/command")
+    assert (one.command, one.gripper_joint, one.trajectory_topic) == ("auto", "gripper", "/arm_controller/command")
+    assert (one.trajectory_action, one.gripper_action) == (
+        "/arm_controller/follow_joint_trajectory",
+        "/gripper_controller/gripper_cmd",
+    )
     assert (one.joint_path_service, one.tool_control_service) == ("/goal_joint_space_path", "/goal_tool_control")
     assert (two.command, two.gripper_joint) == ("auto", "gripper_left_joint")
     assert (two.trajectory_action, two.gripper_action) == (
@@ -64,7 +68,7 @@ def test_an_unknown_key_in_the_table_names_the_known_ones(tmp_path):
         ({"joints": {"joint1": "a", "joint2": "a"}}, "two joints of omx map to the same ROS name"),
         ({"joint_states": ""}, "joint_states in the ROS options must be a non-empty string"),
         ({"timeout": -1}, "timeout in the ROS options must be a positive number of seconds"),
-        ({"command": "action"}, "command must be one of service, topic for ROS 1"),
+        ({"command": "ros"}, "command must be one of auto, action, service, topic for ROS 1, got 'ros'"),
         ({"gripper_joint": "joint1"}, "the gripper's ROS name 'joint1' is also a joint's"),
         ({"speed": 1}, "unknown ROS options speed"),
     ],
@@ -72,3 +76,14 @@ def test_an_unknown_key_in_the_table_names_the_known_ones(tmp_path):
 def test_bad_options_are_one_sentence(options, message):
     with pytest.raises(InputError, match=message):
         ros_config(robokin.load("omx"), 1, **options)
+
+
+@pytest.mark.parametrize("mode", ["auto", "action", "service", "topic"])
+def test_every_ros1_command_mode_is_accepted_and_ros2_has_no_service(mode):
+    omx = robokin.load("omx")
+    assert ros_config(omx, 1, command=mode).command == mode
+    if mode == "service":
+        with pytest.raises(InputError, match="command must be one of auto, action, topic for ROS 2, got 'service'"):
+            ros_config(omx, 2, command=mode)
+    else:
+        assert ros_config(omx, 2, command=mode).command == mode

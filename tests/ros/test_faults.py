@@ -172,7 +172,9 @@ CRASH_NAMES = {
     'joint_path_service = "/crash/goal_joint_space_path"\n'
     'tool_control_service = "/crash/goal_tool_control"\n'
     'trajectory_topic = "/crash/command"\n'
-    'gripper_topic = "/crash/gripper"\n',
+    'gripper_topic = "/crash/gripper"\n'
+    'trajectory_action = "/crash/follow"\n'
+    'gripper_action = "/crash/gripper_cmd"\n',
     2: '[hardware.ros.ros2]\ntrajectory_topic = "/crash/arm"\ngripper_topic = "/crash/gripper"\n'
     'trajectory_action = "/crash/follow"\ngripper_action = "/crash/gripper_cmd"\n',
 }

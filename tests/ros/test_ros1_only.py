@@ -134,11 +134,13 @@ def lock_of(robot, **options):
 # ---------------------------------------------------------------------- the lock
 def test_the_lock_is_keyed_by_the_master_and_the_controller(monkeypatch, omx):
     monkeypatch.setenv("ROS_MASTER_URI", "http://localhost:11311/")
-    spelled_otherwise = lock_of(omx)
+    spelled_otherwise = lock_of(omx, command="service")
     monkeypatch.setenv("ROS_MASTER_URI", "http://127.0.0.1:11311")
-    service, topic = lock_of(omx), lock_of(omx, command="topic")
+    service, topic = lock_of(omx, command="service"), lock_of(omx, command="topic")
+    # the action, and auto (which may choose it), lock the arm's controller by its topic's name
+    assert lock_of(omx).path == lock_of(omx, command="action").path == topic.path
     monkeypatch.setenv("ROS_MASTER_URI", "http://127.0.0.1:11312")
-    other_master = lock_of(omx)
+    other_master = lock_of(omx, command="service")
     assert spelled_otherwise.path == service.path
     assert len({service.path, topic.path, other_master.path}) == 3
     assert service.resource == "the ROS controller /goal_joint_space_path on the master http://127.0.0.1:11311"
@@ -150,7 +152,9 @@ def test_the_lock_is_keyed_by_the_master_and_the_controller(monkeypatch, omx):
 
 def test_a_second_backend_is_refused_and_a_read_only_one_reads_but_commands_nothing(served, omx):
     with Ros1Backend(omx) as driver:
-        with pytest.raises(LockedError, match=r"^the ROS controller /goal_joint_space_path on the master .* is in use"):
+        with pytest.raises(
+            LockedError, match=r"^the ROS controller /arm_controller/command on the master .* is in use"
+        ):
             Ros1Backend(omx).connect()
         with Ros1Backend(omx, read_only=True) as reader:
             before = reader.read_joints()

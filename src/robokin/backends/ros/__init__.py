@@ -15,6 +15,8 @@ The plumbing, shared with what serves ROS (:mod:`robokin.servers`), written once
   rospy (ROS 1) and on rclpy (ROS 2);
 - :mod:`~robokin.backends.ros.open_manipulator`: ROBOTIS's ``SetJointPosition`` service type, built at
   run time (ROS 1);
+- :mod:`~robokin.backends.ros.control_msgs1`: control_msgs' FollowJointTrajectory and GripperCommand
+  actions, built at run time (ROS 1);
 - :mod:`~robokin.backends.ros.states`: the joint states a backend watches.
 
 Importing this package imports neither ROS: ``rospy`` or ``rclpy`` is imported when a transport opens.

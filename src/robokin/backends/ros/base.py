@@ -41,8 +41,9 @@ its ROS graph (:func:`robokin.locking.ros_lock` through :meth:`RosBackend._resou
 the master's URI and the ``joint_path_service`` or ``trajectory_topic``, ROS 2: ``ROS_DOMAIN_ID``
 and the ``trajectory_topic``), so a second robokin process on this machine gets a
 :class:`~robokin.locking.LockedError` ("... is in use by PID n", exit code 6) instead of
-interleaving its motion with the first one's. The lock is per command target: the service and
-the topic of ROS 1 are two controllers. A ``read_only=True`` backend takes no lock, only reads
+interleaving its motion with the first one's. The lock is per command target, named before
+connecting: ``command="service"`` locks the service, every other mode (the action and ``"auto"``
+too, whatever it finds) the trajectory topic. A ``read_only=True`` backend takes no lock, only reads
 the joint states and commands nothing (for watching an arm that another process drives).
 """
 

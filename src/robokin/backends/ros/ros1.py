@@ -1,19 +1,25 @@
-"""The ``ros1`` backend: an arm behind ROS 1 (rospy), e.g. ROBOTIS's Noetic controller.
+"""The ``ros1`` backend: an arm behind ROS 1 (rospy), e.g. ROBOTIS's Noetic controller or a
+ros_control ``joint_trajectory_controller`` (Gazebo, MoveIt).
 
-By default it commands the arm through ROBOTIS's ``/goal_joint_space_path`` and
-``/goal_tool_control`` services (``command="service"``), as the original project did; with
-``command="topic"`` it sends ``trajectory_msgs/JointTrajectory`` messages to
-``trajectory_topic`` (default ``/arm_controller/command``, a ``joint_trajectory_controller``'s).
+With ``command="auto"`` (the default) it asks the master what the arm offers and uses the best:
+``control_msgs/FollowJointTrajectoryAction`` goals to ``/arm_controller/follow_joint_trajectory``
+(and ``control_msgs/GripperCommandAction`` goals to ``/gripper_controller/gripper_cmd`` where that
+is offered) through actionlib; else ROBOTIS's ``/goal_joint_space_path`` and ``/goal_tool_control``
+services, as the original project did; else ``trajectory_msgs/JointTrajectory`` messages to
+``trajectory_topic`` (default ``/arm_controller/command``). ``command="action"``, ``"service"`` or
+``"topic"`` chooses (:attr:`~robokin.backends.ros.base.RosBackend.via` says what is used).
 
-``rospy`` comes from Debian's packages (``python3-rospy``, ``python3-sensor-msgs``,
-``python3-trajectory-msgs``, ``python3-genpy``, ``python3-genmsg``), built for
-``/usr/bin/python3``: use a venv made from it with ``--system-site-packages``. One process has one
+``rospy`` and ``actionlib`` come from Debian's packages (``python3-rospy``, ``python3-sensor-msgs``,
+``python3-trajectory-msgs``, ``python3-genpy``, ``python3-genmsg``, ``python3-actionlib``,
+``python3-actionlib-msgs``), built for ``/usr/bin/python3``: use a venv made from it with
+``--system-site-packages``; ``control_msgs`` is built at run time
+(:mod:`~robokin.backends.ros.control_msgs1`). One process has one
 ROS 1 node, on one master (``ROS_MASTER_URI``); it listens on 127.0.0.1 unless ``ROS_HOSTNAME``
 or ``ROS_IP`` says otherwise.
 
 One process at a time drives a controller of a master: the lock is keyed by the master's URI
 (``localhost`` counts as ``127.0.0.1``, the port defaults to 11311) and the controller's name
-(the ``joint_path_service``, or the ``trajectory_topic`` with ``command="topic"``).
+(the ``joint_path_service`` with ``command="service"``, else the ``trajectory_topic``).
 """
 
 from __future__ import annotations
