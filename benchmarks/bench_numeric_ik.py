@@ -1,4 +1,4 @@
-"""Numeric IK: robokin against RTB's C++ ``ik_LM`` and ikpy, on the OMX and the UR5e.
+"""Numeric IK: robokin against RTB's C++ ``ik_LM``, a pinocchio LM loop and ikpy, on the OMX and the UR5e.
 
     python benchmarks/bench_numeric_ik.py [--quick] [--json out.json]
 
@@ -11,7 +11,11 @@ angles, unlike ``acos`` of the trace).
 Peers: Robotics Toolbox for Python 1.5 (``ets.ik_LM``, C++ Levenberg-Marquardt; the OMX from
 ``tests/data/omx_x.urdf``, the UR5e as a ``DHRobot`` built from robokin's DH table, since RTB's
 ``models.UR5`` has the UR5's numbers, not the UR5e's) and ikpy 4 (position only, OMX, a few
-targets: it is slow). Progress goes to stderr, the report (Markdown) to stdout.
+targets: it is slow), and pinocchio 3 through a Levenberg-Marquardt loop written here as its
+documentation's inverse-kinematics example writes one (:class:`PinocchioLM`: damped least squares
+on ``computeFrameJacobian`` and ``Jlog6``, full steps, clamped to the joint limits, seeded random
+restarts), on models built from robokin's chains (checked to agree to 1e-12). Progress goes to
+stderr, the report (Markdown) to stdout. ``rows(quick)`` gives benchmarks/run.py its rows.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import json
 import math
 import sys
 import time
+import types
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -117,10 +122,109 @@ def check_models(arms: dict[str, robokin.Robot], ets: dict[str, Any]) -> dict[st
     return out
 
 
+class PinocchioLM:
+    """Numeric IK with pinocchio as its users write it (its documentation's damped-least-squares
+    example, with Levenberg-Marquardt's damping): per iteration ``forwardKinematics``,
+    ``updateFramePlacement``, the error ``log(oMf^-1 T)`` in the tool frame, ``computeFrameJacobian``
+    (LOCAL) times ``-Jlog6``, the step ``-J^T (J J^T + damping I)^-1 e``, ``integrate``, then the
+    joint limits by clamping; a step that lowers the error is taken and the damping divided by 10,
+    else the damping is multiplied by 10; a seeded random restart within the limits when
+    ``max_iterations`` pass (30 and 100 restarts: RTB's ``ilimit`` and ``slimit``). Tolerance:
+    ``|e| < tol``, the 6-vector (m, rad), as robokin's 1e-9."""
+
+    def __init__(self, arm: robokin.Robot, seed: int = SEED) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        model = pin.Model()
+        parent = 0
+        for i, j in enumerate(arm.chain.joints):
+            origin = arm.chain.base @ j.origin if i == 0 else j.origin
+            axis = np.asarray(j.axis, dtype=float)
+            if j.kind == "prismatic":
+                jm: Any = pin.JointModelPrismaticUnaligned(axis)
+            elif np.array_equal(axis, [1.0, 0.0, 0.0]):
+                jm = pin.JointModelRX()
+            elif np.array_equal(axis, [0.0, 1.0, 0.0]):
+                jm = pin.JointModelRY()
+            elif np.array_equal(axis, [0.0, 0.0, 1.0]):
+                jm = pin.JointModelRZ()
+            else:
+                jm = pin.JointModelRevoluteUnaligned(axis)
+            parent = model.addJoint(parent, jm, pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy()), j.name)
+        T = arm.chain.tool
+        self.fid = model.addFrame(
+            pin.Frame("tool", parent, pin.SE3(T[:3, :3].copy(), T[:3, 3].copy()), pin.FrameType.OP_FRAME)
+        )
+        model.lowerPositionLimit = np.asarray(arm.lower, dtype=float)
+        model.upperPositionLimit = np.asarray(arm.upper, dtype=float)
+        self.model, self.data = model, model.createData()
+        self.lower, self.upper = arm.lower.copy(), arm.upper.copy()
+        self.rng = np.random.default_rng(seed)
+        self.eye = np.eye(6)
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        pin = self.pin
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacement(self.model, self.data, self.fid)
+        return np.array(self.data.oMf[self.fid].homogeneous)
+
+    def solve(self, T: np.ndarray, tol: float = 1e-9, max_iterations: int = 30, restarts: int = 100) -> Any:
+        pin, model, data, fid = self.pin, self.model, self.data, self.fid
+        target = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+        q = np.clip(np.zeros(model.nq), self.lower, self.upper)
+        iterations = 0
+        for start in range(restarts + 1):
+            damping = 1e-3
+            err, iMd = self._error(q, target)
+            e2 = float(err @ err)
+            for _ in range(max_iterations):
+                if e2 < tol * tol:
+                    return types.SimpleNamespace(q=q, success=True, iterations=iterations, restarts=start)
+                iterations += 1
+                J = -pin.Jlog6(iMd.inverse()) @ pin.computeFrameJacobian(model, data, q, fid)
+                v = -J.T @ np.linalg.solve(J @ J.T + damping * self.eye, err)
+                q_new = np.clip(pin.integrate(model, q, v), self.lower, self.upper)
+                err_new, iMd_new = self._error(q_new, target)
+                e2_new = float(err_new @ err_new)
+                if e2_new < e2:  # accepted: trust the linear model more
+                    q, err, iMd, e2 = q_new, err_new, iMd_new, e2_new
+                    damping = max(damping * 0.1, 1e-12)
+                else:
+                    damping *= 10.0
+            if e2 < tol * tol:
+                return types.SimpleNamespace(q=q, success=True, iterations=iterations, restarts=start)
+            q = self.rng.uniform(self.lower, self.upper)
+        return types.SimpleNamespace(q=q, success=False, iterations=iterations, restarts=restarts)
+
+    def _error(self, q: np.ndarray, target: Any) -> tuple[np.ndarray, Any]:
+        """``log(oMf(q)^-1 target)`` (6,) and ``oMf^-1 target``; leaves ``data`` at ``q``."""
+        pin = self.pin
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacement(self.model, self.data, self.fid)
+        iMd = self.data.oMf[self.fid].actInv(target)
+        return pin.log(iMd).vector, iMd
+
+
+def pinocchio_models(arms: dict[str, robokin.Robot]) -> dict[str, PinocchioLM]:
+    """One :class:`PinocchioLM` per arm, its model checked against robokin's FK (max |ΔT| < 1e-12)."""
+    out = {}
+    for name, arm in arms.items():
+        lm = PinocchioLM(arm)
+        Q = arm.random_configurations(200, rng=SEED + 4)
+        d = max(float(np.abs(arm.fk(q) - lm.fk(q)).max()) for q in Q)
+        assert d < 1e-12, f"robokin and the pinocchio model disagree on the {name} by {d}"
+        out[name] = lm
+    return out
+
+
 # ---------------------------------------------------------------------------------- measurements
-def single(arm: robokin.Robot, ets: Any, Ts: list[np.ndarray], n_rtb: int, rounds: int) -> dict[str, Any]:
+def single(
+    arm: robokin.Robot, ets: Any, Ts: list[np.ndarray], n_rtb: int, rounds: int, lm: PinocchioLM | None = None
+) -> dict[str, Any]:
     """Single-target solves of the same poses: robokin numeric (and auto), RTB ik_LM at tol 1e-12
-    and at its default tol. Rounds interleave the libraries so that a slow spell hits all."""
+    and at its default tol, the pinocchio LM loop. Rounds interleave the libraries so that a slow
+    spell hits all."""
     solvers: dict[str, Callable[[np.ndarray], Any]] = {
         "robokin numeric": lambda T: arm.ik_numeric(T),
         "robokin numeric, near=home": lambda T: arm.ik_numeric(T, near=arm.pose("home")),
@@ -130,11 +234,13 @@ def single(arm: robokin.Robot, ets: Any, Ts: list[np.ndarray], n_rtb: int, round
     }
     if arm.has_closed_form:
         solvers["robokin ik (auto: closed form)"] = lambda T: arm.ik(T)
+    if lm is not None:
+        solvers["pinocchio LM"] = lm.solve
     times: dict[str, list[float]] = {k: [] for k in solvers}
     answers: dict[str, list[Any]] = {}
     for r in range(rounds):
         for name, fn in solvers.items():
-            items = Ts[:n_rtb] if name.startswith("rtb") else Ts
+            items = Ts[:n_rtb] if name.startswith(("rtb", "pinocchio")) else Ts
             ts, out = timed(fn, items)
             times[name] += ts
             answers.setdefault(name, out)
@@ -257,6 +363,14 @@ def report(raw: dict[str, Any]) -> str:
             f"| {name} pose, one solve, median (numeric, near=home) | {us(hm['time']['median'])} "
             f"| {us(rt['time']['median'])} | {rt['time']['median'] / hm['time']['median']:.2f}× | — | — |"
         )
+        if "pinocchio LM" in s:
+            pl = s["pinocchio LM"]
+            lines.append(
+                f"| {name} pose, one solve, median (numeric) vs pinocchio LM loop "
+                f"({pct(pl['verified_strict'])} verified 1e-9 m+rad) | {us(rk['time']['median'])} "
+                f"| pinocchio: {us(pl['time']['median'])} | {pl['time']['median'] / rk['time']['median']:.2f}× "
+                "(pinocchio / robokin) | — | — |"
+            )
         rd = s["rtb ik_LM default tol"]
         lines.append(
             f"| {name} success, reported / verified 1e-9 m+rad / verified 1e-5 m+rad | "
@@ -321,24 +435,77 @@ def main() -> None:
     rounds = 1 if args.quick else 2
     n_batch = 20_000 if args.quick else 50_000
 
+    raw = measure(n_single, n_rtb, rounds, n_batch)
+    print(report(raw))
+    print(notes(raw))
+    if args.json:
+        args.json.write_text(json.dumps(raw, indent=2))
+
+
+def measure(n_single: int, n_rtb: int, rounds: int, n_batch: int, ikpy: bool = True) -> dict[str, Any]:
+    """Every number of the report (see :func:`main` for the sizes)."""
     arms = {"omx": robokin.load("omx"), "ur5e": robokin.load("ur5e")}
     ets = rtb_models(arms["omx"], arms["ur5e"])
+    lms = pinocchio_models(arms)
     raw: dict[str, Any] = {"model_check": check_models(arms, ets), "single": {}, "batch": {}}
     for name, arm in arms.items():
         Q = arm.random_configurations(n_single, rng=SEED)
         Ts = list(arm.fk(Q))
         log(f"{name}: {n_single} single-target solves")
-        raw["single"][name] = single(arm, ets[name], Ts, n_rtb, rounds)
-    log("omx: ikpy, position only")
-    Q = arms["omx"].random_configurations(100, rng=SEED + 3)
-    raw["ikpy"] = ikpy_position(arms["omx"], list(arms["omx"].fk(Q)))
+        raw["single"][name] = single(arm, ets[name], Ts, n_rtb, rounds, lms[name])
+    if ikpy:
+        log("omx: ikpy, position only")
+        Q = arms["omx"].random_configurations(100, rng=SEED + 3)
+        raw["ikpy"] = ikpy_position(arms["omx"], list(arms["omx"].fk(Q)))
     for name, arm in arms.items():
         log(f"{name}: batch of {n_batch}")
         raw["batch"][name] = batch(arm, n_batch, 3)
-    print(report(raw))
-    print(notes(raw))
-    if args.json:
-        args.json.write_text(json.dumps(raw, indent=2))
+    return raw
+
+
+def rows(quick: bool) -> list[dict[str, Any]]:
+    """benchmarks/run.py's rows: one numeric solve (median) and batched targets/s, robokin against RTB's
+    ``ik_LM`` (C++, tol=1e-12, joint limits) and the pinocchio LM loop, per arm; a peer without a
+    batch solver is counted one target after another (1 / its median)."""
+    raw = measure(150 if quick else 400, 150 if quick else 400, 1 if quick else 2, 5_000 if quick else 20_000, False)
+    out: list[dict[str, Any]] = []
+
+    def row(metric: str, robokin_: str, peer: str, ratio: float | None, target: str, met: bool | None) -> None:
+        out.append({"metric": metric, "robokin": robokin_, "peer": peer, "ratio": ratio, "target": target, "met": met})
+
+    for name in ("omx", "ur5e"):
+        s = raw["single"][name]
+        rk = s["robokin numeric"]
+        t = rk["time"]["median"]
+        ok = f"{pct(rk['verified_strict'])} verified"
+        for key, label, target, need in (
+            ("rtb ik_LM tol=1e-12", "RTB C++ `ik_LM(T, tol=1e-12, joint_limits=True)`", "≥ 0.5×", 0.5),
+            ("pinocchio LM", "pinocchio LM loop (`computeFrameJacobian`, in bench_numeric_ik.py)", "info", None),
+        ):
+            p = s[key]
+            pt = p["time"]["median"]
+            row(
+                f"6. numeric IK, {name} pose, one solve (µs, median) vs {label}",
+                f"{t * 1e6:.1f} ({ok})",
+                f"{pt * 1e6:.1f} ({pct(p['verified_strict'])} verified 1e-9, {pct(p['verified_loose'])} 1e-5)",
+                pt / t,
+                target,
+                None if need is None else pt / t >= need,
+            )
+        b = raw["batch"][name]
+        rate = b["targets_per_s"]
+        rt_rate = 1.0 / s["rtb ik_LM tol=1e-12"]["time"]["median"]
+        pin_rate = 1.0 / s["pinocchio LM"]["time"]["median"]
+        row(
+            f"6. numeric IK, {name}, `ik_numeric_batch` of {b['targets']:,} poses (targets/s) vs RTB, pinocchio "
+            "one by one",
+            f"{rate:,.0f} ({pct(b['verified_strict'])} verified)",
+            f"RTB {rt_rate:,.0f}, pinocchio {pin_rate:,.0f}",
+            rate / rt_rate,
+            "≥ 20,000 /s" if name == "omx" else "info",
+            rate >= 20_000 if name == "omx" else None,
+        )
+    return out
 
 
 if __name__ == "__main__":

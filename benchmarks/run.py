@@ -2,16 +2,22 @@
 
     python benchmarks/run.py [--quick] [--json out.json]
 
-Peers: pinocchio (single FK), Robotics Toolbox for Python (batched FK, numeric IK), ikpy (numeric
-IK), and a hand-written NumPy closed-form FK of the OMX defined below. Every library solves the
-same problems (same seeded configurations and targets) on the same machine, in one process; the
-results are checked to agree before anything is timed. See benchmarks/README.md for how to read
-the table.
+Peers: pinocchio (single FK, numeric IK), Robotics Toolbox for Python (batched FK, IK), ikpy
+(numeric IK), a hand-written NumPy closed-form FK of the OMX and the same closed form compiled by
+numba on one core (both defined below). Every library solves the same problems (same seeded
+configurations and targets) on the same machine, in one process; the results are checked to agree
+before anything is timed. See benchmarks/README.md for how to read the table.
+
+robokin's compiled kernels (the ``fast`` extra, numba) run where numba is installed, unless
+``ROBOKIN_ACCEL=0``: a long-running process such as this one is past the automatic switch's rent
+time, so the script turns them on from the start (``robokin.collision.accel.use(True)``); the
+batched rows also time the NumPy path.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import gc
 import json
 import math
@@ -39,6 +45,33 @@ N_BATCH = 100_000
 ENV_PREFIXES = ("OPENBLAS", "OMP_", "MKL_", "NVPL", "GOTO", "BLIS", "PYTHON")  # printed when set
 
 perf_counter = time.perf_counter
+
+
+def compiled_available() -> tuple[bool, str]:
+    """Whether robokin's compiled kernels run in this benchmark, and why not."""
+    from robokin import extras
+    from robokin.collision import accel
+
+    if os.environ.get(accel.ENV, "").strip().lower() in ("0", "off", "false", "no"):
+        return False, f"{accel.ENV}=0"
+    if not extras.installed("numba"):
+        return False, "numba not installed"
+    return True, ""
+
+
+def use_compiled(flag: bool) -> None:
+    """Run robokin's batched kinematics compiled (True) or on NumPy (False)."""
+    from robokin.collision import accel
+
+    accel.use(flag)
+
+
+def numba_threads(k: int | None) -> int:
+    """Set numba's thread count (None: all of them); the count in use."""
+    import numba
+
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS if k is None else k)
+    return int(numba.get_num_threads())
 
 
 # ---------------------------------------------------------------------------------- settings
@@ -174,6 +207,43 @@ def handwritten_fk(Q: np.ndarray) -> np.ndarray:
     return T
 
 
+_CLOSED: list[Callable[[np.ndarray], np.ndarray]] = []
+
+
+def numba_closed_form_fk() -> Callable[[np.ndarray], np.ndarray]:
+    """:func:`handwritten_fk`'s formulas compiled by numba, one loop on one core (compiled on first
+    use, not cached: nothing is written to the checkout)."""
+    if _CLOSED:
+        return _CLOSED[0]
+    from numba import njit
+
+    @njit(nogil=True)
+    def loop(Q: np.ndarray, T: np.ndarray) -> None:  # pragma: no cover - compiled
+        for k in range(Q.shape[0]):
+            q1, q2 = Q[k, 0], Q[k, 1]
+            q23 = q2 + Q[k, 2]
+            q234 = q23 + Q[k, 3]
+            c1, s1 = math.cos(q1), math.sin(q1)
+            c2, s2 = math.cos(q2), math.sin(q2)
+            c23, s23 = math.cos(q23), math.sin(q23)
+            c234, s234 = math.cos(q234), math.sin(q234)
+            r = 0.024 * c2 + 0.128 * s2 + 0.124 * c23 + 0.126 * c234
+            z = 0.0765 - 0.024 * s2 + 0.128 * c2 - 0.124 * s23 - 0.126 * s234
+            T[k, 0, 0], T[k, 0, 1], T[k, 0, 2], T[k, 0, 3] = c1 * c234, -s1, c1 * s234, 0.012 + c1 * r
+            T[k, 1, 0], T[k, 1, 1], T[k, 1, 2], T[k, 1, 3] = s1 * c234, c1, s1 * s234, s1 * r
+            T[k, 2, 0], T[k, 2, 1], T[k, 2, 2], T[k, 2, 3] = -s234, 0.0, c234, z
+            T[k, 3, 0], T[k, 3, 1], T[k, 3, 2], T[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+
+    def fk(Q: np.ndarray) -> np.ndarray:
+        T = np.empty((Q.shape[0], 4, 4))
+        loop(Q, T)
+        return T
+
+    fk(np.zeros((2, 4)))  # compile
+    _CLOSED.append(fk)
+    return fk
+
+
 def wrapped(a: np.ndarray) -> np.ndarray:
     """Angles (or angle differences) wrapped to (-pi, pi]."""
     return math.pi - np.mod(math.pi - a, 2.0 * math.pi)
@@ -287,8 +357,8 @@ class Suite:
                 f"{t * 1e6:.2f}",
                 f"{pin_t * 1e6:.2f} (pinocchio)",
                 ratio,
-                "≥ 0.5× (≤ 2× pin's time)",
-                ratio >= 0.5,
+                "≥ 0.67× (≤ 1.5× pin's time)",
+                ratio >= 1.0 / 1.5,
             )
         self.notes.append(
             "1: pinocchio = forwardKinematics + updateFramePlacement + data.oMf[id] (an SE3, no copy); "
@@ -296,61 +366,110 @@ class Suite:
         )
 
     # ------------------------------------------------------------------ 2. batched FK
-    def batch_fk(self) -> None:
+    @functools.cached_property
+    def ets(self) -> Any:
+        """RTB's model of the OMX (the URDF, tool end_effector_link)."""
         import roboticstoolbox as rtb
 
-        arm, Q = self.arm, self.Q
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # rtb 1.5 deprecates Robot.URDF() in favour of URDF_read()
-            ets = rtb.ERobot.URDF(str(URDF)).ets(end=TOOL)
-        self.ets = ets
+            return rtb.ERobot.URDF(str(URDF)).ets(end=TOOL)
 
-        T_rk = arm.fk(Q)
+    def batch_fk(self) -> None:
+        arm, Q, ets = self.arm, self.Q, self.ets
+        compiled, why = compiled_available()
+
+        use_compiled(False)
+        T_np = arm.fk(Q)
         T_rtb = ets.eval(Q)  # rtb 1.5: an (N, n) array is a trajectory, evaluated in C -> (N, 4, 4)
         T_hand = handwritten_fk(Q)
-        assert T_rk.shape == T_rtb.shape == T_hand.shape == (N_BATCH, 4, 4), (T_rk.shape, T_rtb.shape)
-        d_rtb = float(np.abs(T_rk - T_rtb).max())
-        d_hand = float(np.abs(T_rk - T_hand).max())
-        assert d_rtb < 1e-12, f"robokin and RTB batched FK differ by {d_rtb}"
-        assert d_hand < 1e-12, f"robokin and the hand-written FK differ by {d_hand}"
-        del T_rk, T_rtb, T_hand
+        assert T_np.shape == T_rtb.shape == T_hand.shape == (N_BATCH, 4, 4), (T_np.shape, T_rtb.shape)
+        diffs = {"rtb": float(np.abs(T_np - T_rtb).max()), "hand": float(np.abs(T_np - T_hand).max())}
+        fns: dict[str, Callable[[], Any]] = {
+            "numpy": lambda: (use_compiled(False), arm.fk(Q)),
+            "rtb": lambda: ets.eval(Q),
+            "hand": lambda: handwritten_fk(Q),
+        }
+        threads = 0
+        if compiled:
+            closed = numba_closed_form_fk()
+            use_compiled(True)
+            threads = numba_threads(None)
+            diffs["compiled"] = float(np.abs(arm.fk(Q) - T_np).max())
+            diffs["numba_closed_form"] = float(np.abs(closed(Q) - T_np).max())
+            fns["compiled"] = lambda: (use_compiled(True), arm.fk(Q))
+            fns["closed"] = lambda: closed(Q)
+        for k, d in diffs.items():
+            assert d < 1e-12, f"robokin and {k} batched FK differ by {d}"
+        del T_np, T_rtb, T_hand
 
         reps = self.s.batch_repeats
-        res: dict[str, list[float]] = {"robokin": [], "rtb": [], "hand": []}
-        fns = {"robokin": lambda: arm.fk(Q), "rtb": lambda: ets.eval(Q), "hand": lambda: handwritten_fk(Q)}
+        res: dict[str, list[float]] = {k: [] for k in fns}
         for _ in range(reps):  # interleaved, one run each per round
             for name, fn in fns.items():
                 res[name] += time_runs(fn, 1, warmup=1 if not res[name] else 0)
+        use_compiled(compiled)
         st = {k: stats(v) for k, v in res.items()}
         self.raw["fk_batch"] = {
             "unit": "s per batch",
             "N": N_BATCH,
-            "max_abs_diff_vs_rtb": d_rtb,
-            "max_abs_diff_vs_handwritten": d_hand,
-            "robokin_fk": st["robokin"],
+            "max_abs_diff_vs_robokin_numpy": diffs,
+            "robokin_fk_numpy": st["numpy"],
             "rtb_ets_eval": st["rtb"],
             "handwritten_numpy": st["hand"],
         }
-        t = st["robokin"]["median"]
-        for key, label, target, need in (
-            ("rtb", "RTB `ets.eval(Q)`", "≥ 3×", 3.0),
-            ("hand", "hand-written NumPy", "≥ 0.9×", 0.9),
-        ):
-            p = st[key]["median"]
-            self.row(
-                f"2. batched FK, 100k configs (ms, median) vs {label}",
-                f"{t * 1e3:.2f}",
-                f"{p * 1e3:.2f}",
-                p / t,
-                target,
-                p / t >= need,
+        t_np = st["numpy"]["median"]
+        rtb_t, hand_t = st["rtb"]["median"], st["hand"]["median"]
+        if compiled:
+            t = st["compiled"]["median"]
+            closed_t = st["closed"]["median"]
+            self.raw["fk_batch"].update(
+                {"robokin_fk_compiled": st["compiled"], "numba_closed_form_one_core": st["closed"], "threads": threads}
             )
+            self.row(
+                f"2. batched FK, 100k configs, (N, 4, 4) (ms, median; compiled, {threads} threads) vs RTB `ets.eval`",
+                f"{t * 1e3:.2f} ({N_BATCH / t / 1e6:.1f} M/s)",
+                f"{rtb_t * 1e3:.2f}",
+                rtb_t / t,
+                "≥ 5×",
+                rtb_t / t >= 5.0,
+            )
+            self.row(
+                "2. same vs the OMX's closed form compiled by numba, one core",
+                f"{t * 1e3:.2f}",
+                f"{closed_t * 1e3:.2f} ({N_BATCH / closed_t / 1e6:.1f} M/s)",
+                closed_t / t,
+                "≥ 0.5×",
+                closed_t / t >= 0.5,
+            )
+        else:
+            for label in ("vs RTB `ets.eval(Q)`", "vs the closed form compiled by numba, one core"):
+                self.row(f"2. batched FK, 100k configs (compiled) {label}", f"n/a ({why})")
+        self.row(
+            "2. batched FK, NumPy path (ms, median) vs RTB `ets.eval(Q)`",
+            f"{t_np * 1e3:.2f} ({N_BATCH / t_np / 1e6:.1f} M/s)",
+            f"{rtb_t * 1e3:.2f}",
+            rtb_t / t_np,
+            "info" if compiled else "≥ 5×",
+            None if compiled else rtb_t / t_np >= 5.0,
+        )
+        self.row(
+            "2. batched FK, NumPy path vs hand-written NumPy",
+            f"{t_np * 1e3:.2f}",
+            f"{hand_t * 1e3:.2f}",
+            hand_t / t_np,
+            "≥ 0.9×",
+            hand_t / t_np >= 0.9,
+        )
         self.notes.append(
             "2: RTB 1.5's ets.eval batches natively: an (N, 4) array is a trajectory, looped over in its C "
-            "extension and returned as (N, 4, 4); no extrapolation. Max |ΔT| vs robokin: "
-            f"RTB {d_rtb:.1e}, hand-written {d_hand:.1e}."
+            "extension and returned as (N, 4, 4). The compiled closed form is `handwritten_fk`'s formulas in a "
+            "numba loop (no parallelism: one core), writing the same (N, 4, 4). robokin compiled: "
+            "`robokin.ik._numba_kin`, any chain, rows split over numba's threads. Max |ΔT| vs robokin's NumPy path: "
+            + ", ".join(f"{k} {v:.1e}" for k, v in diffs.items())
+            + "."
         )
-        self.raw["fk_batch"]["configs_per_s_robokin"] = N_BATCH / t
+        self.raw["fk_batch"]["configs_per_s_robokin"] = N_BATCH / (st["compiled"]["median"] if compiled else t_np)
 
     # ------------------------------------------------------------------ 3. single-target IK
     def single_ik(self) -> None:
@@ -382,35 +501,46 @@ class Suite:
         m = self.s.rtb_targets
         ik_LM = ets.ik_LM
         T_list = [np.ascontiguousarray(Tt[i]) for i in range(m)]
+        zeros = np.zeros(arm.dof)
         for T in T_list[:20]:  # warm-up
+            ik_LM(T, q0=zeros, joint_limits=True)
             ik_LM(T, tol=1e-12, joint_limits=True)
         lower, upper = arm.lower - 1e-9, arm.upper + 1e-9
 
-        def run_rtb() -> tuple[list[float], list[float], list[Any]]:
+        def run_rtb() -> tuple[list[float], list[float], list[float], list[Any], list[Any]]:
             """RTB and robokin in alternating blocks of 50 targets, so that both see the same machine
-            (block by block rather than call by call, so that neither runs with the other's caches)."""
+            (block by block rather than call by call, so that neither runs with the other's caches).
+            RTB as its users call it: ``ik_LM(T, q0=zeros, joint_limits=True)`` (T a 4x4 ndarray, the
+            default tol), and as the old table did, with ``tol=1e-12`` and random starts."""
             ts: list[float] = []
+            strict_ts: list[float] = []
             rk_ts: list[float] = []
-            sols = []
+            sols, strict_sols = [], []
             for start in range(0, m, 50):
                 rk_ts += ik_times(ik, targets[start : min(start + 50, m)], near, self.s.ik_passes)
                 for T in T_list[start : start + 50]:
                     t0 = perf_counter()
-                    sol = ik_LM(T, tol=1e-12, joint_limits=True)
+                    sol = ik_LM(T, q0=zeros, joint_limits=True)
                     ts.append(perf_counter() - t0)
                     sols.append(sol)
-            return ts, rk_ts, sols
+                for T in T_list[start : start + 50]:
+                    t0 = perf_counter()
+                    sol = ik_LM(T, tol=1e-12, joint_limits=True)
+                    strict_ts.append(perf_counter() - t0)
+                    strict_sols.append(sol)
+            return ts, strict_ts, rk_ts, sols, strict_sols
 
-        rtb_ts, rk_same_ts, sols = _no_gc(run_rtb)
+        rtb_ts, rtb_strict_ts, rk_same_ts, sols, strict_sols = _no_gc(run_rtb)
         rt = stats(rtb_ts)
+        rt_strict = stats(rtb_strict_ts)
         rtb_success = float(np.mean([bool(s.success) for s in sols]))
         verified, rtb_err = [], []
         for sol, T in zip(sols, T_list, strict=True):
             q = np.asarray(sol.q, dtype=float)
             err = float(np.linalg.norm(arm.fk(q)[:3, 3] - T[:3, 3]))
             rtb_err.append(err)
-            # E = e.e / 2 < tol = 1e-12 lets |e| reach 1.4e-6, so 1e-5 m checks limits, not precision
-            verified.append(bool(sol.success) and bool(np.all((q >= lower) & (q <= upper))) and err < 1e-5)
+            # the default tol = 1e-6 on E = e.e / 2 lets |e| reach 1.4e-3: 2e-3 m checks limits, not precision
+            verified.append(bool(sol.success) and bool(np.all((q >= lower) & (q <= upper))) and err < 2e-3)
         rtb_err_a = np.array(rtb_err)
         rtb_verified = float(np.mean(verified))
         rk_same = stats(rk_same_ts)
@@ -453,7 +583,9 @@ class Suite:
             "robokin_success_1e-9m": rk_success,
             "robokin_ik_passes": self.s.ik_passes,
             "robokin_ik_on_rtb_targets": rk_same,
-            "rtb_ik_LM": rt,
+            "rtb_ik_LM_q0_zeros_default_tol": rt,
+            "rtb_ik_LM_tol_1e-12": rt_strict,
+            "rtb_tol_1e-12_success_reported": float(np.mean([bool(x.success) for x in strict_sols])),
             "rtb_targets": m,
             "rtb_success_reported": rtb_success,
             "rtb_success_verified": rtb_verified,
@@ -474,17 +606,25 @@ class Suite:
             f"{t * 1e6:.2f} (p99 {rk['p99'] * 1e6:.1f})",
             "—",
             None,
-            "≤ 10 µs",
-            t <= 10e-6,
+            "≤ 5 µs",
+            t <= 5e-6,
         )
         ratio = rt["median"] / rk_same["median"]
         self.row(
-            f"3. `ik` vs RTB C++ `ik_LM(tol=1e-12)` (µs, median, {m} targets)",
+            f"3. `ik` vs RTB C++ `ik_LM(T, q0=zeros, joint_limits=True)` (µs, median, {m} targets)",
             f"{rk_same['median'] * 1e6:.2f}",
             f"{rt['median'] * 1e6:.2f} (p99 {rt['p99'] * 1e6:.0f})",
             ratio,
-            "≥ 3×",
-            ratio >= 3.0,
+            "≥ 4×",
+            ratio >= 4.0,
+        )
+        self.row(
+            "3. same vs RTB `ik_LM(T, tol=1e-12, joint_limits=True)` (random restarts; the old table's call)",
+            f"{rk_same['median'] * 1e6:.2f}",
+            f"{rt_strict['median'] * 1e6:.2f}",
+            rt_strict["median"] / rk_same["median"],
+            "info",
+            None,
         )
         self.row(
             "3. success rate (robokin: `best` reproduces the target to 1e-9 m)",
@@ -504,9 +644,11 @@ class Suite:
         )
         self.notes.append(
             f"3: per-call times from perf_counter around each call (timer overhead {overhead * 1e9:.0f} ns, "
-            "included); robokin near = the home pose. RTB's restarts draw from Eigen's Random (std::rand), "
-            "which this script does not seed. RTB 'verified' = success, within limits and |Δp| < 1e-5 m "
-            "(its tol bounds |Δp| by ~1.4e-6 m). "
+            "included); robokin near = the home pose, pure Python whatever the accelerator (a numba call costs "
+            "more than the solve). RTB as its users call it: ik_LM(T, q0=zeros, joint_limits=True), T a 4x4 "
+            "ndarray, the default tol 1e-6 on E = |e|^2 / 2 (|Δp| up to ~1.4e-3 m; robokin's answers are exact to "
+            "~1e-15 m). RTB 'verified' = success, within limits and |Δp| < 2e-3 m. The tol=1e-12 row restarts "
+            "from Eigen's Random (std::rand), which this script does not seed. "
             "ikpy starts from zeros and solves position only (3 equations, 4 joints)."
         )
 
@@ -517,11 +659,37 @@ class Suite:
         P = np.ascontiguousarray(T[:, :3, 3])
         W = arm.pitch(Q)
 
-        ts = time_runs(lambda: arm.ik_batch(P, W), self.s.batch_repeats)
-        st = stats(ts)
+        compiled, why = compiled_available()
+        fns: dict[str, Callable[[], Any]] = {"numpy": lambda: (use_compiled(False), arm.ik_batch(P, W))}
+        counts: list[int] = []
+        if compiled:
+            import numba
+
+            most = int(numba.config.NUMBA_NUM_THREADS)
+            counts = sorted({1, min(2, most), most})
+            for k in counts:
+                fns[f"compiled_{k}"] = lambda k=k: (use_compiled(True), numba_threads(k), arm.ik_batch(P, W))
+            use_compiled(True)
+            arm.ik_batch(P[:10], W[:10])  # load the kernels
+        res_t: dict[str, list[float]] = {k: [] for k in fns}
+        for _ in range(self.s.batch_repeats):  # interleaved
+            for name, fn in fns.items():
+                res_t[name] += time_runs(fn, 1, warmup=1 if not res_t[name] else 0)
+        if compiled:
+            numba_threads(None)
+        use_compiled(compiled)
+        sts = {k: stats(v) for k, v in res_t.items()}
+        st = sts[f"compiled_{counts[-1]}"] if compiled else sts["numpy"]
         rate = N_BATCH / st["median"]
 
         res = arm.ik_batch(P, W, near=Q)
+        if compiled:  # the compiled answers are NumPy's (to 1e-12; tests/test_kinematics_accel.py)
+            use_compiled(False)
+            ref = arm.ik_batch(P, W, near=Q)
+            use_compiled(True)
+            assert np.array_equal(ref.has_best, res.has_best)
+            d = float(np.nanmax(np.abs(ref.best - res.best)))
+            assert d < 1e-12, f"compiled and NumPy ik_batch differ by {d}"
         assert res.q.shape == (N_BATCH, 4, 4), res.q.shape
         diff = np.abs(wrapped(res.q - Q[:, None, :]))  # NaN for unreachable branches -> no match
         match = np.any(np.all(diff <= 1e-6, axis=-1), axis=1)
@@ -541,7 +709,7 @@ class Suite:
         self.raw["ik_batch"] = {
             "unit": "s per batch",
             "N": N_BATCH,
-            "robokin_ik_batch": st,
+            "robokin_ik_batch": sts,
             "targets_per_s": rate,
             "roundtrip_branch_equals_q_1e-6rad": frac_q,
             "roundtrip_branch_equals_q_unwrapped": float(strict.mean()),
@@ -557,13 +725,30 @@ class Suite:
         if not ok_p.all():
             i = int(np.argmin(ok_p))
             self.raw["ik_batch"]["first_fk_miss"] = {"q": Q[i].tolist(), "error_m": float(pos_err[i])}
+        np_rate = N_BATCH / sts["numpy"]["median"]
+        if compiled:
+            one = sts["compiled_1"]["median"]
+            for k in counts:
+                tk = sts[f"compiled_{k}"]["median"]
+                every = k == counts[-1]
+                self.row(
+                    f"4. `ik_batch(P, W)`, 100k targets, compiled on {k} thread{'s' if k > 1 else ''}"
+                    f"{' (all cores)' if every else ''} (M targets/s)",
+                    f"{N_BATCH / tk / 1e6:.2f} ({tk * 1e3:.1f} ms)",
+                    f"1 thread {one * 1e3:.1f} ms" if k > 1 else f"NumPy {sts['numpy']['median'] * 1e3:.1f} ms",
+                    (one / tk) if k > 1 else sts["numpy"]["median"] / tk,
+                    "≥ 1.5 M/s" if every else "info",
+                    rate >= 1.5e6 if every else None,
+                )
+        else:
+            self.row("4. `ik_batch(P, W)`, 100k targets, compiled (M targets/s)", f"n/a ({why})")
         self.row(
-            "4. `ik_batch(P, W)`, 100k targets (M targets/s)",
-            f"{rate / 1e6:.2f} ({st['median'] * 1e3:.1f} ms)",
+            "4. `ik_batch(P, W)`, 100k targets, NumPy path (M targets/s)",
+            f"{np_rate / 1e6:.2f} ({sts['numpy']['median'] * 1e3:.1f} ms)",
             "—",
             None,
-            "≥ 1.5 M/s",
-            rate >= 1.5e6,
+            "info" if compiled else "≥ 1.5 M/s",
+            None if compiled else np_rate >= 1.5e6,
         )
         self.row(
             "4. round trip: some branch of `ik_batch(fk(q))` = q within 1e-6 rad",
@@ -582,7 +767,9 @@ class Suite:
             frac_p == 1.0,
         )
         self.notes.append(
-            "4: q differences are compared wrapped to (-pi, pi] (joint 1 spans the full turn); "
+            "4: ratio of the compiled rows = the 1-thread time over this one (the speed-up of the threads; the "
+            "1-thread row: NumPy's time over its own); numba.set_num_threads between runs. "
+            "q differences are compared wrapped to (-pi, pi] (joint 1 spans the full turn); "
             f"unwrapped, {float(strict.mean()):.3%} match. Max pitch error of best: {pitch_err:.1e} rad."
         )
 
@@ -724,6 +911,14 @@ def _collision_rows(quick: bool) -> list[dict[str, Any]]:
     ]
 
 
+def _numeric_rows(quick: bool) -> list[dict[str, Any]]:
+    """benchmarks/bench_numeric_ik.py's rows: the numeric solver against RTB and a pinocchio LM loop."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_numeric_ik
+
+    return bench_numeric_ik.rows(quick)
+
+
 def _check_rows(quick: bool) -> list[dict[str, Any]]:
     """benchmarks/bench_check.py's row: checking a planned move against coal on the same shapes."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -736,21 +931,33 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (about a minute at most)")
     ap.add_argument("--json", metavar="OUT", type=Path, help="also write every number to this JSON file")
+    ap.add_argument(
+        "--only",
+        metavar="NAMES",
+        help="comma-separated steps to run (fk,fk_batch,ik,ik_batch,process,numeric,collision,check)",
+    )
     args = ap.parse_args(argv)
 
     start = perf_counter()
     settings = Settings(args.quick)
     env = environment()
+    compiled, why = compiled_available()
+    use_compiled(compiled)  # a long run is past the automatic switch: compiled from the start
+    env["compiled_kernels"] = "on" if compiled else f"off ({why})"
     suite = Suite(settings)
-    for name, step in (
-        ("single FK vs pinocchio", suite.single_fk),
-        ("batched FK vs RTB and hand-written NumPy", suite.batch_fk),
-        ("single-target IK vs RTB and ikpy", suite.single_ik),
-        ("batched IK and round trip", suite.batch_ik),
-        ("whole-process times", suite.process),
-        ("collision distances vs coal and MuJoCo", lambda: suite.rows.extend(_collision_rows(args.quick))),
-        ("collision check of planned moves vs coal", lambda: suite.rows.extend(_check_rows(args.quick))),
+    only = set(args.only.split(",")) if args.only else None
+    for key, name, step in (
+        ("fk", "single FK vs pinocchio", suite.single_fk),
+        ("fk_batch", "batched FK vs RTB, hand-written NumPy and a compiled closed form", suite.batch_fk),
+        ("ik", "single-target IK vs RTB and ikpy", suite.single_ik),
+        ("ik_batch", "batched IK and round trip", suite.batch_ik),
+        ("numeric", "numeric IK vs RTB and pinocchio", lambda: suite.rows.extend(_numeric_rows(args.quick))),
+        ("process", "whole-process times", suite.process),
+        ("collision", "collision distances vs coal and MuJoCo", lambda: suite.rows.extend(_collision_rows(args.quick))),
+        ("check", "collision check of planned moves vs coal", lambda: suite.rows.extend(_check_rows(args.quick))),
     ):
+        if only is not None and key not in only:
+            continue
         suite.log(f"{name} ...")
         t0 = perf_counter()
         step()
@@ -763,7 +970,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"Python {env['python']}, NumPy {env['numpy']}, robokin {env['robokin']}, pin {env['pin']}, "
         f"roboticstoolbox-python {env['roboticstoolbox-python']}, ikpy {env['ikpy']}; {env['cpu']} "
-        f"({env['cpus']} CPUs), {env['platform']}."
+        f"({env['cpus']} CPUs), {env['platform']}. robokin's compiled kernels (numba): {env['compiled_kernels']}."
     )
     print(
         f"BLAS, threading and Python start-up environment variables ({', '.join(ENV_PREFIXES)}...), left as found "

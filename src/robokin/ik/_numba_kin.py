@@ -234,6 +234,7 @@ def _ik_rows(
     P: Array,
     W: Array,
     near: Array,
+    one_near: bool,
     c: Array,
     bounds: Array,
     wide: bool,
@@ -246,8 +247,8 @@ def _ik_rows(
     a: int,
     b: int,
 ) -> None:
-    """Targets ``a:b``; ``c`` holds (x1, y1, psi0, s1, s3, s4, r2, z2, L2, a2, L3, a3, L4, a4, pitch0,
-    on_axis, reach_tolerance)."""
+    """Targets ``a:b``; ``near`` is one row per target, or one for all (``one_near``); ``c`` holds
+    (x1, y1, psi0, s1, s3, s4, r2, z2, L2, a2, L3, a3, L4, a4, pitch0, on_axis, reach_tolerance)."""
     x1, y1, psi0, s1, s3, s4 = c[0], c[1], c[2], c[3], c[4], c[5]
     r2, z2, L2, a2, L3, a3, L4, a4c, pitch0 = c[6], c[7], c[8], c[9], c[10], c[11], c[12], c[13], c[14]
     on_axis, tolerance = c[15], c[16]
@@ -258,7 +259,8 @@ def _ik_rows(
         dx = P[t, 0] - x1
         dy = P[t, 1] - y1
         rho, _ = _norm(dx, dy)
-        theta = psi0 + s1 * near[t, 0] if rho < on_axis else math.atan2(dy, dx)
+        nt = 0 if one_near else t
+        theta = psi0 + s1 * near[nt, 0] if rho < on_axis else math.atan2(dy, dx)
         beta = W[t] - pitch0
         a4 = a4c - beta
         rt = L4 * math.cos(a4) + r2
@@ -305,7 +307,7 @@ def _ik_rows(
                         if w > bounds[j, 1]:
                             w = w - tau
                     inside = inside and bounds[j, 0] <= w <= bounds[j, 1]
-                    nj = min(max(near[t, j], -1e150), 1e150)
+                    nj = min(max(near[nt, j], -1e150), 1e150)
                     d += (w - nj) ** 2
                     q_out[t, k, j] = w
                 reach_out[t, k] = ok
@@ -331,6 +333,7 @@ def _ik_serial(
     P: Array,
     W: Array,
     near: Array,
+    one_near: bool,
     c: Array,
     bounds: Array,
     wide: bool,
@@ -341,7 +344,7 @@ def _ik_serial(
     has: Array,
     miss: Array,
 ) -> None:
-    _ik_rows(P, W, near, c, bounds, wide, q, reach, inside, best, has, miss, 0, P.shape[0])
+    _ik_rows(P, W, near, one_near, c, bounds, wide, q, reach, inside, best, has, miss, 0, P.shape[0])
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -349,6 +352,7 @@ def _ik_parallel(
     P: Array,
     W: Array,
     near: Array,
+    one_near: bool,
     c: Array,
     bounds: Array,
     wide: bool,
@@ -363,7 +367,7 @@ def _ik_parallel(
     blocks = (N + BLOCK - 1) // BLOCK
     for blk in prange(blocks):
         a = blk * BLOCK
-        _ik_rows(P, W, near, c, bounds, wide, q, reach, inside, best, has, miss, a, min(a + BLOCK, N))
+        _ik_rows(P, W, near, one_near, c, bounds, wide, q, reach, inside, best, has, miss, a, min(a + BLOCK, N))
 
 
 def ik_batch(
@@ -385,7 +389,8 @@ def ik_batch(
     miss = np.empty(N)
     P = np.ascontiguousarray(P, dtype=float)
     W = np.ascontiguousarray(W, dtype=float)
-    near = np.ascontiguousarray(near, dtype=float)
+    one_near = near.ndim == 2 and near.shape[0] > 0 and near.strides[0] == 0  # one near for all (broadcast)
+    near = np.ascontiguousarray(near[:1] if one_near else near, dtype=float)
     kernel = _ik_parallel if N >= PARALLEL_FROM else _ik_serial
-    kernel(P, W, near, c, bounds, wide, q, reach, inside, best, has, miss)
+    kernel(P, W, near, one_near, c, bounds, wide, q, reach, inside, best, has, miss)
     return q, reach, inside, best, has, miss
