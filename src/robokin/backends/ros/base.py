@@ -313,7 +313,7 @@ class RosBackend(Backend):
                 elif self.via == "topic":
                     self._await_subscriber(self._arm, c.trajectory_topic, "arm")
                 else:
-                    self.via = self._choose(self._arm_action, self._arm, c.trajectory_action, c.trajectory_topic, "arm")
+                    self._await_ready(self._arm_action, c.trajectory_action, "arm")
             elif self.uses_service:
                 self._joint_path = t.joint_path_client(c.joint_path_service, c.timeout)
                 self.via = "service"
@@ -379,6 +379,19 @@ class RosBackend(Backend):
                     "or set its names ([hardware.ros] or the backend's options)"
                 )
             time.sleep(DETECT_PERIOD)  # the master has no way to announce what appears: ask it again
+
+    def _await_ready(self, client: Any, action: str, what: str) -> None:
+        """Wait (at most ``timeout`` s) until ``client`` has found the server of ``action`` that
+        the master lists (ROS 1, ``command="auto"``)."""
+        deadline = time.monotonic() + self.config.timeout
+        after: Sample | None = None
+        while not client.ready():
+            if time.monotonic() > deadline:
+                raise BackendError(
+                    f"the master lists an action server at {action}, but it did not answer within "
+                    f"{self.config.timeout:g} s; check the {what}'s controller"
+                )
+            after = self.states.wait_next(after)
 
     def _choose(
         self, client: Any, publisher: Publisher[TrajectoryMsg] | None, action: str, topic: str, what: str
@@ -681,6 +694,9 @@ class RosBackend(Backend):
         if self.gripper_via is None:
             if self._hand_action is None:
                 self.gripper_via = "topic"
+            elif self.version == 1 and c.command == "auto":  # the master listed the gripper's action
+                self._await_ready(self._hand_action, c.gripper_action, "gripper")
+                self.gripper_via = "action"
             else:
                 client, topic = self._hand_action, c.gripper_topic
                 self.gripper_via = self._choose(client, self._hand, c.gripper_action, topic, "gripper")
