@@ -9,10 +9,10 @@ from __future__ import annotations
 import ast
 import math
 import operator
+import os
 import tomllib
 from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +34,9 @@ from robokin.errors import RobotFileError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.model import Gripper, Inertial, Robot, Servo
 from robokin.shapes import BASE, FINGER_LEFT, FINGER_RIGHT, KINDS, MAX_SIZE, MIN_SIZE, TOOL, Shape, ShapeKind
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 MAX_FILE_BYTES = 1_000_000
 DEFAULT_ACCELERATION = 10.0  # rad/s^2 (or m/s^2) when a joint gives none
@@ -180,13 +183,22 @@ class _Reader:
 
 def load_robot_file(path: str | Path) -> Robot:
     """Load a robokin TOML robot file."""
-    p = Path(path)
-    label = str(p)
+    from pathlib import Path
+
+    return read_robot_file(str(Path(path)))
+
+
+def read_robot_file(path: str) -> Robot:
+    """:func:`load_robot_file` of a path already written as ``str(Path(path))`` writes it (the
+    loader's paths): the same file and messages, without importing pathlib."""
+    label = path
     try:
-        size = p.stat().st_size
+        size = os.stat(path).st_size
         if size > MAX_FILE_BYTES:
             raise RobotFileError(f"{label}: the file is {size} bytes; a robot file is at most {MAX_FILE_BYTES}")
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        data = tomllib.loads(text)
     except FileNotFoundError:
         raise RobotFileError(f"{label}: no such robot file") from None
     except (OSError, UnicodeDecodeError) as e:

@@ -25,17 +25,18 @@ carried by the tool (shapes on the ``tool`` link, e.g. a gripped cube), pairs th
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array, matrix_from_rpy, transform_from
 from robokin.shapes import KINDS, MAX_SIZE, MIN_SIZE, TOOL, WORLD, Shape, ShapeKind
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 #: the clearance (m) a check keeps between any two bodies unless told otherwise
 DEFAULT_MARGIN = 0.005
@@ -267,6 +268,9 @@ def parse_scene(data: dict[str, Any], label: str) -> Scene:
 
 def load_scene(path: str | Path) -> Scene:
     """Read a scene file; every problem is one :class:`SceneFileError` naming the file and the field."""
+    import tomllib  # here, not at import: a robot used without a scene file needs no TOML reader
+    from pathlib import Path
+
     p = Path(path)
     label = p.name
     try:

@@ -51,11 +51,16 @@ LAZY_FOR_FK = [
 ]
 
 
-def fresh(code: str) -> list[str]:
-    """The modules a fresh interpreter has after ``code`` (stdout a pipe), by name."""
+def fresh(code: str, *, site: bool = True) -> list[str]:
+    """The modules a fresh interpreter has after ``code`` (stdout a pipe), by name. ``site=False``:
+    without the site module (``-S``), on this interpreter's ``sys.path``: what a user's environment
+    loads, without what the ``.pth`` files of the packages installed here import at start-up (this
+    one's peers: pinocchio's imports pathlib)."""
     env = {k: v for k, v in os.environ.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE")}
-    script = f"import sys\n{code}\nprint('\\n'.join(sorted(sys.modules)))\n"
-    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env)
+    path = "" if site else f"sys.path[:] = {sys.path!r}\n"
+    script = f"import sys\n{path}{code}\nprint('\\n'.join(sorted(sys.modules)))\n"
+    flags = [] if site else ["-S"]
+    r = subprocess.run([sys.executable, *flags, "-c", script], capture_output=True, text=True, timeout=120, env=env)
     assert r.returncode == 0, r.stderr
     return r.stdout.splitlines()
 
@@ -77,6 +82,12 @@ def test_robokin_fk_loads_no_extra_and_nothing_fk_does_not_use(args):
     modules = fresh(f"from robokin.cli.main import main\nassert main({args!r}) == 0")
     assert loaded(modules, EXTRAS + lazy) == []
     assert "numpy" in modules and "robokin.cli.kinematics" in modules  # it did run
+
+
+def test_robokin_fk_by_a_built_in_name_needs_no_pathlib():
+    modules = fresh("from robokin.cli.main import main\nassert main(['fk', '0', '0', '0', '0']) == 0", site=False)
+    assert loaded(modules, ["pathlib", "urllib", "rich"]) == []
+    assert "numpy" in modules and "robokin.robotfile" in modules
 
 
 def test_the_public_names_are_the_modules_objects_on_first_use():

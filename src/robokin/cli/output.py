@@ -78,9 +78,9 @@ def matrix_table(T: np.ndarray, title: str) -> Any:
 
 # ---------------------------------------------------------------------------------- pages
 #: the markup of :class:`Page` lines that plain text drops (rich draws them as styles)
-_STYLE_TAGS = re.compile(r"\[(/?)(bold|yellow)\]")
+_STYLE_TAGS = ("[bold]", "[/bold]", "[yellow]", "[/yellow]")
 #: what rich would read as an emoji code (``:smile:``) in a line
-_EMOJI_CODE = re.compile(r":\S*?:")
+_EMOJI_CODE = r":\S*?:"
 #: characters beyond printable ASCII that rich writes as they are, one cell wide each
 _ONE_CELL = frozenset("°π")
 
@@ -88,8 +88,12 @@ _ONE_CELL = frozenset("°π")
 def _plain_line(text: str) -> str | None:
     """``text`` as rich would write it on a pipe without wrapping it, or None where rich could write
     something else (other markup, an emoji code, a character of another width, a line it wraps)."""
-    plain = _STYLE_TAGS.sub("", text)
-    if "\\" in text or "[" in plain or "]" in plain or _EMOJI_CODE.search(plain) or len(plain) >= PIPE_WIDTH:
+    plain = text
+    for tag in _STYLE_TAGS:
+        plain = plain.replace(tag, "")
+    if "\\" in text or "[" in plain or "]" in plain or len(plain) >= PIPE_WIDTH:
+        return None
+    if ":" in plain and re.search(_EMOJI_CODE, plain):
         return None
     if plain != plain.rstrip():
         return None

@@ -131,8 +131,9 @@ def length_hint(robot: Robot, point: Sequence[float], mm: bool) -> str | None:
     return None
 
 
-#: a point in metres as the library's messages write it: "(0.5, 0, 0.1) m"
-_POINT_IN_METRES = re.compile(r"\((-?[0-9.]+(?:e[-+]?[0-9]+)?(?:, -?[0-9.]+(?:e[-+]?[0-9]+)?){2})\) m\b")
+#: a point in metres as the library's messages write it: "(0.5, 0, 0.1) m" (a pattern compiled by
+#: the ``re`` module's cache on first use: commands that never rewrite a message do not pay for it)
+_POINT_IN_METRES = r"\((-?[0-9.]+(?:e[-+]?[0-9]+)?(?:, -?[0-9.]+(?:e[-+]?[0-9]+)?){2})\) m\b"
 
 
 def in_millimetres(message: str) -> str:
@@ -145,7 +146,7 @@ def in_millimetres(message: str) -> str:
             return m.group(0)
         return "(" + ", ".join(f"{v * 1000.0:.2f}" for v in values) + ") mm"
 
-    return _POINT_IN_METRES.sub(mm, message)
+    return re.sub(_POINT_IN_METRES, mm, message)
 
 
 @contextlib.contextmanager
