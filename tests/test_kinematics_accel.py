@@ -211,6 +211,7 @@ def test_single_fk_of_a_list_or_an_array_is_the_batch_row(tmp_path: Path) -> Non
             assert a.shape == b.shape == (4, 4) and a.dtype == b.dtype == np.float64
             assert np.abs(a - T[i]).max() < TOL and np.abs(b - T[i]).max() < TOL
             assert np.abs(a - product(robot.chain, Q[i])).max() < TOL
+        assert robot._fk1 is robot.chain.kernels.fk1  # past the first calls: the generated fk1
         # other element types take the general path or the fast one: the same pose either way
         q = Q[0]
         for other in (tuple(q), q.astype(np.float32), [np.float64(v) for v in q], list(q.astype(np.float32))):
@@ -335,6 +336,7 @@ def test_one_target_gets_what_the_compiled_batch_gets() -> None:
         else:
             assert "break joint limits" in (one.reason or "")
     assert len(kinds) == 8  # every branch, within and beyond the limits
+    assert omx._ik._solve_one.__name__ == "solve1"  # past the first calls: the generated solver
 
 
 # ---------------------------------------------------------------------------------- the switch
@@ -378,3 +380,28 @@ def test_the_chain_data_names_every_kind_of_joint(tmp_path: Path) -> None:
     assert index[1] == 2 and axes[1, 3] == -1.0  # about -z
     assert C.shape == (5, 3, 4) and plain.shape == (5,)
     assert plain[1] & 8 and not plain[2] & 8  # the yaw's origin rotates, the lift's does not
+
+
+def test_the_generated_single_target_solver_is_planar_arm_solve() -> None:
+    """``Robot.ik``'s generated solver (``PlanarArm.fast_solver``) against the written-out
+    ``PlanarArm.solve``: the same branches, flags, best and reasons, reachable or not, targets on
+    joint 1's axis."""
+    omx = robokin.load("omx")
+    arm, chain = omx.planar, omx.chain
+    assert arm is not None
+    fast = arm.fast_solver(chain)
+    rng = np.random.default_rng(12)
+    Q = omx.random_configurations(2000, rng)
+    P = np.vstack([omx.fk(Q)[:, :3, 3], rng.uniform(-0.4, 0.4, (2000, 3)), [[0.012, 0.0, 0.2], [0.012, 0.0, 0.33]]])
+    W = np.concatenate([omx.pitch(Q), rng.uniform(-math.pi, math.pi, 2000), [0.3, math.pi / 2]])
+    near = omx.random_configurations(len(W), rng)
+    missing = 0
+    for i in range(len(W)):
+        args = (*P[i].tolist(), float(W[i]), near[i].tolist())
+        a, b = arm.solve(chain, *args), fast(*args)
+        assert (a.best_index, a.reachable, a.reason) == (b.best_index, b.reachable, b.reason), i
+        assert [(ok, name) for _, ok, name in a.candidates] == [(ok, name) for _, ok, name in b.candidates], i
+        for (qa, _, _), (qb, _, _) in zip(a.candidates, b.candidates, strict=True):
+            assert np.abs(np.array(qa) - np.array(qb)).max() < TOL
+        missing += a.best is None
+    assert 500 < missing < len(W) - 500

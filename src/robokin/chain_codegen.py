@@ -26,6 +26,7 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -265,14 +266,16 @@ def _kernel(name: str, chain: Chain, body: Builder, outputs: list[Expr]) -> Call
     return exec_function(name, "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n")
 
 
-def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> Callable[..., Any]:
-    """``fk1(q)``: one configuration, a sequence of n numbers, to its ``(4, 4)`` ndarray; None when
-    the sum of the values is not finite (a NaN or an infinity among them, or finite values whose sum
-    overflows: the caller's general path then says what is wrong, or reduces huge angles). It raises
-    what ``math`` raises on values that are not numbers (TypeError, ValueError, OverflowError).
+def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
+    """The source of ``fk1(q)`` (:attr:`CompiledChain.fk1` compiles it on first use): one
+    configuration, a sequence of n numbers, to its ``(4, 4)`` ndarray; None when the sum of the
+    values is not finite (a NaN or an infinity among them, or finite values whose sum overflows: the
+    caller's general path then says what is wrong, or reduces huge angles). It raises what ``math``
+    raises on values that are not numbers (TypeError, ValueError, OverflowError).
 
     The single call of ``Robot.fk``, without a frame more: ``math``'s functions and NumPy's
-    constructor are bound as defaults (local lookups), the 16 entries go to ``np.fromiter``."""
+    constructor are bound as defaults (local lookups), the 16 entries go to ``np.fromiter`` and the
+    array is reshaped in place (``reshape`` would make a second array object, a view)."""
     n = chain.dof
     names = [f"q{i}" for i in range(n)]
     head = [
@@ -281,9 +284,9 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> Callable[..., A
         f"    if not isfinite({' + '.join(names) or '0.0'}):",
         "        return None",
     ]
-    ret = "    return fromiter((" + _entries(outputs) + ",), f8, 16).reshape(shape)"
-    env = {"cos": math.cos, "sin": math.sin, "isfinite": math.isfinite, "fromiter": np.fromiter, "f8": np.float64}
-    return exec_function("fk1", "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n", env)
+    ret = "    T = fromiter((" + _entries(outputs) + ",), f8, 16)\n    T.shape = shape  # in place: no view\n"
+    ret += "    return T"
+    return "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n"
 
 
 @dataclass(frozen=True)
@@ -301,8 +304,16 @@ class CompiledChain:
     fk: Callable[..., tuple[Any, ...]]
     frames: Callable[..., tuple[Any, ...]]
     fk_jacobian: Callable[..., tuple[Any, ...]]
-    #: one configuration (a sequence of n numbers) to its (4, 4) ndarray, or None (see :func:`_single`)
-    fk1: Callable[..., Any]
+    #: the source of :attr:`fk1`
+    fk1_source: str
+
+    @cached_property
+    def fk1(self) -> Callable[..., Any]:
+        """One configuration (a sequence of n numbers) to its (4, 4) ndarray, or None (see
+        :func:`_single`); compiled on first use (``Robot.fk`` asks for it after a few single calls:
+        a process that makes one never pays for its compilation)."""
+        env = {"cos": math.cos, "sin": math.sin, "isfinite": math.isfinite, "fromiter": np.fromiter, "f8": np.float64}
+        return exec_function("fk1", self.fk1_source, env)
 
 
 def compile_chain(chain: Chain) -> CompiledChain:
@@ -310,7 +321,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
     b = Builder()
     tool = flat(tool_frame(b, chain))
     fk = _kernel("fk", chain, b, tool)
-    fk1 = _single(chain, b, tool)
+    fk1_source = _single(chain, b, tool)
 
     b = Builder()
     frames, _ = walk(b, chain)
@@ -319,7 +330,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
     b = Builder()
     frames, axes = walk(b, chain)
     fkj = _kernel("fk_jacobian", chain, b, flat(frames[-1]) + jacobian_entries(b, chain, frames, axes))
-    return CompiledChain(fk, frames_fn, fkj, fk1)
+    return CompiledChain(fk, frames_fn, fkj, fk1_source)
 
 
 #: rows per chunk when a kernel runs on a batch: small enough that temporaries stay in cache

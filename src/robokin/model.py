@@ -42,6 +42,8 @@ class Gripper:
 
 
 _F8 = np.dtype(np.float64)
+#: single calls of ``fk`` (and of the closed-form ``ik``) before their generated code is compiled
+WARM_CALLS = 50
 
 #: the heaviest payload :meth:`Robot.with_payload` takes (kg): the largest industrial arms carry about 2.3 t
 MAX_PAYLOAD = 10_000.0
@@ -313,7 +315,20 @@ class Robot:
 
     @cached_property
     def _fk1(self) -> Any:
-        return self._kernels.fk1
+        """What a single call runs: :meth:`_fk_first` for the first :data:`WARM_CALLS` calls, then
+        the generated ``fk1`` (:attr:`robokin.chain_codegen.CompiledChain.fk1`), which takes some
+        milliseconds to compile: a process that makes a few calls never pays for it."""
+        return self._fk_first
+
+    def _fk_first(self, q: Any) -> Array | None:
+        """``fk1``'s answer by the generic kernel, counting the calls."""
+        calls = self.__dict__.get("_fk_calls", 0) + 1
+        self.__dict__["_fk_calls"] = calls
+        if calls >= WARM_CALLS:
+            self.__dict__["_fk1"] = self._kernels.fk1
+        if len(q) != self.dof or not math.isfinite(math.fsum(q)):
+            return None
+        return np.array(self._fk_kernel(q, math.cos, math.sin)).reshape(4, 4)
 
     def _fk_batch(self, v: Array) -> Array:
         """FK of a validated ``(..., n)`` array of finite values: compiled when the accelerator is

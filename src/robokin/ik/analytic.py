@@ -318,6 +318,119 @@ class PlanarArm:
         )
         return result
 
+    def fast_solver(self, chain: Chain) -> Any:
+        """:meth:`solve` for ``chain`` as generated straight-line Python: ``f(x, y, z, pitch, near)``
+        (floats, ``near`` a sequence of 4) to the same :class:`IKResult`. The geometry and the limits
+        are constants in the code, the two sides and two elbows are written out, and a joint whose
+        limits lie within (-pi, pi] is checked against them before it is wrapped (a value within
+        them needs no wrap). When no solution is allowed it returns what :meth:`solve` returns
+        (that path builds the reason), and always for a joint range wider than (-pi, pi]."""
+        s1, s3, s4, L2, a2, a3, lo, hi, k, x1, y1, psi0, pitch0, a4c, L4, r2, z2 = self._c
+        bounds = chain.bounds
+        pi = math.pi
+        r = repr
+        sign = {1.0: "", -1.0: "-"}
+        lines = [
+            "def solve1(x, y, z, pitch, near):",
+            "    n1, n2, n3, n4 = near",
+            f"    dx, dy = x - {r(x1)}, y - {r(y1)}",
+            "    rho = hypot(dx, dy)",
+            f"    theta = {r(psi0)} + {r(s1)} * n1 if rho < {r(ON_AXIS)} else atan2(dy, dx)",
+            f"    beta = pitch - {r(pitch0)}",
+            f"    a4 = {r(a4c)} - beta",
+            f"    rt = {r(L4)} * cos(a4) + {r(r2)}",
+            f"    dz = z - {r(L4)} * sin(a4) - {r(z2)}",
+            "    raw = []",
+            "    best = None",
+            "    best_d = inf",
+        ]
+
+        def wrapped(v: str, j: int, indent: str) -> list[str]:
+            """The wrap of ``v`` and the check of joint ``j``'s limits, setting ``ok{j}``."""
+            lo_, hi_ = bounds[j]
+            if -pi < lo_ and hi_ <= pi:  # within the limits: within (-pi, pi] already
+                return [
+                    f"{indent}ok{j} = {r(lo_)} <= {v} <= {r(hi_)}",
+                    f"{indent}if not ok{j} and not -pi < {v} <= pi:",
+                    f"{indent}    {v} = wrap({v})",
+                    f"{indent}    ok{j} = {r(lo_)} <= {v} <= {r(hi_)}",
+                ]
+            return [
+                f"{indent}if not -pi < {v} <= pi:",
+                f"{indent}    {v} = wrap({v})",
+                f"{indent}ok{j} = {r(lo_)} <= {v} <= {r(hi_)}",
+            ]
+
+        for side, rho, names in (("0.0", "rho", _FRONT), ("pi", "-rho", _BACK)):
+            lines += [
+                f"    dr = {rho} - rt",
+                "    D = hypot(dr, dz)",
+                "    if D < 1e-300:",
+                "        D = 1e-300",
+                f"    if (D - {r(hi)} if D - {r(hi)} > {r(lo)} - D else {r(lo)} - D) <= {r(REACH_TOLERANCE)}:",
+                f"        q1 = {r(s1)} * (theta + {side} - {r(psi0)})",
+                *wrapped("q1", 0, "        "),
+                "        e1 = q1 - n1",
+                "        d1 = e1 * e1",
+                f"        cg = (D * D + {r(k)}) / ({r(2.0 * L2)} * D)",
+                "        cg = -1.0 if cg < -1.0 else 1.0 if cg > 1.0 else cg",
+                "        sg = sqrt(1.0 - cg * cg)",
+                "        g2 = atan2(sg, cg)",
+                f"        g3 = atan2({r(L2)} * sg, D - {r(L2)} * cg)",
+                "        delta = atan2(dz, dr)",
+                f"        a2d = {r(a2)} - delta",
+                "        if dr >= 0.0:",
+                "            up2, up3 = g2, g3",
+                "        else:",
+                "            up2, up3 = -g2, -g3",
+            ]
+            for e, branch, indent in (("", names[0], "        "), ("-", names[1], "            ")):
+                if e:
+                    lines.append("        if g2 > 1e-12:  # a straight elbow gives one solution, not two equal ones")
+                plus, minus = ("+", "-") if e else ("-", "+")
+                lines += [
+                    f"{indent}q2 = a2d {plus} up2",
+                    f"{indent}tilt3 = {r(a3)} - q2 - delta {minus} up3",
+                    f"{indent}q3 = {sign[s3]}tilt3",
+                    f"{indent}q4 = {sign[s4]}(beta - q2 - tilt3)",
+                ]
+                for j, v in ((1, "q2"), (2, "q3"), (3, "q4")):
+                    lines += wrapped(v, j, indent)
+                lines += [
+                    f"{indent}if ok0 and ok1 and ok2 and ok3:",
+                    f"{indent}    e2, e3, e4 = q2 - n2, q3 - n3, q4 - n4",
+                    f"{indent}    d = d1 + e2 * e2 + e3 * e3 + e4 * e4",
+                    f"{indent}    if best is None or d < best_d:",
+                    f"{indent}        best, best_d = len(raw), d",
+                    f"{indent}    raw.append(([q1, q2, q3, q4], True, {branch!r}))",
+                    f"{indent}else:",
+                    f"{indent}    raw.append(([q1, q2, q3, q4], False, {branch!r}))",
+                ]
+        lines += [
+            "    if best is None:  # no allowed solution: the general path says why",
+            "        return solve(chain, x, y, z, pitch, near)",
+            "    return IKResult(raw, joints, best, True, None)",
+        ]
+        if chain.wide_range:  # a turn away may be in range: the general path
+            lines = ["def solve1(x, y, z, pitch, near):", "    return solve(chain, x, y, z, pitch, near)"]
+        from robokin.chain_codegen import exec_function
+
+        env = {
+            "hypot": math.hypot,
+            "atan2": math.atan2,
+            "cos": math.cos,
+            "sin": math.sin,
+            "sqrt": math.sqrt,
+            "wrap": _wrap,
+            "pi": math.pi,
+            "inf": math.inf,
+            "IKResult": IKResult,
+            "joints": chain.joints,
+            "solve": self.solve,
+            "chain": chain,
+        }
+        return exec_function("solve1", "\n".join(lines) + "\n", env)
+
     # ------------------------------------------------------------------ many targets
     def solve_batch(self, chain: Chain, xyz: Array, pitch: Array, near: Array) -> IKBatch:
         """Vectorised :meth:`solve`: ``xyz (N, 3)``, ``pitch (N,)``, ``near (N, 4)``.

@@ -23,7 +23,7 @@ The numeric solver and its code generation are imported on first use: ``import r
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
@@ -43,6 +43,9 @@ if TYPE_CHECKING:
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
     from robokin.ik.pose_closed_form import PoseClosedForm
     from robokin.ik.problem import NumericModel
+
+#: single closed-form calls before the generated solver is compiled
+WARM_CALLS = 50
 
 Solver = Literal["auto", "closed-form", "numeric"]
 SOLVERS: tuple[Solver, ...] = ("auto", "closed-form", "numeric")
@@ -86,6 +89,21 @@ class IKSolver:
         from robokin.ik.problem import NumericModel
 
         return NumericModel.from_chain(self.chain, self.chain.kernels.fk, self.planar)
+
+    @cached_property
+    def _solve_one(self) -> Callable[[float, float, float, float, list[float]], IKResult]:
+        """``planar.solve`` of this chain: :meth:`_solve_first` for the first :data:`WARM_CALLS`
+        calls, then generated (:meth:`PlanarArm.fast_solver`: faster, but its code takes some
+        milliseconds to compile; a process that solves a few targets never pays for it)."""
+        return self._solve_first
+
+    def _solve_first(self, x: float, y: float, z: float, pitch: float, near: list[float]) -> IKResult:
+        assert self.planar is not None
+        calls = self.__dict__.get("_calls", 0) + 1
+        self.__dict__["_calls"] = calls
+        if calls >= WARM_CALLS:
+            self.__dict__["_solve_one"] = self.planar.fast_solver(self.chain)
+        return self.planar.solve(self.chain, x, y, z, pitch, near)
 
     @cached_property
     def pose_shape(self) -> PoseClosedForm:
@@ -138,12 +156,11 @@ class IKSolver:
         in ``(-pi, pi]`` and ``near`` None (then :attr:`home`) or a list of 4 finite numbers, on a
         closed-form arm, with no rotation or mask and a solver that may be the closed form. None
         for anything else: :meth:`solve` then says what is wrong, if anything."""
-        arm = self.planar
-        if arm is None or type(target) is not list or len(target) != 3 or type(pitch) is not float:
+        if type(target) is not list or type(pitch) is not float or len(target) != 3:
             return None
         if rotation is not None or mask is not None or not (solver == "auto" or solver == "closed-form"):
             return None
-        if not -math.pi < pitch <= math.pi:
+        if not -math.pi < pitch <= math.pi or self.planar is None:
             return None
         try:
             if near is None:
@@ -152,9 +169,9 @@ class IKSolver:
                 nr = near
             else:
                 return None
-            if math.isfinite(math.fsum(target)):  # a finite sum <=> every value is a finite number
-                x, y, z = target
-                return arm.solve(self.chain, float(x), float(y), float(z), pitch, nr)
+            x, y, z = target
+            if math.isfinite(x + y + z):  # a finite sum => every value is a finite number
+                return self._solve_one(float(x), float(y), float(z), pitch, nr)
         except (TypeError, ValueError, OverflowError):
             pass
         return None
