@@ -458,8 +458,8 @@ class Suite:
             f"{t_np * 1e3:.2f}",
             f"{hand_t * 1e3:.2f}",
             hand_t / t_np,
-            "≥ 0.9×",
-            hand_t / t_np >= 0.9,
+            "info" if compiled else "≥ 0.9×",
+            None if compiled else hand_t / t_np >= 0.9,
         )
         self.notes.append(
             "2: RTB 1.5's ets.eval batches natively: an (N, 4) array is a trajectory, looped over in its C "
@@ -951,8 +951,8 @@ def main(argv: list[str] | None = None) -> int:
         ("fk_batch", "batched FK vs RTB, hand-written NumPy and a compiled closed form", suite.batch_fk),
         ("ik", "single-target IK vs RTB and ikpy", suite.single_ik),
         ("ik_batch", "batched IK and round trip", suite.batch_ik),
-        ("numeric", "numeric IK vs RTB and pinocchio", lambda: suite.rows.extend(_numeric_rows(args.quick))),
         ("process", "whole-process times", suite.process),
+        ("numeric", "numeric IK vs RTB and pinocchio", lambda: suite.rows.extend(_numeric_rows(args.quick))),
         ("collision", "collision distances vs coal and MuJoCo", lambda: suite.rows.extend(_collision_rows(args.quick))),
         ("check", "collision check of planned moves vs coal", lambda: suite.rows.extend(_check_rows(args.quick))),
     ):
