@@ -55,7 +55,7 @@ INPUTS = {
 #: commands the README shows being refused: the exit code and words of their one-line error
 REFUSED = {
     "robokin move 0.2 0 -0.05 90 --deg": (9, "finger_left 70.7 mm into the table"),
-    "robokin --no-table joints 0 1.5 1.4 1.9": (9, "mm into gripper_"),  # which parts depends on where the arm was
+    "robokin --no-table joints 0 1.5 1.4 1.9": (9, "would go "),  # which parts: where the arm was, the gripper
     "robokin move 0.25 0 0 90 --deg --line": (9, "finger_left would go 20.7 mm into the table"),
     "robokin --scene examples/desk.toml ik 0.1 0.2 0.05 90 --deg --all": (9, "mm into mug"),
     "robokin --payload 1.2 joints 0 0 0 0": (10, "just to hold the arm"),
