@@ -23,7 +23,11 @@ DESK = Path(__file__).resolve().parents[2] / "examples" / "desk.toml"
         ),
         (("move", "0.25", "0", "0", "90", "--deg", "--line"), ["the line is blocked", "% along it", "into the table"]),
         (("joints", "0", "1.5", "1.4", "1.9"), ["collision: ", "would go", "mm into", "s of the", "with the tool at"]),
-        (("--no-table", "joints", "0", "1.5", "1.4", "1.9"), ["collision: ", "mm into gripper_"]),
+        # the gripper as open as the simulated one starts (not fully): a palm meets the base's servo
+        (
+            ("--no-table", "joints", "0", "1.5", "1.4", "1.9"),
+            ["collision: ", "servo1 would go", "mm into finger_palm_"],
+        ),
         (("--scene", str(DESK), "move", "0.1", "0.2", "0.05", "90", "--deg"), ["into mug"]),
     ],
 )
