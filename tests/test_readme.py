@@ -43,6 +43,7 @@ NOT_RUN = {
     "robokin home --backend dynamixel": "needs the real arm on a serial port",
     "robokin sim serve --ros2": "needs ROS 2 (tests/ros, run by scripts/test-ros.sh); serves until stopped",
     "robokin move 0.2 0 0.1 90 --deg --backend ros2": "needs ROS 2 and a served arm (tests/ros)",
+    "robokin move 0.2 0 0.1 90 --deg --backend ros2 --ros-command topic": "needs ROS 2 and a served arm (tests/ros)",
 }
 
 #: input files the commands read, written to the working directory first
