@@ -5,7 +5,9 @@ of a motion runs its bounds and refinement compiled (:mod:`robokin.collision._nu
 distances too (:mod:`robokin.collision._numba_boxes`) and cylinder-box and cylinder-cylinder ones
 (:mod:`robokin.collision._numba_cyl`), with the same answers (tested to 1e-12). The same switch
 runs :func:`robokin.dynamics.inverse_dynamics` compiled (:mod:`robokin.collision._numba_dynamics`):
-the torque check and the predicted path of every move.
+the torque check and the predicted path of every move; and the batched kinematics, ``Robot.fk`` of
+many configurations and ``Robot.ik_batch`` (:mod:`robokin.ik._numba_kin`, through
+:mod:`robokin.ik.accel`, whose NumPy time counts towards the switch too).
 
 Starting the compiled code costs a process about 1.5-2 s once (importing numba, loading the
 cached kernels), while the NumPy check of a planned move takes 20-40 ms and the compiled one
