@@ -10,7 +10,6 @@ import ast
 import math
 import operator
 import os
-import tomllib
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -198,14 +197,96 @@ def read_robot_file(path: str) -> Robot:
             raise RobotFileError(f"{label}: the file is {size} bytes; a robot file is at most {MAX_FILE_BYTES}")
         with open(path, encoding="utf-8") as f:
             text = f.read()
-        data = tomllib.loads(text)
     except FileNotFoundError:
         raise RobotFileError(f"{label}: no such robot file") from None
     except (OSError, UnicodeDecodeError) as e:
         raise RobotFileError(f"{label}: cannot read the file ({e})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise RobotFileError(f"{label}: not valid TOML ({e})") from None
+    data = _built_in_data(path, text)
+    if data is None:
+        import tomllib
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise RobotFileError(f"{label}: not valid TOML ({e})") from None
     return parse_robot(data, label)
+
+
+# ---------------------------------------------------------------------------------- built-in files
+#: the directory of the built-in robot files (:data:`robokin.loader.ROBOTS_DIR`)
+BUILT_IN_DIR = os.path.join(os.path.dirname(__file__), "robots")
+#: the module that holds the built-in files as tomllib parses them (:func:`write_built_in_cache`)
+CACHE_MODULE = os.path.join(os.path.dirname(__file__), "_robot_cache.py")
+
+
+def _fingerprint(text: str) -> tuple[int, int, int]:
+    """Size, CRC-32 and Adler-32 of ``text`` in UTF-8: the cache's check that a file is unchanged."""
+    import zlib
+
+    raw = text.encode("utf-8")
+    return len(raw), zlib.crc32(raw), zlib.adler32(raw)
+
+
+def _built_in_data(path: str, text: str) -> dict[str, Any] | None:
+    """``tomllib.loads(text)`` from :mod:`robokin._robot_cache` when ``path`` is a built-in robot
+    file that still reads as the text the cache was made from (a start without the TOML parser);
+    None otherwise (another file, an edited one, an out-of-date cache: then the text is parsed)."""
+    if os.path.dirname(path) != BUILT_IN_DIR:
+        return None
+    from robokin._robot_cache import FILES
+
+    entry = FILES.get(os.path.basename(path))
+    if entry is None or entry[0] != _fingerprint(text):
+        return None
+    return entry[1]()
+
+
+def built_in_cache_source() -> str:
+    """The text of :mod:`robokin._robot_cache` for the robot files of :data:`BUILT_IN_DIR` now:
+    each file's fingerprint and a function returning a fresh copy of its parsed TOML."""
+    import tomllib
+
+    def literal(v: object, where: str) -> None:  # only what repr() writes back exactly
+        if isinstance(v, dict):
+            for k, x in v.items():
+                literal(x, f"{where}.{k}")
+        elif isinstance(v, list):
+            for i, x in enumerate(v):
+                literal(x, f"{where}[{i}]")
+        elif (isinstance(v, float) and not math.isfinite(v)) or not isinstance(v, str | int | float):
+            raise RobotFileError(f"{where}: {v!r} has no exact Python literal; the cache cannot hold it")
+
+    out = [
+        '"""The built-in robot files (robots/*.toml) as tomllib parses them, so that loading one by name\n'
+        "needs no TOML parser. Made by ``python -m robokin.robotfile`` (robokin.robotfile.write_built_in_cache):\n"
+        "do not edit. A file is read from here only while its fingerprint (size, CRC-32, Adler-32 of\n"
+        'its text) is the one below; an edited file is parsed."""\n\n'
+        "# ruff: noqa: E501\n# fmt: off\nfrom typing import Any\n\n"
+    ]
+    files = []
+    for name in sorted(f for f in os.listdir(BUILT_IN_DIR) if f.endswith(".toml")):
+        with open(os.path.join(BUILT_IN_DIR, name), encoding="utf-8") as f:
+            text = f.read()
+        data = tomllib.loads(text)
+        literal(data, name)
+        fn = "_" + "".join(c if c.isalnum() else "_" for c in name[: -len(".toml")])
+        out.append(f"\ndef {fn}() -> dict[str, Any]:\n    return {data!r}\n\n")
+        files.append(f"    {name!r}: ({_fingerprint(text)!r}, {fn}),\n")
+    out.append("\n#: file name -> ((size, CRC-32, Adler-32) of its text, its parsed TOML)\nFILES = {\n")
+    out.extend(files)
+    out.append("}\n")
+    return "".join(out)
+
+
+def write_built_in_cache() -> None:
+    """Write :mod:`robokin._robot_cache` for the robot files as they are now (after editing one)."""
+    with open(CACHE_MODULE, "w", encoding="utf-8") as f:
+        f.write(built_in_cache_source())
+
+
+if __name__ == "__main__":
+    write_built_in_cache()
+    print(f"wrote {CACHE_MODULE}")
 
 
 def parse_robot(data: dict[str, Any], label: str) -> Robot:

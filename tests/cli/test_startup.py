@@ -28,6 +28,7 @@ EXTRAS = ["mujoco", "matplotlib", "numba", "dynamixel_sdk", "serial", "rclpy", "
 #: what ``robokin fk`` does not need, made lazy for its start (issue 18)
 LAZY_FOR_FK = [
     "rich",  # the page goes to a pipe as plain text
+    "tomllib",  # the built-in robot files come parsed (robokin._robot_cache)
     "json",  # --json only
     "threading",
     "importlib.metadata",  # --version only

@@ -197,11 +197,11 @@ def payload_from(args: argparse.Namespace) -> float:
 
 def scene_from(args: argparse.Namespace) -> Scene | None:
     """The scene chosen by the global ``--scene``, ``--no-table`` and ``--clearance`` options (None: the default)."""
-    from robokin.scene import MAX_MARGIN, Scene, load_scene
-
     path, no_table, clearance = (getattr(args, k, None) for k in ("scene", "no_table", "clearance"))
     if path is None and not no_table and clearance is None:
         return None
+    from robokin.scene import MAX_MARGIN, Scene, load_scene
+
     scene = Scene() if path is None else load_scene(path)
     if no_table:
         scene = scene.without_table()
