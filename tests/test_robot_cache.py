@@ -25,7 +25,8 @@ def test_the_cache_holds_each_built_in_file_as_tomllib_parses_it_now(name):
 
 
 def test_every_built_in_file_is_in_the_cache():
-    assert sorted(_robot_cache.FILES) == sorted(p.name for p in builtin_models().values())
+    files = sorted(p.name for p in builtin_models().values())
+    assert sorted(_robot_cache.FILES) == files, "a robot file was added or removed: run python -m robokin.robotfile"
 
 
 def parses(monkeypatch: pytest.MonkeyPatch) -> list[str]:
