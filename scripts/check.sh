@@ -53,7 +53,8 @@ assert not left, f"NPY_DISABLE_CPU_FEATURES left {left} on"
 '
 # not counted for docs/reliability.md: these tests ran above
 env -u ROBOKIN_RELIABILITY_COUNTS python -m pytest -q -p no:cacheprovider \
-    tests/ik/test_numeric.py tests/ik/test_closed_form.py tests/test_fk.py tests/test_jacobian.py
+    tests/ik/test_numeric.py tests/ik/test_closed_form.py tests/test_fk.py tests/test_jacobian.py \
+    tests/test_kinematics_accel.py
 unset NPY_DISABLE_CPU_FEATURES
 
 echo "== ROS 1 and ROS 2 tests (their own environments; ROS 2 in a loopback-only network namespace)"
