@@ -46,6 +46,7 @@ LAYERS: dict[str, str] = {
     "robokin.paths": CORE,
     "robokin.validate": CORE,
     "robokin.robotfile": CORE,
+    "robokin._robot_cache": CORE,
     "robokin.urdf": CORE,
     "robokin.loader": CORE,
     "robokin.model": CORE,
