@@ -30,9 +30,10 @@ from tests.ros.served import FakeJointStates, Served, run_cli
 DOMAIN = "23"
 #: seconds any one answer may take on a loaded 2-core machine
 ANSWER = 20.0
-#: the connect timeout of the backends here: a new participant finds the served simulator in 1 to 3 s,
-#: but once in a few runs (loaded or not) its first joint states took longer than the default 10 s
-DISCOVERY = 30.0
+#: the connect timeout of the backends here, the product's default: with robokin's participants
+#: announcing every 0.5 s (rclpy_io.ANNOUNCE_PERIOD), a new one had the served simulator's first joint
+#: states within 0.3 to 1.5 s on a loaded 2-core machine (Fast DDS's default 3 s period: up to 3.2 s)
+DISCOVERY = 10.0
 JOINTS = ["joint1", "joint2", "joint3", "joint4"]
 
 

@@ -39,3 +39,29 @@ def test_the_lock_is_keyed_by_the_domain_and_the_controller(monkeypatch, omx):
     assert zero.resource == "the ROS controller /arm_controller/joint_trajectory on ROS_DOMAIN_ID 0"
     assert other_domain.resource == "the ROS controller /arm_controller/joint_trajectory on ROS_DOMAIN_ID 7"
     assert Ros2Backend(omx, read_only=True).lock is None
+
+
+# ---------------------------------------------------------------------- discovery
+def test_discovery_settings_write_a_profile_only_where_fast_dds_is_not_configured(monkeypatch, tmp_path):
+    from robokin.backends.ros import rclpy_io
+
+    for name in (*rclpy_io.FASTDDS_PROFILE_VARIABLES, "RMW_IMPLEMENTATION"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.chdir(tmp_path)
+    rclpy_io.discovery_settings()
+    written = tmp_path / "cache" / "robokin" / "fastdds-discovery.xml"
+    assert rclpy_io.os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] == str(written)
+    assert "<leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>" in written.read_text()
+    # the user's own configuration, or another middleware, is left alone
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", "/theirs.xml")
+    rclpy_io.discovery_settings()
+    assert rclpy_io.os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] == "/theirs.xml"
+    monkeypatch.delenv("FASTDDS_DEFAULT_PROFILES_FILE")
+    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
+    rclpy_io.discovery_settings()
+    assert "FASTDDS_DEFAULT_PROFILES_FILE" not in rclpy_io.os.environ
+    monkeypatch.delenv("RMW_IMPLEMENTATION")
+    (tmp_path / "DEFAULT_FASTDDS_PROFILES.xml").write_text("<dds/>")
+    rclpy_io.discovery_settings()
+    assert "FASTDDS_DEFAULT_PROFILES_FILE" not in rclpy_io.os.environ

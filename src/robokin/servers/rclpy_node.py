@@ -2,9 +2,11 @@
 when a node opens), and the interface packages that ``robokin ros build-interfaces`` builds.
 
 The servers offer ROS 2 services and actions on a node of their own: the backends' ROS 2
-transport (:mod:`robokin.backends.ros.rclpy_io`) has topics only. ``ROS_AUTOMATIC_DISCOVERY_RANGE``
-is set to ``LOCALHOST`` unless it is set already, as the transport does; where nothing may leave
-loopback, run inside a network namespace with loopback alone (``unshare -n``).
+transport (:mod:`robokin.backends.ros.rclpy_io`) has topics only. The discovery configuration is
+the transport's (:func:`robokin.backends.ros.rclpy_io.discovery_settings`:
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and Fast DDS announcing every 0.5 s, unless configured
+already); where nothing may leave loopback, run inside a network namespace with loopback alone
+(``unshare -n``).
 """
 
 from __future__ import annotations
@@ -44,8 +46,10 @@ class RclpyNode:
     """
 
     def __init__(self, node_name: str, *, what: str = "ROS 2", threads: int = 4, context: Any = None) -> None:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         rclpy = extras.require("rclpy", what, "ros2")
+        from robokin.backends.ros.rclpy_io import discovery_settings
+
+        discovery_settings()
         executors = extras.require("rclpy.executors", what, "ros2")
         signals = extras.require("rclpy.signals", what, "ros2")
         self._rclpy = rclpy

@@ -6,6 +6,17 @@ is set already, so that discovery stays on this computer; Fast DDS may still ope
 every interface, so where nothing may leave loopback run inside a network namespace that has
 loopback alone (``unshare -n``, then ``ip link set lo up``), as robokin's tests do.
 
+Discovery: a new participant finds one that is already running mostly when that one next announces
+itself (measured on Fast DDS 3.2 with ``LOCALHOST``: the newcomer's own first announcements rarely
+bring an answer, and sending more of them does not help), and Fast DDS announces every 3 s by
+default, so finding the served simulator took 0.3 to 3.2 s (median 1.7 s). Unless Fast DDS is
+configured already (``FASTDDS_DEFAULT_PROFILES_FILE``, ``FASTRTPS_DEFAULT_PROFILES_FILE``, a
+``DEFAULT_FASTDDS_PROFILES.xml`` in the working directory, or another middleware in
+``RMW_IMPLEMENTATION``), robokin's participants announce every :data:`ANNOUNCE_PERIOD` s instead,
+through a default profile written to ``$XDG_CACHE_HOME/robokin/fastdds-discovery.xml`` (median 0.5
+s, at most 1.5 s in the same measurement). The period matters on the side that is running first
+(the served simulator, a server): a real arm's own ROS 2 stack keeps its own period.
+
 The ``control_msgs`` actions (``FollowJointTrajectory``, ``GripperCommand``) come from the
 package that ``robokin ros build-interfaces`` builds into the venv (no wheel ships it); it is
 imported when an action client is first made, and its absence is one sentence saying to build it.
@@ -17,9 +28,11 @@ import contextlib
 import itertools
 import os
 import re
+import tempfile
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from robokin import extras
@@ -56,6 +69,63 @@ NEEDS_ROS2 = "ROS 2"
 NEEDS_ACTIONS = "ROS 2's trajectory and gripper actions"
 #: what to do when control_msgs is missing
 BUILD_HINT = "run `robokin ros build-interfaces` in this venv (it builds control_msgs)"
+
+#: seconds between the discovery announcements of robokin's participants (Fast DDS: 3 s by default)
+ANNOUNCE_PERIOD = 0.5
+#: the environment variables and files by which Fast DDS is configured already
+FASTDDS_PROFILE_VARIABLES = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
+FASTDDS_PROFILE_FILES = ("DEFAULT_FASTDDS_PROFILES.xml", "DEFAULT_FASTRTPS_PROFILES.xml")
+#: the middlewares that are Fast DDS (an unset RMW_IMPLEMENTATION is Fast DDS too)
+FASTDDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+
+_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- written by robokin: its ROS 2 participants announce themselves every {period:g} s (see
+     robokin.backends.ros.rclpy_io); set FASTDDS_DEFAULT_PROFILES_FILE to use a profile of your own -->
+<dds xmlns="http://www.eprosima.com">
+  <profiles>
+    <participant profile_name="robokin_discovery" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseAnnouncement><sec>{sec}</sec><nanosec>{nanosec}</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+
+
+def _profile_path() -> Path:
+    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(cache) / "robokin" / "fastdds-discovery.xml"
+
+
+def discovery_settings() -> None:
+    """Set this process's ROS 2 discovery configuration where none is given (before its first
+    participant): ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, and for Fast DDS a default profile
+    announcing every :data:`ANNOUNCE_PERIOD` s (see the module's notes). Nothing is changed where
+    the user configured it; where the profile cannot be written, Fast DDS keeps its defaults."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if os.environ.get("RMW_IMPLEMENTATION", "") not in FASTDDS_RMWS:
+        return
+    configured = any(os.environ.get(v) for v in FASTDDS_PROFILE_VARIABLES)
+    if configured or any(Path(f).exists() for f in FASTDDS_PROFILE_FILES):
+        return
+    ns = round(ANNOUNCE_PERIOD * 1e9)
+    text = _PROFILE.format(period=ANNOUNCE_PERIOD, sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    path = _profile_path()
+    try:
+        if not path.exists() or path.read_text() != text:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".fastdds-", suffix=".xml")
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            os.replace(tmp, path)
+    except OSError:
+        return
+    os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = str(path)
 
 
 def _modules() -> tuple[Any, Any, Any, Any, Any, Any]:
@@ -100,7 +170,7 @@ class Ros2Transport(Transport):
     version = 2
 
     def __init__(self, node_name: str) -> None:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        discovery_settings()
         rclpy, executors, signals, self._JointState, self._JointTrajectory, self._JointTrajectoryPoint = _modules()
         builtin = extras.require("builtin_interfaces.msg", NEEDS_ROS2, "ros2")
         self._Duration, self._Time = builtin.Duration, builtin.Time
