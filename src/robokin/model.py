@@ -10,7 +10,6 @@ from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal, Unpack, overload
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from robokin import validate
 from robokin.chain import LIMIT_TOLERANCE, MAX_LENGTH, Chain, DHTable
@@ -19,11 +18,13 @@ from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
 from robokin.ik.result import IKBatch, IKResult, Violation, violations_of
-from robokin.scene import DEFAULT_SCENE, Scene
-from robokin.shapes import Shape
 
-if TYPE_CHECKING:  # IK dispatch, the numeric solver and the collision model are imported on first use
+if TYPE_CHECKING:  # IK dispatch, the numeric solver, the collision model and scenes are imported on first use
+    from numpy.typing import ArrayLike
+
     from robokin.collision.model import CollisionModel
+    from robokin.scene import Scene
+    from robokin.shapes import Shape
 if TYPE_CHECKING:  # IK dispatch and the numeric solver are imported on first use: `import robokin` stays light
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
     from robokin.ik.settings import NumericKeywords
@@ -224,7 +225,11 @@ class Robot:
     def world(self) -> Scene:
         """The scene its motions are checked against: :attr:`scene`, or the default (the table at
         z = 0, no obstacles, a 5 mm margin)."""
-        return DEFAULT_SCENE if self.scene is None else self.scene
+        if self.scene is not None:
+            return self.scene
+        from robokin.scene import DEFAULT_SCENE
+
+        return DEFAULT_SCENE
 
     def with_scene(self, scene: Scene | None) -> Robot:
         """This robot in another world (``None``: the default scene)."""

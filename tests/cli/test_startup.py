@@ -34,6 +34,7 @@ LAZY_FOR_FK = [
     "importlib.metadata",  # --version only
     "robokin.ik.solve",  # the IK dispatch: fk's pitch comes from the closed form's geometry
     "robokin.ik.numeric",
+    "robokin.scene",  # the default scene on first use of Robot.world
     "robokin.collision",
     "robokin.motion",
     "robokin.backends",
