@@ -23,11 +23,8 @@ import json
 import math
 import os
 import platform
-import shutil
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Callable
@@ -87,7 +84,6 @@ class Settings:
         self.ik_passes = 2 if quick else 3
         self.rtb_targets = 200 if quick else 1_000  # RTB ik_LM, same targets (first ones)
         self.ikpy_targets = 20 if quick else 100  # ikpy is slow: a few targets only
-        self.process_runs = 10
 
 
 # ---------------------------------------------------------------------------------- timing
@@ -773,85 +769,6 @@ class Suite:
             f"unwrapped, {float(strict.mean()):.3%} match. Max pitch error of best: {pitch_err:.1e} rad."
         )
 
-    # ------------------------------------------------------------------ 5. whole process
-    def process(self) -> None:
-        runs = self.s.process_runs
-        exe = Path(sys.executable).with_name("robokin")
-        cli = str(exe) if exe.exists() else shutil.which("robokin")
-        env = dict(os.environ)
-
-        def wall(cmd: list[str], env: dict[str, str] = env) -> tuple[list[float], subprocess.CompletedProcess[str]]:
-            last = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)  # warm-up
-            ts = []
-            for _ in range(runs):
-                t0 = perf_counter()
-                last = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
-                ts.append(perf_counter() - t0)
-                if last.returncode != 0:
-                    break
-            return ts, last
-
-        imp_ts, imp = wall([sys.executable, "-c", "import robokin"])
-        assert imp.returncode == 0, imp.stderr
-        py_ts, _ = wall([sys.executable, "-c", "pass"])
-        self.raw["process"] = {
-            "unit": "s wall time",
-            "python_import_robokin": stats(imp_ts),
-            "python_pass": stats(py_ts),
-        }
-
-        cli_ok = False
-        why = "not on PATH"
-        if cli is not None:
-            cli_ts, last = wall([cli, "fk", "0", "0", "0", "0"])
-            cli_ok = last.returncode == 0
-            if cli_ok:
-                self.raw["process"]["robokin_fk_0_0_0_0"] = stats(cli_ts)
-                self.raw["process"]["robokin_fk_stdout"] = last.stdout[-2000:]
-            else:
-                why = f"exit code {last.returncode}: {(last.stderr.strip().splitlines() or [''])[-1][:200]}"
-        self.raw["process"]["cli"] = cli
-        if cli_ok:
-            t = self.raw["process"]["robokin_fk_0_0_0_0"]["median"]
-            self.row(
-                f"5. `robokin fk 0 0 0 0`, whole process (s, median of {runs})",
-                f"{t:.3f}",
-                "—",
-                None,
-                "< 0.3 s",
-                t < 0.3,
-            )
-            if env.get("PYTHONDONTWRITEBYTECODE"):
-                # This environment forbids .pyc files, so every process compiles robokin's source (an
-                # editable install has no other cache). For reference only: the same command with a
-                # bytecode cache in a temporary directory (nothing written to the checkout).
-                with tempfile.TemporaryDirectory(prefix="robokin-bench-pyc-") as tmp:
-                    env2 = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
-                    env2["PYTHONPYCACHEPREFIX"] = tmp
-                    cached_ts, cached = wall([cli, "fk", "0", "0", "0", "0"], env2)
-                if cached.returncode == 0:
-                    tc = statistics.median(cached_ts)
-                    self.raw["process"]["robokin_fk_0_0_0_0_with_pyc_cache"] = stats(cached_ts)
-                    self.row(
-                        "5. same, with a bytecode cache (PYTHONDONTWRITEBYTECODE unset, PYTHONPYCACHEPREFIX=tmp)",
-                        f"{tc:.3f}",
-                        "—",
-                        None,
-                        "info",
-                        None,
-                    )
-        else:
-            self.row(f"5. `robokin fk 0 0 0 0`, whole process (s, median of {runs})", "n/a (CLI missing)")
-            self.notes.append(f"5: the CLI did not run ({why}); not measured.")
-        self.row(
-            f'5. `python -c "import robokin"`, whole process (s, median of {runs})',
-            f"{statistics.median(imp_ts):.3f}",
-            f"{statistics.median(py_ts):.3f} (`python -c pass`)",
-            None,
-            "info",
-            None,
-        )
-
 
 # ---------------------------------------------------------------------------------- report
 def environment() -> dict[str, Any]:
@@ -919,6 +836,16 @@ def _numeric_rows(quick: bool) -> list[dict[str, Any]]:
     return bench_numeric_ik.rows(quick)
 
 
+def _startup_rows(quick: bool) -> list[dict[str, Any]]:
+    """benchmarks/bench_startup.py's rows: ``robokin fk`` as a whole process, installed with bytecode."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_startup
+
+    return [
+        {k: r[k] for k in ("metric", "robokin", "peer", "ratio", "target", "met")} for r in bench_startup.run(quick)
+    ]
+
+
 def _check_rows(quick: bool) -> list[dict[str, Any]]:
     """benchmarks/bench_check.py's row: checking a planned move against coal on the same shapes."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -951,7 +878,7 @@ def main(argv: list[str] | None = None) -> int:
         ("fk_batch", "batched FK vs RTB, hand-written NumPy and a compiled closed form", suite.batch_fk),
         ("ik", "single-target IK vs RTB and ikpy", suite.single_ik),
         ("ik_batch", "batched IK and round trip", suite.batch_ik),
-        ("process", "whole-process times", suite.process),
+        ("process", "whole-process times", lambda: suite.rows.extend(_startup_rows(args.quick))),
         ("numeric", "numeric IK vs RTB and pinocchio", lambda: suite.rows.extend(_numeric_rows(args.quick))),
         ("collision", "collision distances vs coal and MuJoCo", lambda: suite.rows.extend(_collision_rows(args.quick))),
         ("check", "collision check of planned moves vs coal", lambda: suite.rows.extend(_check_rows(args.quick))),
