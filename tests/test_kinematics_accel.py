@@ -27,6 +27,7 @@ from robokin.geometry import wrap_angle
 from robokin.ik import _numba_kin as nk
 from robokin.ik import accel
 from robokin.ik.result import IKBatch
+from robokin.model import WARM_CALLS, Robot
 
 TOL = 1e-12
 
@@ -193,12 +194,24 @@ def test_huge_angles_give_the_same_poses_on_both_paths() -> None:
     ],
 )
 def test_fk_refuses_what_it_refused_on_both_paths(path: bool, bad: object, message: str) -> None:
-    omx = robokin.load("omx")
-    with pytest.raises(InputError, match=message):
-        omx.fk(bad)
-    if isinstance(bad, list) and all(isinstance(v, float) for v in bad):
+    fresh = Robot("omx", robokin.load("omx").chain)  # the first calls: Robot.fk
+    warm = Robot("omx", robokin.load("omx").chain)
+    for _ in range(WARM_CALLS):
+        warm.fk([0.0] * 4)
+    assert "fk" in vars(warm) and "fk" not in vars(fresh)  # the generated one, set on the instance
+    for omx in (fresh, warm):
         with pytest.raises(InputError, match=message):
-            omx.fk(np.array(bad))
+            omx.fk(bad)
+        if isinstance(bad, list) and all(isinstance(v, float) for v in bad):
+            with pytest.raises(InputError, match=message):
+                omx.fk(np.array(bad))
+        for shape in ((4, 1), (1, 4), (2, 2), (4, 4), (4, 0), ()):  # float arrays of other shapes
+            a = np.zeros(shape)
+            if a.shape[-1:] == (4,):
+                assert np.abs(omx.fk(a) - omx.fk([0.0] * 4)).max() < TOL
+            else:
+                with pytest.raises(InputError):
+                    omx.fk(a)
 
 
 def test_single_fk_of_a_list_or_an_array_is_the_batch_row(tmp_path: Path) -> None:
@@ -211,7 +224,8 @@ def test_single_fk_of_a_list_or_an_array_is_the_batch_row(tmp_path: Path) -> Non
             assert a.shape == b.shape == (4, 4) and a.dtype == b.dtype == np.float64
             assert np.abs(a - T[i]).max() < TOL and np.abs(b - T[i]).max() < TOL
             assert np.abs(a - product(robot.chain, Q[i])).max() < TOL
-        assert robot._fk1 is robot.chain.kernels.fk1  # past the first calls: the generated fk1
+        # past the first calls: the robot's generated fk, set on the instance
+        assert "fk" in vars(robot) and robot.fk.__code__.co_filename == "<robokin fk>"
         # other element types take the general path or the fast one: the same pose either way
         q = Q[0]
         for other in (tuple(q), q.astype(np.float32), [np.float64(v) for v in q], list(q.astype(np.float32))):
@@ -405,3 +419,69 @@ def test_the_generated_single_target_solver_is_planar_arm_solve() -> None:
             assert np.abs(np.array(qa) - np.array(qb)).max() < TOL
         missing += a.best is None
     assert 500 < missing < len(W) - 500
+
+
+def outcome(fn, *args, **kw):  # type: ignore[no-untyped-def]
+    """What ``fn`` answers: the result's solver-independent fields, or the exception."""
+    try:
+        r = fn(*args, **kw)
+    except Exception as e:  # compared, not swallowed
+        return (type(e), str(e))
+    best = None if r.best is None else np.round(np.asarray(r.best), 9).tolist()
+    return (type(r), best, getattr(r, "reason", None), getattr(r, "success", None))
+
+
+def test_the_generated_ik_answers_as_robot_ik() -> None:
+    """After WARM_CALLS single calls ``robot.ik`` is the robot's generated entry
+    (``PlanarArm.fast_entry``): the common call answered inline, everything else by ``Robot.ik``:
+    the same answers, reasons and errors as a robot that has not warmed up."""
+    omx = robokin.load("omx")
+    fresh, warm = Robot("omx", omx.chain, poses=omx.poses), Robot("omx", omx.chain, poses=omx.poses)
+    for _ in range(WARM_CALLS):
+        warm.ik([0.2, 0.0, 0.1], 0.5)
+    assert "ik" in vars(warm) and warm.ik.__code__.co_filename == "<robokin ik>"
+    rng = np.random.default_rng(21)
+    Q = omx.random_configurations(300, rng)
+    P = np.vstack([omx.fk(Q)[:, :3, 3], rng.uniform(-0.4, 0.4, (300, 3))])
+    W = np.concatenate([omx.pitch(Q), rng.uniform(-math.pi, math.pi, 300)])
+    near = omx.random_configurations(len(W), rng)
+    for i in range(len(W)):
+        p, w = P[i].tolist(), float(W[i])
+        for kw in ({}, {"near": near[i].tolist()}, {"near": None}):
+            a = warm.ik(p, w, **kw)
+            b = omx.planar.solve(omx.chain, *p, w, kw.get("near") or fresh.ik_near())  # type: ignore[union-attr]
+            assert (a.best_index, a.reachable, a.reason) == (b.best_index, b.reachable, b.reason), i
+            if a.best is not None:
+                assert np.abs(a.best - b.best).max() < TOL
+    T = omx.fk(Q[0])
+    p0, w0 = T[:3, 3].tolist(), float(omx.pitch(Q[0]))
+    calls = [  # every argument the entry hands on, and bad ones
+        ((p0, w0), {"solver": "numeric"}),
+        ((p0, w0), {"solver": "closed-form"}),
+        ((p0, w0), {"tol": 1e-6}),
+        ((p0, w0), {"q0": [0.0] * 4}),
+        ((p0, w0), {"mask": "position+pitch"}),
+        ((np.array(p0), w0), {}),
+        ((tuple(p0), w0), {}),
+        ((p0, np.float64(w0)), {}),
+        ((p0, 1), {}),
+        ((p0, w0 + 2 * math.pi), {}),
+        ((p0, w0), {"near": np.array(Q[1])}),
+        ((p0, w0), {"near": [0.0, 0.0, 0.0]}),
+        ((p0, w0), {"near": [0.0, math.nan, 0.0, 0.0]}),
+        ((p0, w0), {"near": ["a", 0, 0, 0]}),
+        (([p0[0], math.nan, p0[2]], w0), {}),
+        (([p0[0], math.inf, p0[2]], w0), {}),
+        ((["x", 0.0, 0.0], w0), {}),
+        (([0.1, 0.2], w0), {}),
+        (([1, 0, 0], w0), {}),
+        ((p0, math.nan), {}),
+        ((p0,), {}),
+        ((T,), {}),
+        ((p0, w0), {"rotation": T[:3, :3]}),
+        ((p0, w0), {"solver": "fast"}),
+        ((p0, w0), {"bogus": 1}),
+    ]
+    for args, kw in calls:
+        assert outcome(warm.ik, *args, **kw) == outcome(fresh.ik, *args, **kw), (args, kw)
+    assert "ik" not in vars(fresh)

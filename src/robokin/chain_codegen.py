@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -267,26 +267,42 @@ def _kernel(name: str, chain: Chain, body: Builder, outputs: list[Expr]) -> Call
 
 
 def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
-    """The source of ``fk1(q)`` (:attr:`CompiledChain.fk1` compiles it on first use): one
-    configuration, a sequence of n numbers, to its ``(4, 4)`` ndarray; None when the sum of the
-    values is not finite (a NaN or an infinity among them, or finite values whose sum overflows: the
-    caller's general path then says what is wrong, or reduces huge angles). It raises what ``math``
-    raises on values that are not numbers (TypeError, ValueError, OverflowError).
+    """The source of ``fk(q)``, a robot's single call (:meth:`CompiledChain.fk_single` compiles it):
+    a list of n numbers, or a 1-D float64 ndarray of n, to its ``(4, 4)`` ndarray. Anything else,
+    values whose sum is not finite (a NaN or an infinity among them, or finite values whose sum
+    overflows) and values on which ``math`` raises (TypeError, ValueError, OverflowError: text, a
+    list of lists, the wrong count) go to ``general(q)``, the robot's checked path, which says what
+    is wrong or reduces huge angles; so does an array of another shape (its ``tolist()`` is a
+    number or lists, on which the unpacking or ``math`` raises).
 
-    The single call of ``Robot.fk``, without a frame more: ``math``'s functions and NumPy's
-    constructor are bound as defaults (local lookups), the 16 entries go to ``np.fromiter`` and the
-    array is reshaped in place (``reshape`` would make a second array object, a view)."""
+    Without a frame more than the kinematics: ``math``'s functions and NumPy's constructor are bound
+    as defaults (local lookups), and the 16 entries are packed as C doubles into a new ``bytearray``
+    that the ``(4, 4)`` ndarray is made on (writable, aligned, its own buffer): a quarter faster
+    than ``np.fromiter`` and a reshape, half of ``np.array``'s time."""
     n = chain.dof
     names = [f"q{i}" for i in range(n)]
     head = [
-        "def fk1(q, cos=cos, sin=sin, isfinite=isfinite, fromiter=fromiter, f8=f8, shape=(4, 4)):",
-        f"    {', '.join(names)}{',' if n == 1 else ''} = q" if n else "    () = q",
-        f"    if not isfinite({' + '.join(names) or '0.0'}):",
-        "        return None",
+        "def fk(q, cos=cos, sin=sin, isfinite=isfinite, ndarray=ndarray, f8=f8, pack=pack, buffer=bytearray,",
+        "       general=general, list=list):",
+        "    t = type(q)",
+        "    if t is list:",
+        "        v = q",
+        "    elif t is ndarray and q.dtype is f8:",
+        "        v = q.tolist()",
+        "    else:",
+        "        return general(q)",
+        "    try:",
+        f"        {', '.join(names)}{',' if n == 1 else ''} = v" if n else "        () = v",
+        f"        if isfinite({' + '.join(names) or '0.0'}):",
     ]
-    ret = "    T = fromiter((" + _entries(outputs) + ",), f8, 16)\n    T.shape = shape  # in place: no view\n"
-    ret += "    return T"
-    return "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n"
+    lines = ["        " + line for line in pruned(body.lines, outputs)]
+    ret = [
+        "            return ndarray((4, 4), f8, buffer(pack(" + _entries(outputs) + ")))",
+        "    except (TypeError, ValueError, OverflowError):",
+        "        pass",
+        "    return general(q)",
+    ]
+    return "\n".join(head + lines + ret) + "\n"
 
 
 @dataclass(frozen=True)
@@ -304,16 +320,23 @@ class CompiledChain:
     fk: Callable[..., tuple[Any, ...]]
     frames: Callable[..., tuple[Any, ...]]
     fk_jacobian: Callable[..., tuple[Any, ...]]
-    #: the source of :attr:`fk1`
-    fk1_source: str
+    #: the source of :meth:`fk_single`'s function
+    fk_single_source: str
 
-    @cached_property
-    def fk1(self) -> Callable[..., Any]:
-        """One configuration (a sequence of n numbers) to its (4, 4) ndarray, or None (see
-        :func:`_single`); compiled on first use (``Robot.fk`` asks for it after a few single calls:
-        a process that makes one never pays for its compilation)."""
-        env = {"cos": math.cos, "sin": math.sin, "isfinite": math.isfinite, "fromiter": np.fromiter, "f8": np.float64}
-        return exec_function("fk1", self.fk1_source, env)
+    def fk_single(self, general: Callable[[object], Any]) -> Callable[[object], Any]:
+        """A robot's single FK call (see :func:`_single`), falling back on ``general`` for anything
+        but n finite numbers. Compiling it takes some milliseconds: ``Robot.fk`` asks for it only
+        after a few single calls, so a process that makes one never pays for it."""
+        env = {
+            "cos": math.cos,
+            "sin": math.sin,
+            "isfinite": math.isfinite,
+            "ndarray": np.ndarray,
+            "f8": np.dtype(np.float64),
+            "pack": struct.Struct(f"{4 * 4}d").pack,
+            "general": general,
+        }
+        return exec_function("fk", self.fk_single_source, env)
 
 
 def compile_chain(chain: Chain) -> CompiledChain:
@@ -321,7 +344,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
     b = Builder()
     tool = flat(tool_frame(b, chain))
     fk = _kernel("fk", chain, b, tool)
-    fk1_source = _single(chain, b, tool)
+    fk_single_source = _single(chain, b, tool)
 
     b = Builder()
     frames, _ = walk(b, chain)
@@ -330,7 +353,7 @@ def compile_chain(chain: Chain) -> CompiledChain:
     b = Builder()
     frames, axes = walk(b, chain)
     fkj = _kernel("fk_jacobian", chain, b, flat(frames[-1]) + jacobian_entries(b, chain, frames, axes))
-    return CompiledChain(fk, frames_fn, fkj, fk1_source)
+    return CompiledChain(fk, frames_fn, fkj, fk_single_source)
 
 
 #: rows per chunk when a kernel runs on a batch: small enough that temporaries stay in cache

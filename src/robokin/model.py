@@ -6,7 +6,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, partial
 from typing import TYPE_CHECKING, Any, Literal, Unpack, overload
 
 import numpy as np
@@ -299,13 +299,25 @@ class Robot:
     def fk(self, q: object) -> Array:
         """Tool pose ``T_world_tool``: ``(n,) -> (4, 4)``, ``(..., n) -> (..., 4, 4)``."""
         t = type(q)
-        if t is list or (t is np.ndarray and q.shape == self._one and q.dtype is _F8):  # type: ignore[attr-defined]
-            try:  # the common single call: the generated fk1 checks that the values are finite
-                T: Array | None = self._fk1(q if t is list else q.tolist())  # type: ignore[attr-defined]
-                if T is not None:
-                    return T
+        if t is list or (t is np.ndarray and q.dtype is _F8):  # type: ignore[attr-defined]
+            # the common single call, counted: after WARM_CALLS the robot's own generated fk
+            # (CompiledChain.fk_single) answers it, set on the instance, without this frame
+            calls = self.__dict__.get("_fk_calls", 0) + 1
+            self.__dict__["_fk_calls"] = calls
+            if calls == WARM_CALLS:
+                entry = self._kernels.fk_single(self._fk_checked)
+                entry.__doc__ = Robot.fk.__doc__
+                self.__dict__["fk"] = entry
+            v: Any = q if t is list else q.tolist()  # type: ignore[attr-defined]
+            try:
+                if len(v) == self.dof and math.isfinite(math.fsum(v)):
+                    return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
             except (TypeError, ValueError, OverflowError):
                 pass  # validate.joint_values says what is wrong (or the angles are huge: below)
+        return self._fk_checked(q)
+
+    def _fk_checked(self, q: object) -> Array:
+        """:meth:`fk` of anything: checked by :func:`robokin.validate.joint_values`."""
         v = validate.joint_values(q, self.joint_names)
         if isinstance(v, list):
             try:
@@ -313,27 +325,6 @@ class Robot:
             except ValueError:  # cos(inf): a sum of huge angles overflowed
                 return np.array(self._fk_kernel(self._reduced(v), math.cos, math.sin)).reshape(4, 4)
         return self._fk_batch(v)
-
-    @cached_property
-    def _one(self) -> tuple[int]:
-        return (self.dof,)
-
-    @cached_property
-    def _fk1(self) -> Any:
-        """What a single call runs: :meth:`_fk_first` for the first :data:`WARM_CALLS` calls, then
-        the generated ``fk1`` (:attr:`robokin.chain_codegen.CompiledChain.fk1`), which takes some
-        milliseconds to compile: a process that makes a few calls never pays for it."""
-        return self._fk_first
-
-    def _fk_first(self, q: Any) -> Array | None:
-        """``fk1``'s answer by the generic kernel, counting the calls."""
-        calls = self.__dict__.get("_fk_calls", 0) + 1
-        self.__dict__["_fk_calls"] = calls
-        if calls >= WARM_CALLS:
-            self.__dict__["_fk1"] = self._kernels.fk1
-        if len(q) != self.dof or not math.isfinite(math.fsum(q)):
-            return None
-        return np.array(self._fk_kernel(q, math.cos, math.sin)).reshape(4, 4)
 
     def _fk_batch(self, v: Array) -> Array:
         """FK of a validated ``(..., n)`` array of finite values: compiled when the accelerator is
@@ -523,6 +514,15 @@ class Robot:
         if not numeric:  # the common call, answered without a frame more
             done = self._ik.fast_closed_form(target, pitch, near, solver, rotation, mask)
             if done is not None:
+                # counted: after WARM_CALLS the robot's own generated ik answers it, set on the
+                # instance (PlanarArm.fast_entry: this method's checks and the solver inline)
+                calls = self.__dict__.get("_ik_calls", 0) + 1
+                self.__dict__["_ik_calls"] = calls
+                if calls == WARM_CALLS and self._ik.planar is not None:
+                    entry = self._ik.planar.fast_entry(self.chain, self._ik.home, partial(Robot.ik, self))
+                    if entry is not None:
+                        entry.__doc__ = Robot.ik.__doc__
+                        self.__dict__["ik"] = entry
                 return done
         return self._ik.solve(target, pitch, near, q0, solver, rotation, mask, numeric)
 

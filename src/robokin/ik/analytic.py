@@ -318,21 +318,17 @@ class PlanarArm:
         )
         return result
 
-    def fast_solver(self, chain: Chain) -> Any:
-        """:meth:`solve` for ``chain`` as generated straight-line Python: ``f(x, y, z, pitch, near)``
-        (floats, ``near`` a sequence of 4) to the same :class:`IKResult`. The geometry and the limits
-        are constants in the code, the two sides and two elbows are written out, and a joint whose
-        limits lie within (-pi, pi] is checked against them before it is wrapped (a value within
-        them needs no wrap). When no solution is allowed it returns what :meth:`solve` returns
-        (that path builds the reason), and always for a joint range wider than (-pi, pi]."""
+    def _solver_lines(self, chain: Chain, near: str) -> list[str]:
+        """The body of :meth:`fast_solver`'s function (4 spaces in), for floats ``x, y, z, pitch``
+        and the name ``near`` of the sequence of 4 the answer should be near; it returns the
+        :class:`IKResult`."""
         s1, s3, s4, L2, a2, a3, lo, hi, k, x1, y1, psi0, pitch0, a4c, L4, r2, z2 = self._c
         bounds = chain.bounds
         pi = math.pi
         r = repr
         sign = {1.0: "", -1.0: "-"}
         lines = [
-            "def solve1(x, y, z, pitch, near):",
-            "    n1, n2, n3, n4 = near",
+            f"    n1, n2, n3, n4 = {near}",
             f"    dx, dy = x - {r(x1)}, y - {r(y1)}",
             "    rho = hypot(dx, dy)",
             f"    theta = {r(psi0)} + {r(s1)} * n1 if rho < {r(ON_AXIS)} else atan2(dy, dx)",
@@ -408,14 +404,15 @@ class PlanarArm:
                 ]
         lines += [
             "    if best is None:  # no allowed solution: the general path says why",
-            "        return solve(chain, x, y, z, pitch, near)",
+            f"        return solve(chain, x, y, z, pitch, {near})",
             "    return IKResult(raw, joints, best, True, None)",
         ]
-        if chain.wide_range:  # a turn away may be in range: the general path
-            lines = ["def solve1(x, y, z, pitch, near):", "    return solve(chain, x, y, z, pitch, near)"]
-        from robokin.chain_codegen import exec_function
+        return lines
 
-        env = {
+    @staticmethod
+    def _functions(chain: Chain, solve: Any) -> dict[str, Any]:
+        """The globals of the generated solvers."""
+        return {
             "hypot": math.hypot,
             "atan2": math.atan2,
             "cos": math.cos,
@@ -426,10 +423,68 @@ class PlanarArm:
             "inf": math.inf,
             "IKResult": IKResult,
             "joints": chain.joints,
-            "solve": self.solve,
+            "solve": solve,
             "chain": chain,
         }
-        return exec_function("solve1", "\n".join(lines) + "\n", env)
+
+    def fast_solver(self, chain: Chain) -> Any:
+        """:meth:`solve` for ``chain`` as generated straight-line Python: ``f(x, y, z, pitch, near)``
+        (floats, ``near`` a sequence of 4) to the same :class:`IKResult`. The geometry and the limits
+        are constants in the code, the two sides and two elbows are written out, and a joint whose
+        limits lie within (-pi, pi] is checked against them before it is wrapped (a value within
+        them needs no wrap). When no solution is allowed it returns what :meth:`solve` returns
+        (that path builds the reason), and always for a joint range wider than (-pi, pi]."""
+        from robokin.chain_codegen import exec_function
+
+        if chain.wide_range:  # a turn away may be in range: the general path
+            lines = ["def solve1(x, y, z, pitch, near):", "    return solve(chain, x, y, z, pitch, near)"]
+        else:
+            lines = ["def solve1(x, y, z, pitch, near):", *self._solver_lines(chain, "near")]
+        return exec_function("solve1", "\n".join(lines) + "\n", self._functions(chain, self.solve))
+
+    def fast_entry(self, chain: Chain, home: list[float], general: Any) -> Any:
+        """A robot's whole ``ik`` for its common call, as generated Python with ``Robot.ik``'s
+        signature: a list of 3 finite numbers, a float pitch in ``(-pi, pi]``, ``near`` None (then
+        ``home``) or a list of 4 finite numbers, no rotation, mask or numeric keywords, and a solver
+        that may be the closed form, answered by :meth:`fast_solver`'s code inline; anything else
+        by ``general`` (``Robot.ik`` itself), with the same arguments. None for a joint range wider
+        than (-pi, pi] (the general path answers those)."""
+        from robokin.chain_codegen import exec_function
+
+        if chain.wide_range:
+            return None
+        call = "general(target, pitch, near=near, q0=q0, solver=solver, rotation=rotation, mask=mask, **numeric)"
+        lines = [
+            'def ik(target, pitch=None, *, near=None, q0=None, solver="auto", rotation=None, mask=None, **numeric):',
+            "    if (",
+            "        numeric",
+            "        or type(target) is not list",
+            "        or type(pitch) is not float",
+            "        or len(target) != 3",
+            "        or rotation is not None",
+            "        or mask is not None",
+            '        or not (solver == "auto" or solver == "closed-form")',
+            "        or not -pi < pitch <= pi",
+            "    ):",
+            f"        return {call}",
+            "    try:",
+            "        if near is None:",
+            "            nr = home",
+            "        elif type(near) is list and len(near) == 4 and isfinite(fsum(near)):",
+            "            nr = near",
+            "        else:",
+            f"            return {call}",
+            "        x, y, z = target",
+            "        if isfinite(x + y + z):  # a finite sum => every value is a finite number",
+            "            x, y, z = float(x), float(y), float(z)",
+            *("        " + line for line in self._solver_lines(chain, "nr")),
+            "    except (TypeError, ValueError, OverflowError):",
+            "        pass",
+            f"    return {call}",
+        ]
+        env = self._functions(chain, self.solve)
+        env.update(general=general, home=list(home), isfinite=math.isfinite, fsum=math.fsum)
+        return exec_function("ik", "\n".join(lines) + "\n", env)
 
     # ------------------------------------------------------------------ many targets
     def solve_batch(self, chain: Chain, xyz: Array, pitch: Array, near: Array) -> IKBatch:
