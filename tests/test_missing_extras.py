@@ -243,3 +243,17 @@ def test_a_missing_dependency_of_an_extra_is_named_with_the_extra_to_install(tmp
     assert r.returncode == 0, r.stderr
     got = json.loads(r.stdout)
     assert got["message"] == f"the test needs serial, which is not installed: {HW}", got
+
+
+def test_the_ros1_hint_names_the_debian_packages_the_readme_and_the_ros_tests_install() -> None:
+    import re
+
+    root = Path(__file__).resolve().parent.parent
+    hint = set(re.findall(r"python3-[a-z0-9-]+", extras.ROS1_HINT.split(", then")[0]))
+    row = next(line for line in (root / "README.md").read_text().splitlines() if line.startswith("| install |"))
+    readme = set(re.findall(r"python3-[a-z0-9-]+", row.split("`;")[0]))
+    script = (root / "scripts" / "test-ros.sh").read_text()
+    block = script[script.index("APT_PACKAGES=(") : script.index(")", script.index("APT_PACKAGES=("))]
+    tested = set(re.findall(r"python3-[a-z0-9-]+", block))
+    assert "python3-actionlib" in hint and hint == readme
+    assert hint <= tested  # the ROS 1 tests install what the hint names (and their own tools)

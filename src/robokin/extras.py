@@ -34,7 +34,7 @@ EXTRA_OF = {
 #: sees them (README, "ROS 1 and ROS 2")
 ROS1_HINT = (
     "apt-get install python3-rospy python3-rosmaster python3-sensor-msgs python3-trajectory-msgs "
-    "python3-genpy python3-genmsg, then run robokin in a venv made with "
+    "python3-genpy python3-genmsg python3-actionlib python3-actionlib-msgs, then run robokin in a venv made with "
     "/usr/bin/python3 -m venv --system-site-packages (see the README's ROS section)"
 )
 
