@@ -442,9 +442,29 @@ def main() -> None:
         args.json.write_text(json.dumps(raw, indent=2))
 
 
+def prepare_compiled(arms: dict[str, robokin.Robot], position: bool) -> None:
+    """With the accelerator on (run.py turns it on), compile or load the single solve's numba start
+    of each task timed here now, as a process that means to make many solves would
+    (:func:`robokin.ik.lm_compiled.prepare`), rather than after its first seconds of pure-Python
+    solves."""
+    from robokin.ik import accel
+
+    if not accel.enabled():
+        return
+    from robokin.ik import lm_compiled
+
+    for name, arm in arms.items():
+        t0 = perf_counter()
+        lm_compiled.prepare(arm._ik.numeric, "pose")
+        if position and name == "omx":
+            lm_compiled.prepare(arm._ik.numeric, "position")
+        log(f"{name}: compiled single-solve start ready in {perf_counter() - t0:.2f} s")
+
+
 def measure(n_single: int, n_rtb: int, rounds: int, n_batch: int, ikpy: bool = True) -> dict[str, Any]:
     """Every number of the report (see :func:`main` for the sizes)."""
     arms = {"omx": robokin.load("omx"), "ur5e": robokin.load("ur5e")}
+    prepare_compiled(arms, ikpy)
     ets = rtb_models(arms["omx"], arms["ur5e"])
     lms = pinocchio_models(arms)
     raw: dict[str, Any] = {"model_check": check_models(arms, ets), "single": {}, "batch": {}}

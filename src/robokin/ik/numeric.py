@@ -38,14 +38,16 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from robokin.chain import LIMIT_TOLERANCE
 from robokin.geometry import Array
-from robokin.ik import residual
+from robokin.ik import accel, residual
+from robokin.ik.lm_loop_codegen import WHY
 from robokin.ik.numeric_result import NumericIKResult, not_found
 from robokin.ik.problem import NumericModel
 from robokin.ik.settings import NumericOptions
@@ -69,6 +71,10 @@ def wrap_near(q: list[float], near: Sequence[float], model: NumericModel) -> lis
         if lo <= v <= hi and -pi <= v - t <= pi:
             continue  # already the nearest representative
         k = round((t - v) / tau)
+        cand = v + k * tau  # the representative nearest t: the answer when it is within limits
+        if lo - LIMIT_TOLERANCE <= cand <= hi + LIMIT_TOLERANCE:
+            q[i] = cand
+            continue
         best = None
         for kk in (k, k - 1, k + 1, k - 2, k + 2):
             cand = v + kk * tau
@@ -119,16 +125,57 @@ class State:
 
 def iterate(model: NumericModel, mask: Mask, target: Sequence[float], st: State, opts: NumericOptions) -> Attempt:
     """Levenberg-Marquardt steps from ``st`` until the start ends (see the module docstring), by
-    the generated loop of :mod:`robokin.ik.lm_loop_codegen`."""
+    the generated loop of :mod:`robokin.ik.lm_loop_codegen` (compiled when the accelerator is on,
+    :mod:`robokin.ik.lm_compiled`)."""
+    fn = _compiled(model, mask)
+    if fn is not None:
+        r = fn(tuple(st.q), tuple(target), tuple(st.ag), st.E, st.ep, st.eo, st.lam, st.nu, st.slow, st.flat, st.it,
+               opts.max_iterations, float(opts.tol), float(opts.tol_angle), False)  # fmt: skip
+        return _attempt(r, model.n)
     run = model.looper(mask)[0]
-    r = run(st.q, target, st.E, st.ep, st.eo, st.ag, st.lam, st.nu, st.slow, st.flat, st.it,
-            opts.max_iterations, opts.tol, opts.tol_angle)  # fmt: skip
-    return Attempt(*r)
+
+    def go() -> tuple[object, ...]:
+        return run(st.q, target, st.E, st.ep, st.eo, st.ag, st.lam, st.nu, st.slow, st.flat, st.it,
+                   opts.max_iterations, opts.tol, opts.tol_angle)  # fmt: skip
+
+    return Attempt(*_python(go))
 
 
 def attempt(model: NumericModel, mask: Mask, target: Sequence[float], q: list[float], opts: NumericOptions) -> Attempt:
-    """One whole start from ``q`` (within the box), by the generated loop."""
-    return Attempt(*model.looper(mask)[1](q, target, opts.max_iterations, opts.tol, opts.tol_angle))
+    """One whole start from ``q`` (within the box), by the generated loop (compiled when the
+    accelerator is on)."""
+    fn = _compiled(model, mask)
+    if fn is not None:
+        r = fn(tuple(q), tuple(target), model.zero_ag, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0,
+               opts.max_iterations, float(opts.tol), float(opts.tol_angle), True)  # fmt: skip
+        return _attempt(r, model.n)
+    start = model.looper(mask)[1]
+    return Attempt(*_python(lambda: start(q, target, opts.max_iterations, opts.tol, opts.tol_angle)))
+
+
+def _compiled(model: NumericModel, mask: Mask) -> Callable[..., tuple[Any, ...]] | None:
+    """The compiled start of :mod:`robokin.ik.lm_compiled` when the accelerator is on and it is
+    made (or worth making); else None."""
+    if not accel.enabled():
+        return None
+    from robokin.ik import lm_compiled
+
+    return lm_compiled.kernel(model, mask)
+
+
+def _python(run: Callable[[], tuple[Any, ...]]) -> tuple[Any, ...]:
+    """``run()``; with the accelerator on, its time counts towards compiling the start."""
+    if not accel.enabled():
+        return run()
+    from robokin.ik import lm_compiled
+
+    return lm_compiled.timed_python(run)
+
+
+def _attempt(r: tuple[Any, ...], n: int) -> Attempt:
+    """The :class:`Attempt` of a compiled start's ``(*q, E, ep, eo, it, code)``."""
+    code = r[n + 4]
+    return Attempt(list(r[:n]), r[n], r[n + 1], r[n + 2], r[n + 3], code == 0, WHY[code])
 
 
 def measure(model: NumericModel, mask: Mask, target: Sequence[float], q: list[float]) -> tuple[float, float]:

@@ -69,6 +69,9 @@ class NumericModel:
     _loops: dict[str, tuple[Callable[..., tuple[Any, ...]], Callable[..., tuple[Any, ...]]]] = field(
         default_factory=dict
     )
+    #: per task, the source of the compiled start and the numba function once made
+    #: (:mod:`robokin.ik.lm_compiled`)
+    compiled: dict[str, tuple[str, Callable[..., tuple[Any, ...]] | None]] = field(default_factory=dict)
 
     @classmethod
     def from_chain(cls, chain: Chain, fk: Callable[..., tuple[Any, ...]], planar: PlanarArm | None) -> NumericModel:
@@ -114,6 +117,11 @@ class NumericModel:
         if not math.isfinite(miss):  # farther than a float can say: surely beyond reach
             return miss
         return miss if miss > tol + 1e-12 * (d + self.reach) else None
+
+    @cached_property
+    def zero_ag(self) -> tuple[float, ...]:
+        """``A`` and ``g`` of a start not yet evaluated (zeros; what the compiled start takes)."""
+        return (0.0,) * (self.n * (self.n + 1) // 2 + self.n)
 
     @cached_property
     def circular_index(self) -> tuple[int, ...]:
