@@ -854,10 +854,28 @@ def _check_rows(quick: bool) -> list[dict[str, Any]]:
     return bench_check.run(quick)
 
 
+README_START, README_END = "<!-- benchmarks:start -->", "<!-- benchmarks:end -->"
+
+
+def update_readme(readme: Path, report: str) -> None:
+    """Put ``report`` between the README's markers (the README's speed section)."""
+    text = readme.read_text(encoding="utf-8")
+    a, b = text.find(README_START), text.find(README_END)
+    if a < 0 or b < a:
+        raise SystemExit(f"{readme} has no {README_START} ... {README_END} section")
+    readme.write_text(text[: a + len(README_START)] + "\n" + report + "\n" + text[b:], encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (about a minute at most)")
     ap.add_argument("--json", metavar="OUT", type=Path, help="also write every number to this JSON file")
+    ap.add_argument(
+        "--readme",
+        metavar="PATH",
+        type=Path,
+        help=f"also put the header, the table and the notes between {README_START} and {README_END} in PATH",
+    )
     ap.add_argument(
         "--only",
         metavar="NAMES",
@@ -892,35 +910,38 @@ def main(argv: list[str] | None = None) -> int:
     total = perf_counter() - start
 
     blas = ", ".join(f"{k}={v}" for k, v in env["env_vars"].items()) or "none set"
-    print(f"# robokin benchmarks on the OMX ({'quick' if args.quick else 'full'} run, {total:.1f} s)")
-    print()
-    print(
+    missed = [r["metric"] for r in suite.rows if r["met"] is False]
+    report = [
+        f"robokin benchmarks on the OMX ({'quick' if args.quick else 'full'} run, {total:.1f} s, "
+        f"{time.strftime('%Y-%m-%d')})",
+        "",
         f"Python {env['python']}, NumPy {env['numpy']}, robokin {env['robokin']}, pin {env['pin']}, "
         f"roboticstoolbox-python {env['roboticstoolbox-python']}, ikpy {env['ikpy']}; {env['cpu']} "
-        f"({env['cpus']} CPUs), {env['platform']}. robokin's compiled kernels (numba): {env['compiled_kernels']}."
-    )
-    print(
+        f"({env['cpus']} CPUs), {env['platform']}. robokin's compiled kernels (numba): {env['compiled_kernels']}. "
         f"BLAS, threading and Python start-up environment variables ({', '.join(ENV_PREFIXES)}...), left as found "
         f"and the same for every library: {blas}. "
-        f"Seed {SEED}; garbage collector off while timing."
-    )
-    print()
-    print("ratio = peer time / robokin time (> 1: robokin is faster).")
-    print()
-    print(markdown(suite.rows))
-    print()
-    for note in suite.notes:
-        print(f"- {note}")
-    print()
+        f"Seed {SEED}; garbage collector off while timing.",
+        "",
+        "ratio = peer time / robokin time (> 1: robokin is faster).",
+        "",
+        markdown(suite.rows),
+        "",
+        *(f"- {note}" for note in suite.notes),
+        "",
+        f"{len(missed)} target(s) missed." if missed else "Every target met.",
+    ]
+    print("# " + report[0])
+    print("\n".join(report[1:-1]))
     print("## Raw numbers (seconds unless named otherwise)")
     print()
     print("```json")
     print(json.dumps(suite.raw, indent=2))
     print("```")
 
-    missed = [r["metric"] for r in suite.rows if r["met"] is False]
     print()
-    print(f"{len(missed)} target(s) missed." if missed else "Every target met.")
+    print(report[-1])
+    if args.readme is not None:
+        update_readme(args.readme, "\n".join(report))
     if args.json is not None:
         out = {
             "mode": "quick" if args.quick else "full",
