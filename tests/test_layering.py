@@ -45,8 +45,10 @@ LAYERS: dict[str, str] = {
     "robokin.extras": CORE,
     "robokin.paths": CORE,
     "robokin.validate": CORE,
+    "robokin.numtext": CORE,  # numbers written as text, message helpers: no NumPy (validate re-exports them)
     "robokin.robotfile": CORE,
     "robokin._robot_cache": CORE,
+    "robokin.builtin_fk": CORE,  # the built-in robots' FK from _robot_cache, no NumPy (robokin fk)
     "robokin.urdf": CORE,
     "robokin.loader": CORE,
     "robokin.model": CORE,

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robokin.builtin_fk import fingerprint
 from robokin.chain import (
     ACCELERATION_RANGE,
     MAX_ANGLE,
@@ -219,14 +220,6 @@ BUILT_IN_DIR = os.path.join(os.path.dirname(__file__), "robots")
 CACHE_MODULE = os.path.join(os.path.dirname(__file__), "_robot_cache.py")
 
 
-def _fingerprint(text: str) -> tuple[int, int, int]:
-    """Size, CRC-32 and Adler-32 of ``text`` in UTF-8: the cache's check that a file is unchanged."""
-    import zlib
-
-    raw = text.encode("utf-8")
-    return len(raw), zlib.crc32(raw), zlib.adler32(raw)
-
-
 def _built_in_data(path: str, text: str) -> dict[str, Any] | None:
     """``tomllib.loads(text)`` from :mod:`robokin._robot_cache` when ``path`` is a built-in robot
     file that still reads as the text the cache was made from (a start without the TOML parser);
@@ -236,14 +229,15 @@ def _built_in_data(path: str, text: str) -> dict[str, Any] | None:
     from robokin._robot_cache import FILES
 
     entry = FILES.get(os.path.basename(path))
-    if entry is None or entry[0] != _fingerprint(text):
+    if entry is None or entry[0] != fingerprint(text):
         return None
     return entry[1]()
 
 
 def built_in_cache_source() -> str:
     """The text of :mod:`robokin._robot_cache` for the robot files of :data:`BUILT_IN_DIR` now:
-    each file's fingerprint and a function returning a fresh copy of its parsed TOML."""
+    each file's fingerprint and a function returning a fresh copy of its parsed TOML, and its
+    forward kinematics as plain Python (:mod:`robokin.builtin_fk`: ``robokin fk`` without NumPy)."""
     import tomllib
 
     def literal(v: object, where: str) -> None:  # only what repr() writes back exactly
@@ -258,12 +252,14 @@ def built_in_cache_source() -> str:
 
     out = [
         '"""The built-in robot files (robots/*.toml) as tomllib parses them, so that loading one by name\n'
-        "needs no TOML parser. Made by ``python -m robokin.robotfile`` (robokin.robotfile.write_built_in_cache):\n"
-        "do not edit. A file is read from here only while its fingerprint (size, CRC-32, Adler-32 of\n"
-        'its text) is the one below; an edited file is parsed."""\n\n'
-        "# ruff: noqa: E501\n# fmt: off\nfrom typing import Any\n\n"
+        "needs no TOML parser, and each one's forward kinematics as plain Python, so that ``robokin fk``\n"
+        "needs no NumPy (robokin.builtin_fk). Made by ``python -m robokin.robotfile``\n"
+        "(robokin.robotfile.write_built_in_cache): do not edit. A file is read from here only while its\n"
+        'fingerprint (size, CRC-32, Adler-32 of its text) is the one below; an edited file is parsed."""\n\n'
+        "# ruff: noqa: E501\n# fmt: off\nfrom collections.abc import Callable, Sequence\nfrom math import cos, sin\n"
+        "from typing import Any\n\n"
     ]
-    files = []
+    files, kinematics = [], []
     for name in sorted(f for f in os.listdir(BUILT_IN_DIR) if f.endswith(".toml")):
         with open(os.path.join(BUILT_IN_DIR, name), encoding="utf-8") as f:
             text = f.read()
@@ -271,22 +267,66 @@ def built_in_cache_source() -> str:
         literal(data, name)
         fn = "_" + "".join(c if c.isalnum() else "_" for c in name[: -len(".toml")])
         out.append(f"\ndef {fn}() -> dict[str, Any]:\n    return {data!r}\n\n")
-        files.append(f"    {name!r}: ({_fingerprint(text)!r}, {fn}),\n")
+        files.append(f"    {name!r}: ({fingerprint(text)!r}, {fn}),\n")
+        source, entry = _kinematics_source(fn, parse_robot(data, name))
+        out.append(source)
+        kinematics.append(f"    {name!r}: {entry},\n")
     out.append("\n#: file name -> ((size, CRC-32, Adler-32) of its text, its parsed TOML)\nFILES = {\n")
     out.extend(files)
+    out.append("}\n")
+    out.append(
+        "\n#: file name -> (joint names, revolute?, (lower, upper) bounds, tool name, fk, pitch before wrapping\n"
+        "#: or None): robokin.builtin_fk.Entry\n"
+        "KINEMATICS: dict[str, tuple[tuple[str, ...], tuple[bool, ...], tuple[tuple[float, float], ...], str, "
+        "Callable[[Sequence[float]], tuple[float, ...]], Callable[[Sequence[float]], float] | None]] = {\n"
+    )
+    out.extend(kinematics)
     out.append("}\n")
     return "".join(out)
 
 
+def _kinematics_source(fn: str, robot: Robot) -> tuple[str, str]:
+    """The functions ``{fn}_fk`` (``T_world_tool``'s 16 entries, row-major, by the walk of
+    :func:`robokin.chain_codegen.tool_frame`: the code ``robot.fk`` runs on one configuration) and,
+    for a closed-form arm, ``{fn}_pitch`` (``pitch0 + sum(sigma_k q_k)`` as ``robot.planar.pitch``
+    adds it, before wrapping); and the cache's entry for ``robot`` (:data:`robokin.builtin_fk.Entry`)."""
+    from robokin.chain_codegen import Builder, flat, pruned, tool_frame
+
+    chain = robot.chain
+    b = Builder()
+    outputs = flat(tool_frame(b, chain))
+    names = [f"q{i}" for i in range(chain.dof)]
+    unpack = f"    {', '.join(names)}{',' if len(names) == 1 else ''} = q" if names else "    del q"
+    entries = ", ".join(repr(e) if isinstance(e, float) else e for e in outputs)
+    lines = [
+        f"\ndef {fn}_fk(q: Sequence[float]) -> tuple[float, ...]:",
+        f'    """T_world_tool of {robot.name} at q, its 16 entries row-major (robokin.chain_codegen.tool_frame)."""',
+        unpack,
+        *pruned(b.lines, outputs),
+        f"    return ({entries},)",
+        "",
+    ]
+    pitch = "None"
+    arm = robot.planar
+    if arm is not None:
+        s = arm.sigma
+        lines += [
+            f"\ndef {fn}_pitch(q: Sequence[float]) -> float:",
+            f'    """The tool pitch of {robot.name} at q, not yet wrapped: pitch0 + sum(sigma_k q_k)."""',
+            f"    return {arm.pitch0!r} + {s[1]!r} * q[1] + {s[2]!r} * q[2] + {s[3]!r} * q[3]",
+            "",
+        ]
+        pitch = f"{fn}_pitch"
+    revolute = tuple(j.kind == "revolute" for j in chain.joints)
+    entry = f"({chain.names!r}, {revolute!r}, {chain.bounds!r}, {chain.tool_name!r}, {fn}_fk, {pitch})"
+    return "\n".join(lines) + "\n", entry
+
+
 def write_built_in_cache() -> None:
     """Write :mod:`robokin._robot_cache` for the robot files as they are now (after editing one)."""
+    source = built_in_cache_source()  # before the file is opened: a failure leaves it as it was
     with open(CACHE_MODULE, "w", encoding="utf-8") as f:
-        f.write(built_in_cache_source())
-
-
-if __name__ == "__main__":
-    write_built_in_cache()
-    print(f"wrote {CACHE_MODULE}")
+        f.write(source)
 
 
 def parse_robot(data: dict[str, Any], label: str) -> Robot:
@@ -676,3 +716,8 @@ def _dh(r: _Reader, t: dict[str, Any], names: list[str]) -> DHTable:
     base = r.frame(r.table(t.get("base", {}), "[dh.base]"), "[dh.base]")
     tool = r.frame(r.table(t.get("tool", {}), "[dh.tool]"), "[dh.tool]")
     return DHTable(tuple(rows), base, tool)
+
+
+if __name__ == "__main__":
+    write_built_in_cache()
+    print(f"wrote {CACHE_MODULE}")

@@ -27,6 +27,14 @@ from robokin.cli.main import build_parser
 EXTRAS = ["mujoco", "matplotlib", "numba", "dynamixel_sdk", "serial", "rclpy", "rospy", "sympy", "viser", "scipy"]
 #: what ``robokin fk`` does not need, made lazy for its start (issue 18)
 LAZY_FOR_FK = [
+    "numpy",  # a built-in robot's fk runs on robokin.builtin_fk's plain Python
+    "robokin.model",  # and so the library: the robot, its chain, the robot file reader, the checks
+    "robokin.loader",
+    "robokin.chain",
+    "robokin.chain_codegen",
+    "robokin.robotfile",
+    "robokin.validate",
+    "robokin.geometry",
     "rich",  # the page goes to a pipe as plain text
     "tomllib",  # the built-in robot files come parsed (robokin._robot_cache)
     "json",  # --json only
@@ -78,18 +86,43 @@ def test_import_robokin_loads_the_errors_alone_not_numpy():
     assert sorted(m for m in modules if m.startswith("robokin")) == ["robokin", "robokin.errors"]
 
 
-@pytest.mark.parametrize("args", [["fk", "0", "0", "0", "0"], ["fk", "0", "0", "0", "0", "--json"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["fk", "0", "0", "0", "0"],
+        ["fk", "0", "0", "0", "0", "--json"],
+        ["fk", "0", "-60", "60", "0", "--deg"],
+        ["--robot", "ur5e", "fk", "0", "-1.57", "0", "-1.57", "0", "0"],
+        ["fk", "0", "nan", "0", "0"],  # a refusal too: exit code 2
+    ],
+)
 def test_robokin_fk_loads_no_extra_and_nothing_fk_does_not_use(args):
     lazy = [m for m in LAZY_FOR_FK if m != "json" or "--json" not in args]
+    code = 2 if "nan" in args else 0
+    modules = fresh(f"from robokin.cli.main import main\nassert main({args!r}) == {code}")
+    assert loaded(modules, EXTRAS + lazy) == []
+    assert "robokin.cli.kinematics" in modules and "robokin.builtin_fk" in modules  # it did run
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["fk", "0", "0", "0", "7"],  # beyond a limit: noted by the library
+        ["--base", "0", "0", "0", "fk", "0", "0", "0", "0"],  # a global option
+    ],
+)
+def test_robokin_fk_that_needs_the_library_loads_numpy_and_still_no_extra(args):
+    lazy = [m for m in LAZY_FOR_FK if m not in ("numpy", "robokin.model", "robokin.loader", "robokin.validate")]
+    lazy = [m for m in lazy if not m.startswith(("robokin.chain", "robokin.robotfile", "robokin.geometry"))]
     modules = fresh(f"from robokin.cli.main import main\nassert main({args!r}) == 0")
     assert loaded(modules, EXTRAS + lazy) == []
-    assert "numpy" in modules and "robokin.cli.kinematics" in modules  # it did run
+    assert "numpy" in modules and "robokin.model" in modules
 
 
 def test_robokin_fk_by_a_built_in_name_needs_no_pathlib():
     modules = fresh("from robokin.cli.main import main\nassert main(['fk', '0', '0', '0', '0']) == 0", site=False)
-    assert loaded(modules, ["pathlib", "urllib", "rich"]) == []
-    assert "numpy" in modules and "robokin.robotfile" in modules
+    assert loaded(modules, ["pathlib", "urllib", "rich", "numpy"]) == []
+    assert "robokin._robot_cache" in modules and "robokin.builtin_fk" in modules
 
 
 def test_the_public_names_are_the_modules_objects_on_first_use():

@@ -1,15 +1,22 @@
-"""``robokin fk``, ``ik``, ``explain`` and ``models``."""
+"""``robokin fk``, ``ik``, ``explain`` and ``models``.
+
+``robokin fk`` of a built-in robot runs without NumPy (:func:`fk_without_numpy`, on the plain
+Python kinematics of :mod:`robokin.builtin_fk`) when nothing about the command needs it: the
+robot by name, no global option, every value within the joint limits. Anything else takes the
+library's path (:func:`fk_with_numpy`); both print through :func:`print_fk`. This module imports
+the library (and NumPy) only inside the commands that use it.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 import sys
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, cast
 
 from robokin.cli import output, parse
 from robokin.errors import InputError, RobokinError, UnsupportedError
-from robokin.loader import builtin_models, load
 
 #: the commands of this module, in the order of the help
 COMMANDS = ("fk", "ik", "explain", "models")
@@ -72,6 +79,12 @@ _REGISTER = {"fk": _register_fk, "ik": _register_ik, "explain": _register_explai
 
 
 def cmd_fk(args: argparse.Namespace) -> int:
+    code = fk_without_numpy(args)
+    return fk_with_numpy(args) if code is None else code
+
+
+def fk_with_numpy(args: argparse.Namespace) -> int:
+    """``robokin fk`` by the library: any robot, any option, any values."""
     robot = parse.robot_from(args)
     q = parse.joint_values(args.q, robot, args.deg, strict=False)  # fk computes anything; notes say what looks wrong
     notes = parse.joint_notes(q, robot, args.deg)
@@ -79,14 +92,66 @@ def cmd_fk(args: argparse.Namespace) -> int:
     arm = robot.planar  # robot.pitch(q) without loading the IK dispatch
     pitch = None if arm is None else float(arm.pitch(q))
     violations = robot.check_limits(q)
+    return print_fk(args, robot.name, robot.chain.tool_name, q, T, pitch, violations, notes)
+
+
+#: the global options :func:`fk_without_numpy` serves only at their defaults
+_GLOBAL_DEFAULTS = {"tool": None, "base": None, "scene": None, "no_table": False, "clearance": None, "payload": None}
+
+
+class _Rows(list[list[float]]):
+    """A 4x4 matrix as four rows of floats, with the ``shape`` that :func:`output.matrix_table`
+    reads: what :func:`fk_without_numpy` gives a :class:`output.Page` in place of an ndarray."""
+
+    shape = (4, 4)
+
+
+def fk_without_numpy(args: argparse.Namespace) -> int | None:
+    """``robokin fk`` of a built-in robot by the plain Python of :mod:`robokin.builtin_fk`, printed
+    as :func:`fk_with_numpy` prints it; None where that path must answer: another robot (a file, an
+    edited built-in file), a global option given, a value beyond a joint limit or that looks like
+    degrees (the notes). Words that are not the right count of finite numbers are refused here, with
+    the message the library's path gives (the same :func:`parse.numbers`)."""
+    if args.robot is None or any(getattr(args, k, v) != v for k, v in _GLOBAL_DEFAULTS.items()):
+        return None
+    from robokin.builtin_fk import built_in
+
+    kin = built_in(args.robot)
+    if kin is None:
+        return None
+    values = parse.numbers(args.q, kin.joint_names, "degrees" if args.deg else "radians")
+    q = [math.radians(v) if rev and args.deg else v for v, rev in zip(values, kin.revolute, strict=True)]
+    if not kin.within_limits(q) or (
+        not args.deg and any(rev and parse.degree_like(v) for v, rev in zip(q, kin.revolute, strict=True))
+    ):
+        return None
+    entries = kin.fk(q)
+    if not all(math.isfinite(e) for e in entries):
+        return None
+    T = _Rows(list(entries[i : i + 4]) for i in range(0, 16, 4))
+    return print_fk(args, kin.name, kin.tool_name, q, T, kin.pitch(q), (), ())
+
+
+def print_fk(
+    args: argparse.Namespace,
+    name: str,
+    tool_name: str,
+    q: list[float],
+    T: Any,
+    pitch: float | None,
+    violations: Sequence[Any],
+    notes: Sequence[str],
+) -> int:
+    """What ``robokin fk`` prints: ``T`` (``T_world_tool``, a (4, 4) ndarray or :class:`_Rows`) for
+    people, or JSON with ``--json``; the ``violations`` (``Violation``) and ``notes`` after."""
     if args.json:
         for note in notes:
             sys.stderr.write(f"robokin: note: {note}\n")
         output.emit_json(
             {
-                "robot": robot.name,
+                "robot": name,
                 "q": q,
-                "position": [output.clean(float(v)) for v in T[:3, 3]],
+                "position": [output.clean(float(T[i][3])) for i in range(3)],
                 "pitch": pitch,
                 "T": [[output.clean(float(v)) for v in row] for row in T],
                 "violations": [v.as_dict() for v in violations],
@@ -94,13 +159,13 @@ def cmd_fk(args: argparse.Namespace) -> int:
         )
         return 0
     page = output.Page()
-    page.print(f"[bold]{robot.name}[/bold]  q = {output.fmt_q(q, args.deg)}")
-    x, y, z = (float(v) for v in T[:3, 3])
+    page.print(f"[bold]{name}[/bold]  q = {output.fmt_q(q, args.deg)}")
+    x, y, z = (float(T[i][3]) for i in range(3))
     page.print(f"tool position  x = {x:.6f}  y = {y:.6f}  z = {z:.6f} m")
     page.print(f"               ({x * 1000:.2f}, {y * 1000:.2f}, {z * 1000:.2f}) mm")
     if pitch is not None:
         page.print(f"tool pitch     {math.degrees(pitch):.3f}° ({pitch:.6f} rad)   (+90° = pointing straight down)")
-    page.matrix(T, f"T_world_{robot.chain.tool_name}")
+    page.matrix(cast(Any, T), f"T_world_{tool_name}")
     for v in violations:
         page.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
     for note in notes:
@@ -237,6 +302,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 
 def cmd_models(args: argparse.Namespace) -> int:
+    from robokin.loader import builtin_models, load
+
     rows: list[dict[str, Any]] = []
     for name in builtin_models():
         r = load(name)

@@ -1,10 +1,11 @@
 """Turn command-line words into SI numbers. Degrees and millimetres exist only here.
 
 Every number typed goes through :func:`number` (one rule, shared with teach files:
-:func:`robokin.validate.text_number`), every echoed word through :func:`shown` (cut short), and
-the unit flags are checked for the mistakes people make: an angle that only makes sense in degrees
+:func:`robokin.numtext.text_number`), every echoed word through :func:`shown` (cut short), and the
+unit flags are checked for the mistakes people make: an angle that only makes sense in degrees
 (``move 0.2 0 0.1 90``: "did you mean --deg?") and a target that is only reachable when read in
-millimetres (``move 200 0 100 90``: "did you mean --mm?").
+millimetres (``move 200 0 100 90``: "did you mean --mm?"). It imports no NumPy: ``robokin fk``'s
+fast path (:mod:`robokin.cli.fk_fast`) reads its numbers here.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import re
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
 
-from robokin import validate
+from robokin import numtext
 from robokin.errors import InputError, JointLimitError, UnreachableError
 
 if TYPE_CHECKING:
@@ -29,12 +30,12 @@ FULL_TURN = 2.0 * math.pi
 
 def shown(text: str) -> str:
     """A word the user typed, quoted and cut short for a message."""
-    return validate.shown(text.strip())
+    return numtext.shown(text.strip())
 
 
 def number(text: str, what: str) -> float:
     """One finite number from ``text``; InputError naming ``what`` and the (cut) text otherwise."""
-    return validate.text_number(text, what)
+    return numtext.text_number(text, what)
 
 
 def numbers(texts: Sequence[str], names: Sequence[str], unit: str) -> list[float]:
