@@ -1,7 +1,8 @@
 """Numeric IK for any serial arm: Levenberg-Marquardt with adaptive damping inside the joint box.
 
 One start, on Python floats (the batched twin is :mod:`robokin.ik.numeric_batch`; the loop itself
-is generated per robot and task, :mod:`robokin.ik.lm_loop_codegen`; the constants are in
+is generated per robot and task, :mod:`robokin.ik.lm_loop_codegen`, and with the accelerator on
+runs compiled by numba, the same expressions, :mod:`robokin.ik.lm_compiled`; the constants are in
 :mod:`robokin.ik.settings`, with :class:`~robokin.ik.settings.NumericOptions`):
 
 1. Evaluate the tool pose and Jacobian at ``q``; the residual ``e`` (position rows divided by the
@@ -130,7 +131,7 @@ def iterate(model: NumericModel, mask: Mask, target: Sequence[float], st: State,
     fn = _compiled(model, mask)
     if fn is not None:
         r = fn(tuple(st.q), tuple(target), tuple(st.ag), st.E, st.ep, st.eo, st.lam, st.nu, st.slow, st.flat, st.it,
-               opts.max_iterations, float(opts.tol), float(opts.tol_angle), False)  # fmt: skip
+               min(opts.max_iterations, _INT_MAX), float(opts.tol), float(opts.tol_angle), False)  # fmt: skip
         return _attempt(r, model.n)
     run = model.looper(mask)[0]
 
@@ -147,10 +148,14 @@ def attempt(model: NumericModel, mask: Mask, target: Sequence[float], q: list[fl
     fn = _compiled(model, mask)
     if fn is not None:
         r = fn(tuple(q), tuple(target), model.zero_ag, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0,
-               opts.max_iterations, float(opts.tol), float(opts.tol_angle), True)  # fmt: skip
+               min(opts.max_iterations, _INT_MAX), float(opts.tol), float(opts.tol_angle), True)  # fmt: skip
         return _attempt(r, model.n)
     start = model.looper(mask)[1]
     return Attempt(*_python(lambda: start(q, target, opts.max_iterations, opts.tol, opts.tol_angle)))
+
+
+#: the compiled start counts steps in 64 bits: a larger max_iterations is as good as this one
+_INT_MAX = 2**62
 
 
 def _compiled(model: NumericModel, mask: Mask) -> Callable[..., tuple[Any, ...]] | None:
