@@ -65,6 +65,26 @@ def _num(v: float, digits: int) -> str:
     return f"{v:.{digits}f}" if abs(v) < 1e9 else f"{v:.4g}"
 
 
+def _times(c: float, expr: str) -> str:
+    """The source of ``c * expr`` (``expr`` a name, a call or parenthesised), folding c = +-1."""
+    return expr if c == 1.0 else f"-{expr}" if c == -1.0 else f"{c!r} * {expr}"
+
+
+def _plus(expr: str, c: float) -> str:
+    """The source of ``expr + c``, folding c = 0."""
+    return expr if c == 0.0 else f"{expr} + {c!r}"
+
+
+def _minus(expr: str, c: float) -> str:
+    """The source of ``expr - c``, folding c = 0."""
+    return expr if c == 0.0 else f"{expr} - {c!r}"
+
+
+def _from(c: float, name: str) -> str:
+    """The source of ``c - name``, folding c = 0 (``name`` a name: its negation binds first)."""
+    return f"-{name}" if c == 0.0 else f"{c!r} - {name}"
+
+
 def _wrap(a: float) -> float:
     """``a`` in (-pi, pi]; the mod can round to exactly -pi, which becomes pi."""
     if -math.pi < a <= math.pi:
@@ -327,23 +347,29 @@ class PlanarArm:
         pi = math.pi
         r = repr
         sign = {1.0: "", -1.0: "-"}
+        # the constants folded where they are 0 or 1: x - 0.0 and 1.0 * x are x exactly; x + 0.0
+        # and 0.0 - x are x and -x up to the sign of a zero, which moves no angle off its turn
         lines = [
             f"    n1, n2, n3, n4 = {near}",
-            f"    dx, dy = x - {r(x1)}, y - {r(y1)}",
+            f"    dx, dy = {_minus('x', x1)}, {_minus('y', y1)}",
             "    rho = hypot(dx, dy)",
-            f"    theta = {r(psi0)} + {r(s1)} * n1 if rho < {r(ON_AXIS)} else atan2(dy, dx)",
-            f"    beta = pitch - {r(pitch0)}",
-            f"    a4 = {r(a4c)} - beta",
-            f"    rt = {r(L4)} * cos(a4) + {r(r2)}",
-            f"    dz = z - {r(L4)} * sin(a4) - {r(z2)}",
+            f"    theta = {_plus(_times(s1, 'n1'), psi0)} if rho < {r(ON_AXIS)} else atan2(dy, dx)",
+            f"    beta = {_minus('pitch', pitch0)}",
+            f"    a4 = {_from(a4c, 'beta')}",
+            f"    rt = {_plus(_times(L4, 'cos(a4)'), r2)}",
+            f"    dz = {_minus('z - ' + _times(L4, 'sin(a4)'), z2)}",
             "    raw = []",
             "    best = None",
             "    best_d = inf",
         ]
+        always = [False] * 4  # joint j within its limits whatever its value in (-pi, pi]
 
         def wrapped(v: str, j: int, indent: str) -> list[str]:
             """The wrap of ``v`` and the check of joint ``j``'s limits, setting ``ok{j}``."""
             lo_, hi_ = bounds[j]
+            if lo_ <= -pi and pi <= hi_:  # a whole turn: any wrapped value is allowed
+                always[j] = True
+                return [f"{indent}if not -pi < {v} <= pi:", f"{indent}    {v} = wrap({v})"]
             if -pi < lo_ and hi_ <= pi:  # within the limits: within (-pi, pi] already
                 return [
                     f"{indent}ok{j} = {r(lo_)} <= {v} <= {r(hi_)}",
@@ -364,7 +390,7 @@ class PlanarArm:
                 "    if D < 1e-300:",
                 "        D = 1e-300",
                 f"    if (D - {r(hi)} if D - {r(hi)} > {r(lo)} - D else {r(lo)} - D) <= {r(REACH_TOLERANCE)}:",
-                f"        q1 = {r(s1)} * (theta + {side} - {r(psi0)})",
+                f"        q1 = {_times(s1, '(' + _minus(f'theta + {side}' if side != '0.0' else 'theta', psi0) + ')')}",
                 *wrapped("q1", 0, "        "),
                 "        e1 = q1 - n1",
                 "        d1 = e1 * e1",
@@ -374,7 +400,7 @@ class PlanarArm:
                 "        g2 = atan2(sg, cg)",
                 f"        g3 = atan2({r(L2)} * sg, D - {r(L2)} * cg)",
                 "        delta = atan2(dz, dr)",
-                f"        a2d = {r(a2)} - delta",
+                f"        a2d = {_from(a2, 'delta')}",
                 "        if dr >= 0.0:",
                 "            up2, up3 = g2, g3",
                 "        else:",
@@ -386,14 +412,15 @@ class PlanarArm:
                 plus, minus = ("+", "-") if e else ("-", "+")
                 lines += [
                     f"{indent}q2 = a2d {plus} up2",
-                    f"{indent}tilt3 = {r(a3)} - q2 - delta {minus} up3",
+                    f"{indent}tilt3 = {_from(a3, 'q2')} - delta {minus} up3",
                     f"{indent}q3 = {sign[s3]}tilt3",
                     f"{indent}q4 = {sign[s4]}(beta - q2 - tilt3)",
                 ]
                 for j, v in ((1, "q2"), (2, "q3"), (3, "q4")):
                     lines += wrapped(v, j, indent)
+                allowed = " and ".join(f"ok{j}" for j in range(4) if not always[j]) or "True"
                 lines += [
-                    f"{indent}if ok0 and ok1 and ok2 and ok3:",
+                    f"{indent}if {allowed}:",
                     f"{indent}    e2, e3, e4 = q2 - n2, q3 - n3, q4 - n4",
                     f"{indent}    d = d1 + e2 * e2 + e3 * e3 + e4 * e4",
                     f"{indent}    if best is None or d < best_d:",
