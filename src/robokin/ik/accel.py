@@ -7,8 +7,10 @@ NumPy work), and counts the time the NumPy batches take towards that switch (:fu
 kernels themselves are :mod:`robokin.ik._numba_kin` (numba, the ``fast`` extra), loaded by
 :func:`kinematics` on first use; nothing here imports numba.
 
-Single calls (``fk`` of one configuration, ``ik`` of one target) stay on their pure-Python paths
-whatever the switch says: calling a numba function from Python costs more than they take.
+Single closed-form calls (``fk`` of one configuration, ``ik`` of one position + pitch target) stay on
+their generated pure-Python paths whatever the switch says: calling a numba function from Python
+costs more than they take. A numeric solve (``ik_numeric``) takes 50-300 µs, and with the switch on
+its starts run compiled (:mod:`robokin.ik.lm_compiled`, per robot and task, cached on disk).
 """
 
 from __future__ import annotations
