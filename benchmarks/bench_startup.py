@@ -1,6 +1,6 @@
 """Start-up: ``robokin fk 0 0 0 0`` as a whole process, the way users run it.
 
-    python benchmarks/bench_startup.py [--quick] [--runs N]
+    python benchmarks/bench_startup.py [--quick] [--runs N] [--against REV]
 
 ``pip install robokin`` compiles every module to bytecode at install time, so a user's process
 reads ``.pyc`` files. This checkout is an editable install and its environment may set
@@ -16,7 +16,9 @@ round (interleaved, so that a busy moment slows all of them alike). References i
 rounds: ``python -c pass`` (the interpreter alone), ``python -c "import numpy"`` (the one
 dependency the kinematics need), ``python -c "import robokin"``. Also measured: ``robokin ik``, ``fk``
 on a terminal (a pseudo-terminal: rich draws styles there), and ``fk`` as this checkout runs it
-(editable, compiling the source every time: for reference only).
+(editable, compiling the source every time: for reference only). ``--against REV`` also installs
+robokin as it was at the git revision REV of this checkout (``git archive``) and runs its ``fk``, to a
+pipe and on a terminal, in the same rounds: a before/after comparison on the same busy machine.
 """
 
 from __future__ import annotations
@@ -126,9 +128,20 @@ def measure(commands: dict[str, tuple[list[str], dict[str, str], Runner]], runs:
     return times
 
 
-def run(quick: bool, runs: int | None = None) -> list[dict[str, Any]]:
+def source_at(rev: str, into: Path) -> Path:
+    """``src/robokin`` as it was at the git revision ``rev`` of this checkout, extracted under ``into``."""
+    into.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/robokin"], capture_output=True, check=False)
+    if archive.returncode != 0:
+        raise SystemExit(f"git archive {rev}: {archive.stderr.decode(errors='replace').strip()}")
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
+    return into / "src" / "robokin"
+
+
+def run(quick: bool, runs: int | None = None, against: str | None = None) -> list[dict[str, Any]]:
     """The start-up rows: ``robokin fk 0 0 0 0`` (target: at most 0.2 s), ``robokin ik``, and the
-    references, medians of interleaved runs of robokin installed with its bytecode."""
+    references, medians of interleaved runs of robokin installed with its bytecode; with
+    ``against``, also ``fk`` of robokin as it was at that git revision."""
     runs = runs or (10 if quick else 20)
     py = sys.executable
     with tempfile.TemporaryDirectory(prefix="robokin-bench-startup-") as tmp:
@@ -143,6 +156,13 @@ def run(quick: bool, runs: int | None = None) -> list[dict[str, Any]]:
             "ik": ([str(inst.script), *IK], inst.env, wall),
             "fk_editable": ([py, "-m", "robokin", *FK], inst.editable_env, wall),
         }
+        if against is not None:
+            old = Installed(Path(tmp) / "before", source_at(against, Path(tmp) / "before-source"))
+            old_fk = [str(old.script), *FK]
+            commands["fk_before"] = (old_fk, old.env, wall)
+            commands["fk_tty_before"] = (old_fk, old.env, wall_on_terminal)
+            if wall(old_fk, old.env)[1].stdout != wall(fk_cmd, inst.env)[1].stdout:
+                raise SystemExit(f"robokin fk at {against} prints something else than the checkout's")
         # the installed copy is the one that runs, and answers as the checkout does
         where = subprocess.run(
             [py, "-c", "import robokin; print(robokin.__file__)"], capture_output=True, text=True, env=inst.env
@@ -203,6 +223,18 @@ def run(quick: bool, runs: int | None = None) -> list[dict[str, Any]]:
             "met": None,
         },
     ]
+    if against is not None:
+        for key, what in (("fk_before", "output to a pipe"), ("fk_tty_before", "on a terminal")):
+            rows.append(
+                {
+                    "metric": f"5. `robokin fk 0 0 0 0` as it was at {against}, {what} (same rounds)",
+                    "robokin": over(med[key]),
+                    "peer": ref,
+                    "ratio": None,
+                    "target": "info",
+                    "met": None,
+                }
+            )
     rows[0]["times_s"] = {k: [round(t, 4) for t in v] for k, v in times.items()}  # every run, for the JSON
     return rows
 
@@ -225,8 +257,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="10 rounds instead of 20")
     ap.add_argument("--runs", type=int, default=None, help="rounds of every command (default 20, 10 with --quick)")
+    ap.add_argument(
+        "--against", metavar="REV", default=None, help="also time fk of robokin at this git revision, interleaved"
+    )
     args = ap.parse_args(argv)
-    print(markdown(run(args.quick, args.runs)))
+    print(markdown(run(args.quick, args.runs, args.against)))
     return 0
 
 
