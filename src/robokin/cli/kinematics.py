@@ -99,13 +99,6 @@ def fk_with_numpy(args: argparse.Namespace) -> int:
 _GLOBAL_DEFAULTS = {"tool": None, "base": None, "scene": None, "no_table": False, "clearance": None, "payload": None}
 
 
-class _Rows(list[list[float]]):
-    """A 4x4 matrix as four rows of floats, with the ``shape`` that :func:`output.matrix_table`
-    reads: what :func:`fk_without_numpy` gives a :class:`output.Page` in place of an ndarray."""
-
-    shape = (4, 4)
-
-
 def fk_without_numpy(args: argparse.Namespace) -> int | None:
     """``robokin fk`` of a built-in robot by the plain Python of :mod:`robokin.builtin_fk`, printed
     as :func:`fk_with_numpy` prints it; None where that path must answer: another robot (a file, an
@@ -128,7 +121,7 @@ def fk_without_numpy(args: argparse.Namespace) -> int | None:
     entries = kin.fk(q)
     if not all(math.isfinite(e) for e in entries):
         return None
-    T = _Rows(list(entries[i : i + 4]) for i in range(0, 16, 4))
+    T = [list(entries[i : i + 4]) for i in range(0, 16, 4)]
     return print_fk(args, kin.name, kin.tool_name, q, T, kin.pitch(q), (), ())
 
 
@@ -142,7 +135,7 @@ def print_fk(
     violations: Sequence[Any],
     notes: Sequence[str],
 ) -> int:
-    """What ``robokin fk`` prints: ``T`` (``T_world_tool``, a (4, 4) ndarray or :class:`_Rows`) for
+    """What ``robokin fk`` prints: ``T`` (``T_world_tool``, a (4, 4) ndarray or 4 rows of 4 floats) for
     people, or JSON with ``--json``; the ``violations`` (``Violation``) and ``notes`` after."""
     if args.json:
         for note in notes:

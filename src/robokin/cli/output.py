@@ -60,18 +60,20 @@ def fmt_xyz(xyz: Sequence[float] | np.ndarray, mm: bool) -> str:
     return "(" + ", ".join(f"{round(float(v), 4) + 0.0:.4f}" for v in xyz) + ") m"
 
 
-def matrix_cells(T: np.ndarray) -> list[list[str]]:
-    """The entries of a matrix as :func:`matrix_table` writes them (6 decimals, no "-0.000000")."""
+def matrix_cells(T: np.ndarray | Sequence[Sequence[float]]) -> list[list[str]]:
+    """The entries of a matrix (an ndarray or rows of numbers) as :func:`matrix_table` writes them
+    (6 decimals, no "-0.000000")."""
     return [[f"{clean(float(v)):.6f}" for v in row] for row in T]
 
 
-def matrix_table(T: np.ndarray, title: str) -> Any:
+def matrix_table(T: np.ndarray | Sequence[Sequence[float]], title: str) -> Any:
     from rich.table import Table
 
+    cells = matrix_cells(T)
     table = Table(title=title, show_header=False, box=None, pad_edge=False)
-    for _ in range(T.shape[1]):
+    for _ in range(len(cells[0]) if cells else 0):
         table.add_column(justify="right")
-    for row in matrix_cells(T):
+    for row in cells:
         table.add_row(*row)
     return table
 
@@ -102,7 +104,7 @@ def _plain_line(text: str) -> str | None:
     return plain
 
 
-def _plain_matrix(T: np.ndarray, title: str) -> list[str] | None:
+def _plain_matrix(T: np.ndarray | Sequence[Sequence[float]], title: str) -> list[str] | None:
     """The lines of :func:`matrix_table` as rich writes them on a pipe: the title centred over the
     columns (right-aligned, two spaces apart), or None where rich would lay it out otherwise."""
     rows = matrix_cells(T)
@@ -141,12 +143,12 @@ class Page:
     they are written as that plain text, the same characters, without importing rich."""
 
     def __init__(self) -> None:
-        self._items: list[str | tuple[np.ndarray, str]] = []
+        self._items: list[str | tuple[np.ndarray | Sequence[Sequence[float]], str]] = []
 
     def print(self, markup: str) -> None:
         self._items.append(markup)
 
-    def matrix(self, T: np.ndarray, title: str) -> None:
+    def matrix(self, T: np.ndarray | Sequence[Sequence[float]], title: str) -> None:
         self._items.append((T, title))
 
     def plain(self) -> str | None:
