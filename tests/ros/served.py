@@ -17,7 +17,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from robokin.backends.ros.base import RosBackend
+import numpy as np
+import pytest
+
+from robokin.backends.ros.base import RosBackend, plan_tolerances
 from robokin.backends.ros.messages import JointStateMsg
 from robokin.backends.ros.ros1 import Ros1Backend
 from robokin.backends.ros.ros2 import Ros2Backend
@@ -144,6 +147,70 @@ class Served:
                 self.process.wait(5)
         self._stderr.close()
         return self.process.returncode
+
+
+class KinematicsNode:
+    """``robokin ros kinematics --rosN`` in a child process (ROS ``version``), ready once it prints
+    its ready line."""
+
+    def __init__(self, version: int, env: dict[str, str], *args: str) -> None:
+        command = [sys.executable, "-c", CLI, "ros", "kinematics", f"--ros{version}", *args]
+        self.process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = wait_for_ready_line(self.process, READY_TIMEOUT)
+        if line is None:
+            code, err = self.stop(signal.SIGKILL)
+            raise RuntimeError(f"the kinematics node was not ready in {READY_TIMEOUT} s (exit {code}): {err}")
+        self.ready_line = line
+
+    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        try:
+            _, err = self.process.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            _, err = self.process.communicate(timeout=5)
+        return self.process.returncode, err
+
+
+def still(watch: RosBackend, window: float = 0.3, band: float = 5e-4, timeout: float = 10.0):
+    """The joints of the backend ``watch`` once they have moved less than ``band`` over ``window`` s."""
+    deadline = time.monotonic() + timeout
+    while not watch.states.still(window, band):
+        assert time.monotonic() < deadline, "the arm did not come to rest"
+        watch.states.wait_next(None)
+    return watch.read_joints()
+
+
+def move_through_the_actions(b: RosBackend, watch: RosBackend):
+    """Move the backend ``b``'s arm (the OMX) through the served FollowJointTrajectory action and
+    check it: completed, at rest on its goal within the goal tolerance, with progress up to 1; then
+    its gripper through GripperCommand, and the arm back home. Returns ``(goal, done, seconds, q)``,
+    the arm at rest at ``q``, the move taking ``seconds``."""
+    omx, progress = b.robot, []
+    goal = np.array([0.3, -0.4, 0.6, 0.5])
+    t0 = time.monotonic()
+    done = b.execute(plan_joint_move(omx, b.read_joints(), goal), progress=progress.append)
+    took = time.monotonic() - t0
+    assert done.completed
+    q = still(watch)
+    _, tolerance = plan_tolerances(omx, plan_joint_move(omx, goal, goal + 0.0), b.goal_tolerance)
+    assert np.all(np.abs(q - goal) <= tolerance)
+    assert len(progress) >= 5 and progress == sorted(progress) and progress[-1] == 1.0
+    assert b.gripper(0.012) == pytest.approx(0.012, abs=1e-3)
+    assert b.gripper_via == "action" and b.last_gripper is not None and b.last_gripper.reached_goal
+    b.execute(plan_joint_move(omx, b.read_joints(), omx.pose("home")))
+    return goal, done, took, q
+
+
+#: the bad FollowJointTrajectory goals both versions' action tests send (each file builds them)
+BAD_GOALS = [
+    "an unknown joint",
+    "a missing joint",
+    "a point outside the limits",
+    "non-increasing times",
+    "an illegal tolerance",
+]
 
 
 class FakeJointStates:

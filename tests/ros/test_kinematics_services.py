@@ -15,39 +15,12 @@ import pytest
 
 import robokin
 from robokin.servers.kinematics import FORWARD_SERVICE, INVERSE_SERVICE, SERVICE_TYPE, transform_service
-from tests.ros.served import wait_for_ready_line
-
-#: seconds the node may take to say it is ready
-READY_TIMEOUT = 60.0
-CLI = "import sys; from robokin.cli.main import main; sys.exit(main(sys.argv[1:]))"
-
-
-class KinematicsNode:
-    """``robokin ros kinematics --ros1`` in a child process, ready once it prints its ready line."""
-
-    def __init__(self, env: dict[str, str], *args: str) -> None:
-        command = [sys.executable, "-c", CLI, "ros", "kinematics", "--ros1", *args]
-        self.process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = wait_for_ready_line(self.process, READY_TIMEOUT)
-        if line is None:
-            code, err = self.stop(signal.SIGKILL)
-            raise RuntimeError(f"the kinematics node was not ready in {READY_TIMEOUT} s (exit {code}): {err}")
-        self.ready_line = line
-
-    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
-        if self.process.poll() is None:
-            self.process.send_signal(sig)
-        try:
-            _, err = self.process.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            _, err = self.process.communicate(timeout=5)
-        return self.process.returncode, err
+from tests.ros.served import CLI, KinematicsNode
 
 
 @pytest.fixture(scope="module")
 def node(master, ros_env):
-    n = KinematicsNode(ros_env)
+    n = KinematicsNode(1, ros_env)
     yield n
     code, err = n.stop()
     assert code == 0, err
@@ -167,7 +140,7 @@ def _offered(master: str) -> set[str]:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_node_exits_cleanly_on_a_signal_and_withdraws_its_services(master, ros_env, sig):
-    node = KinematicsNode(ros_env, "--inverse-service", "/other/inverse", "--forward-service", "/other/forward")
+    node = KinematicsNode(1, ros_env, "--inverse-service", "/other/inverse", "--forward-service", "/other/forward")
     assert "/other/inverse" in node.ready_line
     assert "/other/inverse" in _offered(master)
     code, err = node.stop(sig)

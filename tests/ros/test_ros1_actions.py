@@ -18,14 +18,21 @@ import pytest
 
 import robokin
 from robokin import BackendError
-from robokin.backends.ros.base import plan_tolerances
 from robokin.backends.ros.messages import JointPathRequest
 from robokin.backends.ros.ros1 import Ros1Backend
 from robokin.backends.ros.transport import open_transport
 from robokin.motion import plan_joint_move
 from robokin.motion.torque import predicted_sag
 from tests.ros.faults import not_one_sentence, not_one_sentence_error
-from tests.ros.served import FakeJointStates, Served, omx_with_ros_table, run_cli
+from tests.ros.served import (
+    BAD_GOALS,
+    FakeJointStates,
+    Served,
+    move_through_the_actions,
+    omx_with_ros_table,
+    run_cli,
+    still,
+)
 
 #: seconds any one answer may take on a loaded 2-core machine
 ANSWER = 20.0
@@ -209,15 +216,6 @@ def finish(handle, timeout: float = ANSWER):
     return handle.get_terminal_state(), handle.get_result()
 
 
-def still(watch, window: float = 0.3, band: float = 5e-4, timeout: float = 10.0):
-    """The joints once they have moved less than ``band`` over ``window`` s."""
-    deadline = time.monotonic() + timeout
-    while not watch.states.still(window, band):
-        assert time.monotonic() < deadline, "the arm did not come to rest"
-        watch.states.wait_next(None)
-    return watch.read_joints()
-
-
 def back_home(arm, fjt, watch):
     _, result = finish(arm.send_goal(goal_of(fjt, [(1.5, HOME)])))
     assert result.error_code == 0, result.error_string
@@ -298,16 +296,7 @@ def bad_goals(fjt):
     }
 
 
-BAD = [
-    "an unknown joint",
-    "a missing joint",
-    "a point outside the limits",
-    "non-increasing times",
-    "an illegal tolerance",
-]
-
-
-@pytest.mark.parametrize("case", BAD)
+@pytest.mark.parametrize("case", BAD_GOALS)
 def test_a_bad_goal_is_aborted_with_its_error_code_and_nothing_moves(arm, fjt, watch, servo, case):
     from actionlib_msgs.msg import GoalStatus
 
@@ -384,22 +373,10 @@ def test_the_gripper_action_reaches_its_goal_with_its_effort_capped(hand):
 
 # ---------------------------------------------------------------------- robokin's backend
 def test_the_backend_moves_through_the_action_with_progress_and_the_gripper_action(servo, watch, omx):
-    progress = []
     with Ros1Backend(omx, timeout=CONNECT) as b:
         assert b.via == "action"
         assert b.command_text() == f"the arm through the FollowJointTrajectory action {ARM_ACTION}"
-        goal = np.array([0.3, -0.4, 0.6, 0.5])
-        t0 = time.monotonic()
-        done = b.execute(plan_joint_move(omx, b.read_joints(), goal), progress=progress.append)
-        took = time.monotonic() - t0
-        assert done.completed
-        q = still(watch)
-        _, tolerance = plan_tolerances(omx, plan_joint_move(omx, goal, goal + 0.0), b.goal_tolerance)
-        assert np.all(np.abs(q - goal) <= tolerance)
-        assert len(progress) >= 5 and progress == sorted(progress) and progress[-1] == 1.0
-        assert b.gripper(0.012) == pytest.approx(0.012, abs=1e-3)
-        assert b.gripper_via == "action" and b.last_gripper is not None and b.last_gripper.reached_goal
-        b.execute(plan_joint_move(omx, b.read_joints(), omx.pose("home")))
+        goal, done, took, q = move_through_the_actions(b, watch)
     print(
         f"\nROS 1 backend through the action: {took:.2f} s for {done.motion_time:.2f} s; error {np.round(goal - q, 4)}"
     )

@@ -18,13 +18,13 @@ import pytest
 
 import robokin
 from robokin import BackendError
-from robokin.backends.ros.base import plan_tolerances, result_text
+from robokin.backends.ros.base import result_text
 from robokin.backends.ros.messages import RESULT_CODES, ActionResult
 from robokin.backends.ros.ros2 import Ros2Backend
 from robokin.motion import plan_joint_move
 from robokin.motion.torque import predicted_sag, predicted_tool_drop
 from tests.ros.faults import not_one_sentence_error
-from tests.ros.served import FakeJointStates, Served, run_cli
+from tests.ros.served import BAD_GOALS, FakeJointStates, Served, move_through_the_actions, run_cli, still
 
 #: this module's ROS domain
 DOMAIN = "23"
@@ -102,15 +102,6 @@ def wait(future, timeout: float = ANSWER):
     future.add_done_callback(lambda _: done.set())
     assert done.wait(timeout), "no answer in time"
     return future.result()
-
-
-def still(watch, window: float = 0.3, band: float = 5e-4, timeout: float = 10.0):
-    """The joints once they have moved less than ``band`` over ``window`` s."""
-    deadline = time.monotonic() + timeout
-    while not watch.states.still(window, band):
-        assert time.monotonic() < deadline, "the arm did not come to rest"
-        watch.states.wait_next(None)
-    return watch.read_joints()
 
 
 def goal_of(action, points, joints=JOINTS, **extra):
@@ -231,16 +222,7 @@ def _with_tolerance(action, goal, value):
     return goal
 
 
-BAD = [
-    "an unknown joint",
-    "a missing joint",
-    "a point outside the limits",
-    "non-increasing times",
-    "an illegal tolerance",
-]
-
-
-@pytest.mark.parametrize("case", BAD)
+@pytest.mark.parametrize("case", BAD_GOALS)
 def test_a_bad_goal_is_aborted_with_its_error_code_and_nothing_moves(arm, watch, servo, case):
     from action_msgs.msg import GoalStatus
 
@@ -340,24 +322,12 @@ def test_a_gripper_held_by_an_object_ends_stalled_after_the_stall_timeout():
 
 # ---------------------------------------------------------------------- robokin's backend
 def test_the_backend_moves_through_the_action_with_progress_and_the_gripper_action(servo, arm, watch, omx):
-    progress = []
     with Ros2Backend(omx, timeout=DISCOVERY) as b:
         assert b.via == "action"
         assert b.command_text() == (
             "the arm through the FollowJointTrajectory action /arm_controller/follow_joint_trajectory"
         )
-        goal = np.array([0.3, -0.4, 0.6, 0.5])
-        t0 = time.monotonic()
-        done = b.execute(plan_joint_move(omx, b.read_joints(), goal), progress=progress.append)
-        took = time.monotonic() - t0
-        assert done.completed
-        q = still(watch)
-        _, tolerance = plan_tolerances(omx, plan_joint_move(omx, goal, goal + 0.0), b.goal_tolerance)
-        assert np.all(np.abs(q - goal) <= tolerance)
-        assert len(progress) >= 5 and progress == sorted(progress) and progress[-1] == 1.0
-        assert b.gripper(0.012) == pytest.approx(0.012, abs=1e-3)
-        assert b.gripper_via == "action" and b.last_gripper is not None and b.last_gripper.reached_goal
-        b.execute(plan_joint_move(omx, b.read_joints(), omx.pose("home")))
+        goal, done, took, q = move_through_the_actions(b, watch)
     error = np.round(goal - q, 4)
     print(f"\nbackend move through the action: {took:.2f} s for {done.motion_time:.2f} s of motion; error {error}")
 

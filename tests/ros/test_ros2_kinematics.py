@@ -7,8 +7,6 @@ as on ROS 1 is logged on ``/rosout``."""
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import threading
 import time
 
@@ -18,33 +16,7 @@ import pytest
 import robokin
 from robokin.servers.kinematics import FORWARD_SERVICE, INVERSE_SERVICE
 from robokin.servers.rclpy_node import RclpyNode
-from tests.ros.served import wait_for_ready_line
-
-READY_TIMEOUT = 60.0
-CLI = "import sys; from robokin.cli.main import main; sys.exit(main(sys.argv[1:]))"
-
-
-class KinematicsNode:
-    """``robokin ros kinematics --ros2`` in a child process, ready once it prints its ready line."""
-
-    def __init__(self, env, *args: str) -> None:
-        command = [sys.executable, "-c", CLI, "ros", "kinematics", "--ros2", *args]
-        self.process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = wait_for_ready_line(self.process, READY_TIMEOUT)
-        if line is None:
-            code, err = self.stop(signal.SIGKILL)
-            raise RuntimeError(f"the kinematics node was not ready in {READY_TIMEOUT} s (exit {code}): {err}")
-        self.ready_line = line
-
-    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
-        if self.process.poll() is None:
-            self.process.send_signal(sig)
-        try:
-            _, err = self.process.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            _, err = self.process.communicate(timeout=5)
-        return self.process.returncode, err
+from tests.ros.served import KinematicsNode
 
 
 class Client:
@@ -85,7 +57,7 @@ class Client:
 
 @pytest.fixture(scope="module")
 def node(ros_env):
-    n = KinematicsNode(ros_env)
+    n = KinematicsNode(2, ros_env)
     yield n
     code, err = n.stop()
     assert code == 0, err
@@ -146,7 +118,7 @@ def test_the_services_keep_answering_after_errors(client, omx):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_node_exits_cleanly_on_a_signal(ros_env, sig):
-    n = KinematicsNode(ros_env, "--inverse-service", "/other/inverse", "--forward-service", "/other/forward")
+    n = KinematicsNode(2, ros_env, "--inverse-service", "/other/inverse", "--forward-service", "/other/forward")
     assert "/other/inverse" in n.ready_line and "/other/forward" in n.ready_line
     code, err = n.stop(sig)
     assert code == 0 and "Traceback" not in err

@@ -4,45 +4,28 @@ when they open): ``control_msgs/action/FollowJointTrajectory`` on the arm's acti
 gripper's (``/gripper_controller/gripper_cmd``), following the rules of
 :mod:`robokin.servers.trajectory_goals` on a :class:`~robokin.servers.simarm.SimArm`.
 
-The action servers live on a node of their own (:class:`~robokin.servers.rclpy_node.RclpyNode`);
-each running goal is watched at every tick of the arm, and its feedback is published at
-:data:`FEEDBACK_RATE` Hz. Needs the interfaces of ``robokin ros build-interfaces``.
+The goals are kept and watched by :class:`~robokin.servers.action_jobs.ActionJobs`, as on ROS 1;
+this module is rclpy's side of it: the action servers, on a node of their own
+(:class:`~robokin.servers.rclpy_node.RclpyNode`) whose executor runs each goal's watch, the goal
+handles and the messages. A running goal's feedback is published at
+:data:`~robokin.servers.action_jobs.FEEDBACK_RATE` Hz; a preempted goal ends aborted
+(INVALID_GOAL, "preempted by a new goal"), as ros2_control's does. Needs the interfaces of
+``robokin ros build-interfaces``.
 """
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from robokin.backends.ros.config import RosConfig
-from robokin.backends.ros.messages import (
-    INVALID_GOAL,
-    JointToleranceMsg,
-    TrajectoryGoal,
-    TrajectoryMsg,
-    TrajectoryPoint,
-)
-from robokin.errors import RobokinError
-from robokin.geometry import Array
+from robokin.backends.ros.messages import INVALID_GOAL, TrajectoryGoal
+from robokin.servers.action_jobs import ActionJobs, ArmProgress, End, plain_goal
 from robokin.servers.rclpy_node import RclpyNode, interfaces
 from robokin.servers.simarm import SimArm
-from robokin.servers.trajectory_goals import (
-    GoalError,
-    GripperWatch,
-    Tolerances,
-    check_goal,
-    judge,
-)
+from robokin.servers.trajectory_goals import GoalError, Tolerances
 
-#: feedback messages per second of a running goal
-FEEDBACK_RATE = 25.0
-#: seconds a goal's watch waits for the arm's next tick before giving up (the arm stopped)
-TICK_TIMEOUT = 5.0
 #: what the actions need, as the error says
 WHAT = "the served simulator's ROS 2 actions"
 
@@ -58,23 +41,9 @@ def _duration(cls: Any, seconds: float) -> Any:
 
 def trajectory_goal(goal: Any) -> TrajectoryGoal:
     """A ``FollowJointTrajectory.Goal`` as robokin's plain :class:`TrajectoryGoal`."""
-    traj = goal.trajectory
     if len(goal.multi_dof_trajectory.points) or len(goal.multi_dof_trajectory.joint_names):
         raise GoalError(INVALID_GOAL, "the goal has a multi-DOF trajectory; this arm follows joint trajectories only")
-    points = tuple(
-        TrajectoryPoint(tuple(p.positions), tuple(p.velocities), _seconds(p.time_from_start)) for p in traj.points
-    )
-
-    def tolerances(entries: Any) -> tuple[JointToleranceMsg, ...]:
-        return tuple(JointToleranceMsg(t.name, t.position, t.velocity, t.acceleration) for t in entries)
-
-    return TrajectoryGoal(
-        TrajectoryMsg(tuple(traj.joint_names), points),
-        tolerances(goal.path_tolerance),
-        tolerances(goal.goal_tolerance),
-        _seconds(goal.goal_time_tolerance),
-        _seconds(traj.header.stamp),
-    )
+    return plain_goal(goal, _seconds)
 
 
 def _await_cancel(handle: Any, timeout: float = 2.0) -> None:
@@ -85,38 +54,28 @@ def _await_cancel(handle: Any, timeout: float = 2.0) -> None:
         time.sleep(0.005)  # a few ms: rclpy's state change after the callback returns
 
 
-@dataclass
-class _ArmJob:
-    """One accepted FollowJointTrajectory goal: refused (``refused``), or followed as ``serial``."""
+def _end(handle: Any, end: End) -> None:
+    """End the goal of ``handle`` as ``end`` says (a preempted goal is aborted, as upstream's)."""
+    if end is End.CANCELED:
+        _await_cancel(handle)
+        handle.canceled()
+    elif end is End.SUCCEEDED:
+        handle.succeed()
+    else:
+        handle.abort()
 
-    refused: GoalError | None = None
-    serial: int = -1
-    tolerances: Tolerances | None = None
-    times: Array | None = None
-    preempted: bool = False
-    canceling: bool = False
 
-
-@dataclass
-class _GripperJob:
-    refused: str | None = None
-    goal: float = 0.0
-    preempted: bool = False
-    canceling: bool = False
+def _key(handle: Any) -> bytes:
+    return bytes(handle.goal_id.uuid)
 
 
 class SimActions:
     """The FollowJointTrajectory and GripperCommand action servers of one served arm.
 
+    ``arm``, ``config``, ``defaults`` and ``log`` are :class:`~robokin.servers.action_jobs.ActionJobs`'s.
+
     Parameters
     ----------
-    arm : SimArm
-    config : RosConfig
-        The ROS names (``trajectory_action``, ``gripper_action``, the joints).
-    defaults : Tolerances
-        The arm controller's default tolerances.
-    log : callable
-        Receives one line per refused or failed goal.
     context : rclpy Context, optional
         The rclpy context (DDS participant) to join: the one of the server's topics, so that a
         client discovers the topics and the actions together.
@@ -139,11 +98,7 @@ class SimActions:
         self._Duration = interfaces("builtin_interfaces.msg", WHAT).Duration
         self._Point = interfaces("trajectory_msgs.msg", WHAT).JointTrajectoryPoint
         self._GoalResponse, self._CancelResponse = action.GoalResponse, action.CancelResponse
-        self._lock = threading.Lock()
-        self._arm_jobs: dict[bytes, _ArmJob] = {}
-        self._active_arm: _ArmJob | None = None
-        self._gripper_jobs: dict[bytes, _GripperJob] = {}
-        self._active_gripper: _GripperJob | None = None
+        self._jobs = ActionJobs(arm, config, defaults, log, trajectory_goal)
         self._node = RclpyNode("robokin_sim_controllers", what=WHAT, threads=8, context=context)
         group = groups.ReentrantCallbackGroup()
         try:
@@ -185,176 +140,38 @@ class SimActions:
     # ------------------------------------------------------------------ the arm
     def _accept_arm(self, handle: Any) -> None:
         """Check the goal and, when the arm takes it, preempt the running one (in the executor)."""
-        job = _ArmJob()
-        try:
-            checked = check_goal(self.config.joints, self.defaults, trajectory_goal(handle.request), time.time())
-            with self._lock:
-                self.arm.follow(checked.times, checked.positions)
-                job.serial, job.tolerances, job.times = self.arm.desired().serial, checked.tolerances, checked.times
-                if self._active_arm is not None:
-                    self._active_arm.preempted = True
-                self._active_arm = job
-        except GoalError as e:
-            job.refused = e
-        except RobokinError as e:  # limits, velocities, torques, collisions: the arm's own checks
-            job.refused = GoalError(INVALID_GOAL, str(e))
-        with self._lock:
-            self._arm_jobs[bytes(handle.goal_id.uuid)] = job
+        self._jobs.take_arm_goal(_key(handle), handle.request)
         handle.execute()
 
     def _cancel_arm(self, handle: Any) -> Any:
-        with self._lock:
-            job = self._arm_jobs.get(bytes(handle.goal_id.uuid))
-            if job is not None and job is self._active_arm:
-                job.canceling = True
-                if self.arm.desired().serial == job.serial:
-                    self.arm.hold()  # at once, as the controller does; the goal's watch ends it
+        self._jobs.cancel_arm_goal(_key(handle))
         return self._CancelResponse.ACCEPT
 
-    def _point(self, q: Array, qd: Array, t: float) -> Any:
-        return self._Point(positions=q.tolist(), velocities=qd.tolist(), time_from_start=_duration(self._Duration, t))
-
     def _execute_arm(self, handle: Any) -> Any:
+        def feedback(progress: ArmProgress) -> None:
+            fb = progress.fill(self._FJT.Feedback(), self._Point, lambda t: _duration(self._Duration, t))
+            fb.index = progress.index
+            handle.publish_feedback(fb)
+
+        ending = self._jobs.run_arm_goal(_key(handle), feedback, lambda: bool(handle.is_cancel_requested))
+        _end(handle, ending.end)
         result = self._FJT.Result()
-        key = bytes(handle.goal_id.uuid)
-        with self._lock:
-            job = self._arm_jobs.get(key) or _ArmJob(GoalError(INVALID_GOAL, "unknown goal"))
-        try:
-            return self._watch_arm(handle, job, result)
-        finally:
-            with self._lock:
-                self._arm_jobs.pop(key, None)
-
-    def _watch_arm(self, handle: Any, job: _ArmJob, result: Any) -> Any:
-        where = self.config.trajectory_action
-
-        def end(code: int, text: str, how: Callable[[], None]) -> Any:
-            how()
-            result.error_code, result.error_string = code, text
-            return result
-
-        if job.refused is not None:
-            self.log(f"refused a goal on {where}: {job.refused.text}")
-            return end(job.refused.code, job.refused.text, handle.abort)
-        assert job.tolerances is not None and job.times is not None
-        joints = self.config.joints
-        period, shown = 1.0 / FEEDBACK_RATE, 0.0
-        while True:
-            ticked = self.arm.wait_tick(TICK_TIMEOUT)
-            with self._lock:
-                preempted = job.preempted
-                desired, state = self.arm.sample()
-                if desired.serial != job.serial and not preempted and job is self._active_arm:
-                    self._active_arm = None
-            if preempted:
-                return end(INVALID_GOAL, "preempted by a new goal", handle.abort)
-            if job.canceling or handle.is_cancel_requested:
-                with self._lock:
-                    if job is self._active_arm:
-                        self._active_arm = None
-                        if self.arm.desired().serial == job.serial:
-                            self.arm.hold()
-                _await_cancel(handle)
-                return end(0, "canceled: the arm holds where it is", handle.canceled)
-            if not ticked:
-                return end(INVALID_GOAL, "the simulator stopped stepping the arm", handle.abort)
-            if desired.serial != job.serial:
-                text = f"replaced by a trajectory on {self.config.trajectory_topic}; the arm follows that one"
-                return end(INVALID_GOAL, text, handle.abort)
-            now = time.monotonic()
-            if now - shown >= period:
-                shown = now
-                self._arm_feedback(handle, joints, desired, state.q, state.qd, job.times)
-            verdict = judge(joints, job.tolerances, desired, state.q, state.qd)
-            if verdict is None:
-                continue
-            with self._lock:
-                if job is self._active_arm:
-                    self._active_arm = None
-                    if not verdict.succeeded:
-                        self.arm.hold()
-            self._arm_feedback(handle, joints, desired, state.q, state.qd, job.times)
-            if verdict.succeeded:
-                return end(verdict.code, verdict.text, handle.succeed)
-            self.log(f"aborted a goal on {where}: {verdict.text}")
-            return end(verdict.code, verdict.text, handle.abort)
-
-    def _arm_feedback(self, handle: Any, joints: Any, desired: Any, q: Array, qd: Array, times: Array) -> None:
-        fb = self._FJT.Feedback()
-        fb.joint_names = list(joints)
-        t = desired.elapsed
-        fb.desired = self._point(desired.q, desired.qd, t)
-        fb.actual = self._point(q, qd, t)
-        fb.error = self._point(desired.q - q, desired.qd - qd, t)
-        fb.index = int(min(np.searchsorted(times, t, side="right"), len(times) - 1))
-        handle.publish_feedback(fb)
+        result.error_code, result.error_string = ending.code, ending.text
+        return result
 
     # ------------------------------------------------------------------ the gripper
     def _accept_gripper(self, handle: Any) -> None:
-        command = handle.request.command
-        job = _GripperJob(goal=float(command.position))
-        try:
-            self.arm.gripper(float(command.position), max(0.0, float(command.max_effort)))
-            with self._lock:
-                if self._active_gripper is not None:
-                    self._active_gripper.preempted = True
-                self._active_gripper = job
-        except RobokinError as e:
-            job.refused = str(e)
-        with self._lock:
-            self._gripper_jobs[bytes(handle.goal_id.uuid)] = job
+        self._jobs.take_gripper_goal(_key(handle), handle.request.command)
         handle.execute()
 
     def _cancel_gripper(self, handle: Any) -> Any:
-        with self._lock:
-            job = self._gripper_jobs.get(bytes(handle.goal_id.uuid))
-            if job is not None and job is self._active_gripper:
-                job.canceling = True
-                self.arm.gripper_hold()
+        self._jobs.cancel_gripper_goal(_key(handle))
         return self._CancelResponse.ACCEPT
 
     def _execute_gripper(self, handle: Any) -> Any:
+        ending = self._jobs.run_gripper_goal(_key(handle), lambda: bool(handle.is_cancel_requested))
         result = self._Gripper.Result()
-        key = bytes(handle.goal_id.uuid)
-        with self._lock:
-            job = self._gripper_jobs.get(key) or _GripperJob("unknown goal")
-        try:
-            return self._watch_gripper(handle, job, result)
-        finally:
-            with self._lock:
-                self._gripper_jobs.pop(key, None)
-
-    def _watch_gripper(self, handle: Any, job: _GripperJob, result: Any) -> Any:
-        where = self.config.gripper_action
-
-        def end(how: Callable[[], None], *, stalled: bool = False, reached: bool = False) -> Any:
-            s = self.arm.gripper_state()
-            result.position, result.effort = s.position, s.effort
-            result.stalled, result.reached_goal = stalled, reached
-            how()
-            return result
-
-        if job.refused is not None:
-            self.log(f"refused a goal on {where}: {job.refused}")
-            return end(handle.abort)
-        watch = GripperWatch(job.goal, time.monotonic())
-        while True:
-            ticked = self.arm.wait_tick(TICK_TIMEOUT)
-            with self._lock:
-                preempted = job.preempted
-            if preempted or not ticked:
-                return end(handle.abort)
-            if job.canceling or handle.is_cancel_requested:
-                with self._lock:
-                    if job is self._active_gripper:
-                        self._active_gripper = None
-                _await_cancel(handle)
-                return end(handle.canceled)
-            s = self.arm.gripper_state()
-            ended = watch.update(time.monotonic(), s.position, s.velocity, s.moving)
-            if ended is not None:
-                with self._lock:
-                    if job is self._active_gripper:
-                        self._active_gripper = None
-                reached, stalled = ended
-                return end(handle.succeed, stalled=stalled, reached=reached)
+        result.position, result.effort = ending.position, ending.effort
+        result.stalled, result.reached_goal = ending.stalled, ending.reached
+        _end(handle, ending.end)
+        return result
