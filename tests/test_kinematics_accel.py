@@ -21,6 +21,7 @@ import pytest
 
 import robokin
 from robokin.chain import Chain
+from robokin.chain_codegen import REDUCE_BEYOND
 from robokin.collision import accel as switch
 from robokin.errors import InputError
 from robokin.geometry import wrap_angle
@@ -485,3 +486,31 @@ def test_the_generated_ik_answers_as_robot_ik() -> None:
     for args, kw in calls:
         assert outcome(warm.ik, *args, **kw) == outcome(fresh.ik, *args, **kw), (args, kw)
     assert "ik" not in vars(fresh)
+
+
+def test_large_angles_are_reduced_the_same_way_on_every_path(path: bool) -> None:
+    """Revolute angles from REDUCE_BEYOND on are reduced before any kernel adds them: the single
+    call (before and after warming up), the batch (NumPy or compiled), fk_frames, the Jacobian
+    and the pitch give the pose of the reduced angles (a sum of angles near 2**53 rounds by whole
+    radians: hypothesis found 4 x 3.0024e15, where the batch and fk_frames disagreed by 0.96)."""
+    omx = robokin.load("omx")
+    warm = Robot("omx", omx.chain, poses=omx.poses)
+    for _ in range(WARM_CALLS):
+        warm.fk([0.0] * 4)
+    cases = [
+        [3.00239975e15] * 4,
+        [1e5, -1e5, 2e5, 3.3e4],
+        [1e300, 1e300, -1e300, 5.0],
+        [2e4, 0.1, 0.2, 0.3],
+        [9999.0, 9999.0, 9999.0, 9999.0],  # below the bound: added as they are
+    ]
+    for q in cases:
+        reduced = [math.atan2(math.sin(v), math.cos(v)) if abs(v) >= REDUCE_BEYOND else v for v in q]
+        want = product(omx.chain, np.array(reduced))
+        tol = 1e-12 if max(map(abs, q)) >= REDUCE_BEYOND else 1e-10  # 4 x 9999 rad: their sum rounds
+        a = np.array([q, q])
+        for got in (omx.fk(q), warm.fk(q), warm.fk(np.array(q)), *omx.fk(a), *omx.fk_frames(a)[:, -1]):
+            assert np.abs(got - want).max() < tol, q
+        J = omx.jacobian(a)
+        assert np.abs(J - omx.jacobian(np.array([reduced] * 2))).max() < tol
+        assert abs(wrap_angle(float(omx.pitch(q)) - float(omx.pitch(reduced)))) < tol

@@ -266,14 +266,21 @@ def _kernel(name: str, chain: Chain, body: Builder, outputs: list[Expr]) -> Call
     return exec_function(name, "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n")
 
 
+#: revolute angles (rad) from this size on are reduced to (-pi, pi] before any kernel runs on them
+#: (``Robot._reduced``): the kernels add the angles of parallel joints, and a sum of angles this
+#: large rounds by more than 1e-12 rad (beyond 2**53, by whole radians)
+REDUCE_BEYOND = 1e4
+
+
 def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
     """The source of ``fk(q)``, a robot's single call (:meth:`CompiledChain.fk_single` compiles it):
     a list of n numbers, or a 1-D float64 ndarray of n, to its ``(4, 4)`` ndarray. Anything else,
-    values whose sum is not finite (a NaN or an infinity among them, or finite values whose sum
-    overflows) and values on which ``math`` raises (TypeError, ValueError, OverflowError: text, a
-    list of lists, the wrong count) go to ``general(q)``, the robot's checked path, which says what
-    is wrong or reduces huge angles; so does an array of another shape (its ``tolist()`` is a
-    number or lists, on which the unpacking or ``math`` raises).
+    values whose sum of squares is not below ``REDUCE_BEYOND ** 2`` (a NaN or an infinity among
+    them, or a value that must be reduced first) and values on which the arithmetic raises
+    (TypeError, ValueError, OverflowError: text, a list of lists, the wrong count) go to
+    ``general(q)``, the robot's checked path, which says what is wrong or reduces large angles; so
+    does an array of another shape (its ``tolist()`` is a number or lists, on which the unpacking
+    or the arithmetic raises).
 
     Without a frame more than the kinematics: ``math``'s functions and NumPy's constructor are bound
     as defaults (local lookups), and the 16 entries are packed as C doubles into a new ``bytearray``
@@ -282,7 +289,7 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
     n = chain.dof
     names = [f"q{i}" for i in range(n)]
     head = [
-        "def fk(q, cos=cos, sin=sin, isfinite=isfinite, ndarray=ndarray, f8=f8, pack=pack, buffer=bytearray,",
+        "def fk(q, cos=cos, sin=sin, ndarray=ndarray, f8=f8, pack=pack, buffer=bytearray,",
         "       general=general, list=list):",
         "    t = type(q)",
         "    if t is list:",
@@ -293,7 +300,7 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
         "        return general(q)",
         "    try:",
         f"        {', '.join(names)}{',' if n == 1 else ''} = v" if n else "        () = v",
-        f"        if isfinite({' + '.join(names) or '0.0'}):",
+        f"        if {' + '.join(f'{v} * {v}' for v in names) or '0.0'} < {REDUCE_BEYOND**2!r}:",
     ]
     lines = ["        " + line for line in pruned(body.lines, outputs)]
     ret = [
@@ -330,7 +337,6 @@ class CompiledChain:
         env = {
             "cos": math.cos,
             "sin": math.sin,
-            "isfinite": math.isfinite,
             "ndarray": np.ndarray,
             "f8": np.dtype(np.float64),
             "pack": struct.Struct(f"{4 * 4}d").pack,

@@ -13,7 +13,7 @@ import numpy as np
 
 from robokin import validate
 from robokin.chain import LIMIT_TOLERANCE, MAX_LENGTH, Chain, DHTable
-from robokin.chain_codegen import CompiledChain, evaluate
+from robokin.chain_codegen import REDUCE_BEYOND, CompiledChain, evaluate
 from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
@@ -309,21 +309,20 @@ class Robot:
                 entry.__doc__ = Robot.fk.__doc__
                 self.__dict__["fk"] = entry
             v: Any = q if t is list else q.tolist()  # type: ignore[attr-defined]
-            try:
-                if len(v) == self.dof and math.isfinite(math.fsum(v)):
+            try:  # n finite values, none to be reduced (as the generated fk checks them)
+                if len(v) == self.dof and math.fsum(x * x for x in v) < REDUCE_BEYOND**2:
                     return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
             except (TypeError, ValueError, OverflowError):
-                pass  # validate.joint_values says what is wrong (or the angles are huge: below)
+                pass  # validate.joint_values says what is wrong (or the angles are large: below)
         return self._fk_checked(q)
 
     def _fk_checked(self, q: object) -> Array:
         """:meth:`fk` of anything: checked by :func:`robokin.validate.joint_values`."""
         v = validate.joint_values(q, self.joint_names)
         if isinstance(v, list):
-            try:
-                return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
-            except ValueError:  # cos(inf): a sum of huge angles overflowed
-                return np.array(self._fk_kernel(self._reduced(v), math.cos, math.sin)).reshape(4, 4)
+            if any(abs(x) >= REDUCE_BEYOND for x in v):
+                v = self._reduced(v).tolist()
+            return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
         return self._fk_batch(v)
 
     def _fk_batch(self, v: Array) -> Array:
@@ -334,6 +333,8 @@ class Robot:
 
         shape = v.shape[:-1] + (4, 4)
         if accel.enabled():
+            if v.size and np.abs(v).max() >= REDUCE_BEYOND:
+                v = self._reduced(v)
             T: Array = accel.kinematics().fk_batch(v.reshape(-1, self.dof), self._fk_data)
             return T.reshape(shape)
         t0 = time.perf_counter()
@@ -353,21 +354,22 @@ class Robot:
         return tuple(j.kind == "revolute" for j in self.chain.joints)
 
     def _reduced(self, v: list[float] | Array) -> Array:
-        """Revolute angles beyond 1e300 rad reduced exactly (``atan2(sin, cos)``): the kinematics
-        are periodic in them, and sums of such angles (parallel joints) overflow."""
+        """Revolute angles from :data:`~robokin.chain_codegen.REDUCE_BEYOND` rad on reduced to
+        (-pi, pi] exactly (``atan2(sin, cos)``: the sine and cosine of the value given, to the last
+        bit): the kinematics are periodic in them, and the kernels' sums of such angles (parallel
+        joints) round, by whole radians beyond 2**53, or overflow."""
         a = np.asarray(v, dtype=float)
-        huge = (np.abs(a) >= 1e300) & np.array(self._revolute)
-        out: Array = np.where(huge, np.arctan2(np.sin(a), np.cos(a)), a)
+        large = (np.abs(a) >= REDUCE_BEYOND) & np.array(self._revolute)
+        out: Array = np.where(large, np.arctan2(np.sin(a), np.cos(a)), a)
         return out
 
     def _finite(self, kernel: Any, v: Array, width: int, skip: int = 0) -> Array:
-        """:meth:`_batch`, again on :meth:`_reduced` angles where a sum of huge angles overflowed
-        (only then: below that, every path computes the same thing)."""
+        """:meth:`_batch` on :meth:`_reduced` angles where some are large (every path of the
+        kinematics reduces the same ones, so they all compute the same thing)."""
+        if v.size and np.abs(v).max() >= REDUCE_BEYOND:
+            v = self._reduced(v)
         with np.errstate(over="ignore", invalid="ignore"):
-            out = self._batch(kernel, v, width, skip)
-        if not np.isfinite(out).all():
-            out = self._batch(kernel, self._reduced(v), width, skip)
-        return out
+            return self._batch(kernel, v, width, skip)
 
     def fk_frames(self, q: object) -> Array:
         """Every frame ``(..., n + 2, 4, 4)``: the base, each joint's child frame, the tool."""
@@ -386,7 +388,11 @@ class Robot:
     def pitch(self, q: object) -> Array:
         """Tool pitch (rad, +pi/2 = pointing down) of ``(..., n)``; only for closed-form arms."""
         arm = self.require_planar()
-        out: Array = np.asarray(arm.pitch(validate.joint_values(q, self.joint_names)), dtype=float)
+        v = validate.joint_values(q, self.joint_names)
+        if np.abs(v).max(initial=0.0) >= REDUCE_BEYOND:  # as fk reduces them
+            r = self._reduced(v)
+            v = r.tolist() if isinstance(v, list) else r
+        out: Array = np.asarray(arm.pitch(v), dtype=float)
         return out
 
     # ------------------------------------------------------------------ limits
