@@ -5,8 +5,9 @@
   its controller's services and (ROS 2) ros2_control's trajectory and gripper actions
   (``robokin sim serve``, ``python -m robokin.servers.simulator``);
 - :mod:`robokin.servers.trajectory_goals`: the rules of those actions (which goals are refused,
-  tolerances, when a goal has succeeded or failed), without ROS; :mod:`robokin.servers.rclpy_actions`
-  offers them on ROS 2;
+  tolerances, when a goal has succeeded or failed), without ROS; :mod:`robokin.servers.action_jobs`
+  keeps and watches the goals of both actions once, without ROS; :mod:`robokin.servers.rclpy_actions`
+  offers them on ROS 2 and :mod:`robokin.servers.rospy_actions` through actionlib on ROS 1;
 - :mod:`robokin.servers.kinematics`: robokin's solvers as the original project's kinematics
   services (``robokin ros kinematics --ros1|--ros2``).
 - :mod:`robokin.servers.serving`: what both do to serve until stopped (an event, or SIGINT/SIGTERM).
