@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -12,6 +13,13 @@ import pytest
 import robokin
 
 DATA = Path(__file__).parent / "data"
+
+# Ctrl-C as a terminal sends it: a shell without job control starts a background command (`cmd &`,
+# nohup, some CI runners) with SIGINT ignored, which its children inherit, and then Python installs
+# no KeyboardInterrupt, _thread.interrupt_main() does nothing and a robokin process started here
+# ignores the SIGINT a test sends it. The tests of Ctrl-C need it handled as it is at a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Hypothesis: no deadline anywhere (hypothesis's 200 ms per example is missed on a loaded 2-core
 # machine, which fails a correct test), and under CI=true a fixed, repeatable set of examples: a
