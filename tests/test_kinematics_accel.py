@@ -514,3 +514,14 @@ def test_large_angles_are_reduced_the_same_way_on_every_path(path: bool) -> None
         J = omx.jacobian(a)
         assert np.abs(J - omx.jacobian(np.array([reduced] * 2))).max() < tol
         assert abs(wrap_angle(float(omx.pitch(q)) - float(omx.pitch(reduced)))) < tol
+
+
+def test_a_batch_never_takes_the_single_call_path() -> None:
+    """A (..., n) batch goes straight to the batched kernels: not counted as a single call, and
+    never turned into Python lists on the way (which took 140 ms for 100k rows)."""
+    omx = robokin.load("omx")
+    fresh = Robot("omx", omx.chain)
+    Q = omx.random_configurations(64, rng=8)
+    for batch in (Q, Q[:4], Q[:1], Q.reshape(4, 16, 4)):
+        fresh.fk(batch)
+    assert fresh.__dict__.get("_fk_calls", 0) == 0 and "fk" not in vars(fresh)

@@ -279,8 +279,7 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
     them, or a value that must be reduced first) and values on which the arithmetic raises
     (TypeError, ValueError, OverflowError: text, a list of lists, the wrong count) go to
     ``general(q)``, the robot's checked path, which says what is wrong or reduces large angles; so
-    does an array of another shape (its ``tolist()`` is a number or lists, on which the unpacking
-    or the arithmetic raises).
+    does an array of another shape (a batch, at once).
 
     Without a frame more than the kinematics: ``math``'s functions and NumPy's constructor are bound
     as defaults (local lookups), and the 16 entries are packed as C doubles into a new ``bytearray``
@@ -294,7 +293,7 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
         "    t = type(q)",
         "    if t is list:",
         "        v = q",
-        "    elif t is ndarray and q.dtype is f8:",
+        "    elif t is ndarray and q.ndim == 1 and q.dtype is f8:  # not tolist() of a batch",
         "        v = q.tolist()",
         "    else:",
         "        return general(q)",

@@ -299,7 +299,7 @@ class Robot:
     def fk(self, q: object) -> Array:
         """Tool pose ``T_world_tool``: ``(n,) -> (4, 4)``, ``(..., n) -> (..., 4, 4)``."""
         t = type(q)
-        if t is list or (t is np.ndarray and q.dtype is _F8):  # type: ignore[attr-defined]
+        if t is list or (t is np.ndarray and q.ndim == 1 and q.dtype is _F8):  # type: ignore[attr-defined]
             # the common single call, counted: after WARM_CALLS the robot's own generated fk
             # (CompiledChain.fk_single) answers it, set on the instance, without this frame
             calls = self.__dict__.get("_fk_calls", 0) + 1
