@@ -296,3 +296,25 @@ def test_without_the_table_nothing_is_checked_against_it() -> None:
     names = robot.collision.pairs(robot.world).names
     assert all(TABLE not in pair for pair in names)
     assert not check.in_collision(robot, q)
+
+
+def test_checks_of_one_robot_in_several_scenes_each_see_their_own_obstacles() -> None:
+    """A pair set keeps the scene's geometry from check to check (pairs._geometry): checks that
+    alternate between scenes, with the scene given or the robot's own, each see that scene's
+    obstacles, whatever was checked before."""
+    a = OMX.ik([0.15, -0.1, 0.1], DOWN, near=HOME).best
+    b = OMX.ik([0.15, 0.1, 0.1], DOWN, near=HOME).best
+    assert a is not None and b is not None
+    s = np.linspace(0.0, 1.0, 41)[:, None]
+    t, q = s[:, 0] * 2.0, a + s * (b - a)
+    x, y, z = OMX.fk(q[20])[:3, 3]  # the obstacles sit where the tool passes halfway
+    block = Scene((box((0.02, 0.02, 0.02), _at(x, y, z), name="block"),))
+    ball = Scene((sphere(0.02, _at(x, y, z), name="ball"),))
+    free = OMX.with_scene(Scene())
+    for _ in range(2):
+        for scene, hit in ((block, "block"), (Scene(), None), (ball, "ball"), (block, "block")):
+            c = check.first_contact(OMX, t, q, scene=scene)
+            assert (c is None) == (hit is None) and (c is None or hit in (c.a, c.b)), (hit, c)
+        assert check.first_contact(free, t, q) is None
+        c = check.first_contact(OMX.with_scene(ball), t, q)
+        assert c is not None and "ball" in (c.a, c.b)

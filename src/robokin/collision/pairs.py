@@ -13,8 +13,9 @@ configuration only when one of its entries is first measured.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -118,6 +119,50 @@ def build(model: CollisionModel, scene: Scene) -> Pairs:
     return Pairs(tuple((r[5], r[6]) for r in rows), types, a, b, np.array(group, dtype=int), tuple(keys), levers)
 
 
+class _Geometry(NamedTuple):
+    """What :class:`Measure` reads of a robot's shapes and a scene's, whatever the configurations:
+    the same for every check of one pair set (read, never written)."""
+
+    carried_poses: Array
+    halves: Array
+    radii: Array
+    fixed_poses: Array
+    fixed_h: Array
+    fixed_r: Array
+    boxes: Array
+    low_terms: tuple[Array, Array, Array]
+    fixed_box: Array
+
+
+#: per pair set (one robot's model and one scene): the scene it was made for and its geometry
+_GEOMETRY: weakref.WeakKeyDictionary[Pairs, tuple[Scene, _Geometry]] = weakref.WeakKeyDictionary()
+
+
+def _geometry(model: CollisionModel, scene: Scene, pairs: Pairs) -> _Geometry:
+    """:class:`_Geometry` of ``model`` in ``scene``, made once per pair set (a third of a planned
+    move's check when it was made at every check)."""
+    hit = _GEOMETRY.get(pairs)
+    if hit is not None and hit[0] is scene:
+        return hit[1]
+    carried, fixed = scene.carried, scene.fixed
+    halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
+    kinds = np.array([s.kind for s in (*model.shapes, *carried)])
+    fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
+    g = _Geometry(
+        np.array([s.pose for s in carried]).reshape(-1, 4, 4),
+        halves,
+        np.concatenate([model.radii, np.array([s.radius for s in carried])]),
+        np.array([s.pose for s in fixed]).reshape(-1, 4, 4),
+        fixed_h,
+        np.array([s.radius for s in fixed]),
+        bounding_box(kinds, halves),
+        lowest_point_terms(kinds, halves),
+        bounding_box(np.array([s.kind for s in fixed]), fixed_h),
+    )
+    _GEOMETRY[pairs] = (scene, g)
+    return g
+
+
 class Measure:
     """Signed distances of chosen entries at the configurations ``q`` ``(K, n)`` of one batch."""
 
@@ -142,20 +187,15 @@ class Measure:
             self.q = np.zeros((len(self.frames), n))
         else:
             raise ValueError("Measure needs the joints q or their frames")
-        carried = scene.carried
+        g = _geometry(model, scene, self.pairs)
         #: the carried objects' poses in the tool frame (C, 4, 4)
-        self.carried_poses = np.array([s.pose for s in carried]).reshape(-1, 4, 4)
-        self.halves = np.concatenate([model.halves, np.array([s.half for s in carried]).reshape(-1, 3)])
-        self.radii = np.concatenate([model.radii, np.array([s.radius for s in carried])])
-        fixed = scene.fixed
-        self.fixed_T = np.array([s.pose for s in fixed]).reshape(-1, 4, 4)
-        self.fixed_h = np.array([s.half for s in fixed]).reshape(-1, 3)
-        self.fixed_r = np.array([s.radius for s in fixed])
-        kinds = np.array([s.kind for s in (*model.shapes, *carried)])
-        self.boxes_ = bounding_box(kinds, self.halves)
+        self.carried_poses = g.carried_poses
+        self.halves, self.radii = g.halves, g.radii
+        self.fixed_T, self.fixed_h, self.fixed_r = g.fixed_poses, g.fixed_h, g.fixed_r
+        self.boxes_ = g.boxes
         #: :func:`lowest_point_terms` of every moving shape
-        self.low_terms = lowest_point_terms(kinds, self.halves)
-        self.fixed_box = bounding_box(np.array([s.kind for s in fixed]), self.fixed_h)
+        self.low_terms = g.low_terms
+        self.fixed_box = g.fixed_box
         K, S = len(self.q), len(self.halves)
         self.poses = np.empty((K, S, 4, 4))
         self.tool = np.empty((K, 4, 4))
