@@ -44,6 +44,8 @@ NOT_RUN = {
     "robokin sim serve --ros2": "needs ROS 2 (tests/ros, run by scripts/test-ros.sh); serves until stopped",
     "robokin move 0.2 0 0.1 90 --deg --backend ros2": "needs ROS 2 and a served arm (tests/ros)",
     "robokin move 0.2 0 0.1 90 --deg --backend ros2 --ros-command topic": "needs ROS 2 and a served arm (tests/ros)",
+    "pip install -e '.[bench,fast]'": "installs into the environment running the tests",
+    "python benchmarks/run.py --quick --readme README.md": "minutes of timing; it rewrites the README",
 }
 
 #: input files the commands read, written to the working directory first
@@ -179,3 +181,39 @@ def test_shell_blocks_run_in_order(tmp_path):
     assert ran >= 25
     for picture in ("move.gif", "joints.png", "circle.png", "pose.png", "ws.png"):
         assert (tmp_path / picture).stat().st_size > 1000, picture
+
+
+# ---------------------------------------------------------------------- the speed section
+def load_run() -> object:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_run", ROOT / "benchmarks" / "run.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_speed_section_holds_a_benchmarks_table_with_every_kernel_and_its_peer():
+    run = load_run()
+    text = README.read_text(encoding="utf-8")
+    a, b = text.index(run.README_START), text.index(run.README_END)  # type: ignore[attr-defined]
+    section = text[a:b]
+    rows = [line for line in section.splitlines() if line.startswith("| ")]
+    for start in ("| 1. single `fk(q)`", "| 2. batched FK", "| 3. `ik(", "| 4. `ik_batch(", "| 5. `robokin fk 0 0 0 0`",
+                  "| 6. numeric IK", "| collision check of a planned"):  # fmt: skip
+        assert any(r.startswith(start) for r in rows), f"the README's speed table has no row {start!r}"
+    assert "robokin benchmarks on the OMX" in section
+    assert "target(s) missed." in section or "Every target met." in section
+
+
+def test_run_py_puts_its_report_between_the_markers_and_nowhere_else(tmp_path: Path):
+    run = load_run()
+    readme = tmp_path / "README.md"
+    start, end = run.README_START, run.README_END  # type: ignore[attr-defined]
+    readme.write_text(f"# x\n\nbefore\n{start}\nold table\n{end}\nafter\n", encoding="utf-8")
+    run.update_readme(readme, "| new | table |")  # type: ignore[attr-defined]
+    assert readme.read_text(encoding="utf-8") == f"# x\n\nbefore\n{start}\n| new | table |\n{end}\nafter\n"
+    readme.write_text("no markers\n", encoding="utf-8")
+    with pytest.raises(SystemExit, match="has no"):
+        run.update_readme(readme, "x")  # type: ignore[attr-defined]
