@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src"))
 
 import robokin  # noqa: E402
-from robokin.collision import accel, check  # noqa: E402
+from robokin import accel  # noqa: E402
+from robokin.collision import check  # noqa: E402
 from robokin.collision.pairs import FIXED, SELF, TABLE_PAIR  # noqa: E402
 from robokin.extras import installed  # noqa: E402
 from robokin.motion.torque import predicted_path  # noqa: E402

@@ -33,7 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src"))
 
-from robokin.collision import accel  # noqa: E402
+from robokin import accel  # noqa: E402
 from robokin.collision.distance import halfspace_distance, pair_distance  # noqa: E402
 from robokin.extras import installed  # noqa: E402
 

@@ -447,7 +447,7 @@ def prepare_compiled(arms: dict[str, robokin.Robot], position: bool) -> None:
     of each task timed here now, as a process that means to make many solves would
     (:func:`robokin.ik.lm_compiled.prepare`), rather than after its first seconds of pure-Python
     solves."""
-    from robokin.ik import accel
+    from robokin import accel
 
     if not accel.enabled():
         return

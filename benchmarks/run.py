@@ -10,7 +10,7 @@ before anything is timed. See benchmarks/README.md for how to read the table.
 
 robokin's compiled kernels (the ``fast`` extra, numba) run where numba is installed, unless
 ``ROBOKIN_ACCEL=0``: a long-running process such as this one is past the automatic switch's rent
-time, so the script turns them on from the start (``robokin.collision.accel.use(True)``); the
+time, so the script turns them on from the start (``robokin.accel.use(True)``); the
 batched rows also time the NumPy path.
 """
 
@@ -46,8 +46,7 @@ perf_counter = time.perf_counter
 
 def compiled_available() -> tuple[bool, str]:
     """Whether robokin's compiled kernels run in this benchmark, and why not."""
-    from robokin import extras
-    from robokin.collision import accel
+    from robokin import accel, extras
 
     if os.environ.get(accel.ENV, "").strip().lower() in ("0", "off", "false", "no"):
         return False, f"{accel.ENV}=0"
@@ -58,7 +57,7 @@ def compiled_available() -> tuple[bool, str]:
 
 def use_compiled(flag: bool) -> None:
     """Run robokin's batched kinematics compiled (True) or on NumPy (False)."""
-    from robokin.collision import accel
+    from robokin import accel
 
     accel.use(flag)
 

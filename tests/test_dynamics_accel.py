@@ -1,7 +1,7 @@
-"""The compiled inverse dynamics (numba, robokin.collision._numba_dynamics) against the NumPy
+"""The compiled inverse dynamics (numba, robokin._numba_dynamics) against the NumPy
 reference of robokin.dynamics: the same torques (1e-12 of each sample's largest) on thousands of
 random motions of the OMX, the UR5e and a robot with a prismatic joint, with payloads, armature and
-a turned gravity; and the switch (robokin.collision.accel) that picks the path. CI installs the
+a turned gravity; and the switch (robokin.accel) that picks the path. CI installs the
 fast extra: nothing here is skipped without it."""
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ import numpy as np
 import pytest
 
 import robokin
-from robokin import dynamics
-from robokin.collision import _numba_dynamics as nd
-from robokin.collision import accel
+from robokin import _numba_dynamics as nd
+from robokin import accel, dynamics
 from robokin.dynamics import inverse_dynamics
 from robokin.errors import InputError
 from robokin.model import Inertial
@@ -328,6 +327,6 @@ def test_with_the_accelerator_on_the_dynamics_runs_compiled_in_a_new_process() -
         "from robokin.dynamics import inverse_dynamics\n"
         "assert 'numba' not in sys.modules\n"
         "inverse_dynamics(robokin.load('omx'), np.zeros((5, 4)), np.ones((5, 4)), np.ones((5, 4)))\n"
-        "assert 'robokin.collision._numba_dynamics' in sys.modules\n"
+        "assert 'robokin._numba_dynamics' in sys.modules\n"
     )
     _run(code, {**os.environ, accel.ENV: "1"})

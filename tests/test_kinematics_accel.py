@@ -4,7 +4,7 @@ IK of the OMX, every branch, unreachable targets, targets on joint 1's axis, hug
 range wider than a turn; the same answers to 1e-12. Also the single-call fast paths (``fk`` of a
 list or a 1-D array, ``ik`` of one target) against the general paths and against a product of the
 chain's matrices written here, the same errors with the accelerator on and off, and the switch
-(robokin.ik.accel). CI installs the fast extra: nothing here is skipped without it."""
+(robokin.accel). CI installs the fast extra: nothing here is skipped without it."""
 
 from __future__ import annotations
 
@@ -20,13 +20,12 @@ import numpy as np
 import pytest
 
 import robokin
+from robokin import accel
 from robokin.chain import Chain
 from robokin.chain_codegen import REDUCE_BEYOND
-from robokin.collision import accel as switch
 from robokin.errors import InputError
 from robokin.geometry import wrap_angle
 from robokin.ik import _numba_kin as nk
-from robokin.ik import accel
 from robokin.ik.result import IKBatch
 from robokin.model import WARM_CALLS, Robot
 
@@ -85,22 +84,22 @@ rpy = [0.0, 0.5, 0.0]
 @pytest.fixture(params=[False, True], ids=["numpy", "compiled"])
 def path(request: pytest.FixtureRequest) -> Iterator[bool]:
     accel.enabled()  # the switch reads the environment; the test sets it
-    switch.use(request.param)
+    accel.use(request.param)
     try:
         yield request.param
     finally:
-        switch.use(None)
+        accel.use(None)
 
 
 def both(fn, *args, **kw):  # type: ignore[no-untyped-def]
     """``fn(*args, **kw)`` on NumPy, then compiled."""
     try:
-        switch.use(False)
+        accel.use(False)
         ref = fn(*args, **kw)
-        switch.use(True)
+        accel.use(True)
         got = fn(*args, **kw)
     finally:
-        switch.use(None)
+        accel.use(None)
     return ref, got
 
 
@@ -327,11 +326,11 @@ def test_one_target_gets_what_the_compiled_batch_gets() -> None:
     P = np.vstack([omx.fk(Q)[:, :3, 3], rng.uniform(-0.45, 0.45, (1000, 3))])
     W = np.concatenate([omx.pitch(Q), rng.uniform(-math.pi, math.pi, 1000)])
     near = omx.random_configurations(len(W), rng=11)
-    switch.use(True)
+    accel.use(True)
     try:
         b = omx.ik_batch(P, W, near=near)
     finally:
-        switch.use(None)
+        accel.use(None)
     kinds = set()
     for i in range(len(W)):
         one = omx.ik(P[i].tolist(), float(W[i]), near=near[i].tolist())
@@ -356,7 +355,7 @@ def test_one_target_gets_what_the_compiled_batch_gets() -> None:
 
 # ---------------------------------------------------------------------------------- the switch
 def run(code: str, **env: str) -> str:
-    e = {k: v for k, v in os.environ.items() if k != accel._switch.ENV}
+    e = {k: v for k, v in os.environ.items() if k != accel.ENV}
     e.update(env)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, timeout=300, check=False)
     assert out.returncode == 0, out.stderr
@@ -379,7 +378,7 @@ def test_numba_is_loaded_only_when_the_accelerator_is_on() -> None:
 def test_numpy_batches_count_towards_the_automatic_switch() -> None:
     code = (
         "import numpy as np, robokin\n"
-        "from robokin.collision import accel\n"
+        "from robokin import accel\n"
         "arm = robokin.load('omx')\n"
         "a = accel._spent; arm.fk(np.zeros((2000, 4))); b = accel._spent\n"
         "arm.ik_batch(np.full((2000, 3), 0.2), 0.5); c = accel._spent\n"

@@ -53,6 +53,8 @@ LAYERS: dict[str, str] = {
     "robokin.loader": CORE,
     "robokin.model": CORE,
     "robokin.dynamics": CORE,  # inverse dynamics (recursive Newton-Euler)
+    "robokin._numba_dynamics": CORE,  # the same, compiled
+    "robokin.accel": CORE,  # the one switch of every compiled kernel, and their loaders
     "robokin.shapes": CORE,  # collision primitives
     "robokin.scene": CORE,  # the table and the obstacles
     "robokin.collision": CORE,  # distances, the robot's collision model, the trajectory check

@@ -1,5 +1,5 @@
 """Rigid-body dynamics of a robot's chain: the joint torques a motion needs (pure NumPy; with the
-fast extra's accelerator on, the same algorithm compiled: :mod:`robokin.collision._numba_dynamics`).
+fast extra's accelerator on, the same algorithm compiled: :mod:`robokin._numba_dynamics`).
 
 :func:`inverse_dynamics` is the recursive Newton-Euler algorithm, vectorised over any leading
 shape ``(..., n)``: a forward pass takes each link's angular velocity and acceleration and the
@@ -12,8 +12,8 @@ The links' masses are ``robot.inertials`` (:class:`robokin.model.Inertial`), sum
 :func:`link_bodies`, with ``robot.payload`` a point mass at the tool point on the last link. With
 servos known (``robot.servos``), each joint also needs ``armature * qdd`` to turn its motor's rotor.
 
-When robokin's accelerator is on (:func:`robokin.collision.accel.enabled`: numba, the ``fast``
-extra), the same algorithm runs compiled (:mod:`robokin.collision._numba_dynamics`) on what this
+When robokin's accelerator is on (:func:`robokin.accel.enabled`: numba, the ``fast``
+extra), the same algorithm runs compiled (:mod:`robokin._numba_dynamics`) on what this
 module has validated and computed (the frames, the link bodies): the NumPy code stays the
 reference and the default, and the two agree to 1e-12 of the torques (tests/test_dynamics_accel.py).
 """
@@ -26,8 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from robokin import validate
-from robokin.collision import accel
+from robokin import accel, validate
 from robokin.errors import InputError
 from robokin.geometry import Array
 from robokin.model import MAX_PAYLOAD, Robot
@@ -181,7 +180,7 @@ def inverse_dynamics(
     joints = robot.chain.joints
     n, N = robot.dof, qa.shape[0]
     F = robot.fk_frames(qa)  # (N, n + 2, 4, 4)
-    if accel.enabled():  # the same algorithm compiled (robokin.collision._numba_dynamics)
+    if accel.enabled():  # the same algorithm compiled (robokin._numba_dynamics)
         return _compiled(robot, F, qda, qdda, g, bodies, armature).reshape(lead + (n,))
     R = F[:, 1 : n + 1, :3, :3]  # each moving link's rotation (N, n, 3, 3)
     p = F[:, 1 : n + 1, :3, 3]  # each joint's point (N, n, 3)

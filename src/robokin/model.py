@@ -327,9 +327,9 @@ class Robot:
 
     def _fk_batch(self, v: Array) -> Array:
         """FK of a validated ``(..., n)`` array of finite values: compiled when the accelerator is
-        on (:mod:`robokin.ik.accel`), else the generated kernel on NumPy arrays, whose time counts
+        on (:mod:`robokin.accel`), else the generated kernel on NumPy arrays, whose time counts
         towards the accelerator's automatic switch."""
-        from robokin.ik import accel
+        from robokin import accel
 
         shape = v.shape[:-1] + (4, 4)
         if accel.enabled():
@@ -345,7 +345,7 @@ class Robot:
     @cached_property
     def _fk_data(self) -> Any:
         """The chain as the compiled FK reads it (:func:`robokin.ik._numba_kin.chain_data`)."""
-        from robokin.ik import accel
+        from robokin import accel
 
         return accel.kinematics().chain_data(self.chain)
 

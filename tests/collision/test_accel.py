@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 import robokin
+from robokin import accel
 from robokin.collision import _numba as nb
 from robokin.collision import _numba_cyl as nc
-from robokin.collision import accel, check, distance
+from robokin.collision import check, distance
 from robokin.collision.distance import pair_distance
 from robokin.collision.pairs import Measure, box_gap
 from robokin.motion.trajectory import Trajectory

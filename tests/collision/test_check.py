@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import robokin
-from robokin.collision import accel, check
+from robokin import accel
+from robokin.collision import check
 from robokin.collision.model import clearances
 from robokin.errors import CollisionError
 from robokin.motion.plan import plan_joints, plan_pose_move
@@ -105,7 +106,7 @@ def test_a_move_the_check_lets_pass_keeps_the_margin_less_one_step_everywhere_al
 def test_the_adaptive_check_decides_as_measuring_every_pair_at_every_step_would(compiled: bool) -> None:
     """first_contact against the brute force it stands for: every pair measured exactly at every
     configuration of densify, the start rule applied; same verdict, same first configuration.
-    Both paths: the NumPy reference and the compiled accelerator (:mod:`robokin.collision.accel`)."""
+    Both paths: the NumPy reference and the compiled accelerator (:mod:`robokin.accel`)."""
     accel.use(compiled)
     try:
         _adaptive_against_brute_force()

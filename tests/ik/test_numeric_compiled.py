@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import robokin
-from robokin.collision import accel as switch
+from robokin import accel as switch
 from robokin.geometry import matrix_from_axis_angle
 from robokin.ik import lm_compiled, numeric, residual
 from robokin.ik.lm_loop_codegen import compiled_source

@@ -1,6 +1,6 @@
 """Compiled kernels (numba) of the motion check's bounds: the accelerator of :mod:`.check`.
 
-Imported only through :mod:`robokin.collision.accel` when numba is installed (the ``fast`` extra)
+Imported only through :mod:`robokin.accel` when numba is installed (the ``fast`` extra)
 and the accelerator is on; never by ``import robokin``. Each kernel computes what the NumPy
 reference computes, scalar by scalar, in the same order (no ``fastmath``): the shape poses of a
 configuration (the chain's frames, the fingers, the shapes' local poses), the bounding-sphere

@@ -5,7 +5,7 @@ decide overlap and give the depth; apart, the nearest of the 16 vertex-box pairs
 pairs of the cross axis of largest separation (B's 12 edges against box A where two cross axes
 tie); overlapping, the touching points of B moved out along the axis of least overlap. Used by
 :func:`robokin.collision.distance.pair_distance` when the accelerator is on
-(:mod:`robokin.collision.accel`); tested against the NumPy code to 1e-12.
+(:mod:`robokin.accel`); tested against the NumPy code to 1e-12.
 """
 
 from __future__ import annotations

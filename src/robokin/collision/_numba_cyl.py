@@ -10,7 +10,7 @@ overlapping: the least overlap over the fixed axes, the great circles of axes (s
 zoomed with the Lipschitz pruning) and, for two cylinders, the rim-rim axes; the witness points
 from the supports, or the separated algorithm once more with B moved out; GJK where the overlap is
 under 1e-5 m. Used by :func:`robokin.collision.distance.pair_distance` when the accelerator is on
-(:mod:`robokin.collision.accel`); tested against the NumPy code to 1e-12.
+(:mod:`robokin.accel`); tested against the NumPy code to 1e-12.
 
 Vectors are tuples of three floats (no allocations in the pair loop). The constant angles (the
 circles' samples, the zoom's half brackets) are computed by NumPy as the reference computes them

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from robokin.collision import accel
+from robokin import accel
 from robokin.collision.model import Clearances, clearances, witness
 from robokin.collision.pairs import TABLE_PAIR, Indices, Measure, Pairs
 from robokin.errors import CollisionError
@@ -137,7 +137,7 @@ def first_contact(
 
     Two paths reach the same decision: the NumPy reference (level by level, :func:`_refine`) and
     the compiled kernels of the ``fast`` extra (pair by pair, :func:`_refine_fast`), chosen by
-    :mod:`robokin.collision.accel`.
+    :mod:`robokin.accel`.
     """
     fast = accel.enabled()
     start = time.perf_counter()

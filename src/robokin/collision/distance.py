@@ -50,7 +50,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robokin.collision import accel
+from robokin import accel
 from robokin.geometry import Array
 
 Mask = NDArray[np.bool_]

@@ -1,6 +1,6 @@
 """Compiled kinematics (numba): batched FK of any chain and the batched closed-form IK, on every core.
 
-Imported only through :func:`robokin.ik.accel.kinematics` when the accelerator is on (the ``fast``
+Imported only through :func:`robokin.accel.kinematics` when the accelerator is on (the ``fast``
 extra); never by ``import robokin``. Every kernel takes what the NumPy wrapper has already
 validated (finite joint values, finite targets, pitches in ``(-pi, pi]``) and computes what the
 NumPy reference computes, to 1e-12 (tests/test_kinematics_accel.py):

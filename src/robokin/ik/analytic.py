@@ -519,7 +519,7 @@ class PlanarArm:
 
         Targets are processed in chunks so that the temporaries stay in cache.
         """
-        from robokin.ik import accel
+        from robokin import accel
 
         if accel.enabled():
             out = accel.kinematics().ik_batch(

@@ -1,4 +1,4 @@
-"""One numeric IK start compiled by numba, when the accelerator is on (:mod:`robokin.ik.accel`).
+"""One numeric IK start compiled by numba, when the accelerator is on (:mod:`robokin.accel`).
 
 The function is :func:`robokin.ik.lm_loop_codegen.compiled_source`'s: the generated float loop of
 the single solve (the same expressions, in the same order, as ``looper``'s ``start`` and ``run``),

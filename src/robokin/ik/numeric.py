@@ -45,9 +45,10 @@ from typing import Any
 
 import numpy as np
 
+from robokin import accel
 from robokin.chain import LIMIT_TOLERANCE
 from robokin.geometry import Array
-from robokin.ik import accel, residual
+from robokin.ik import residual
 from robokin.ik.lm_loop_codegen import WHY
 from robokin.ik.numeric_result import NumericIKResult, not_found
 from robokin.ik.problem import NumericModel

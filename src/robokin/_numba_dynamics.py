@@ -7,13 +7,9 @@ tool in, and a joint's torque is the moment about its axis (the force along it, 
 the rotor's ``armature * qdd``. It takes what the NumPy wrapper has already validated and
 computed: the frames of :meth:`robokin.model.Robot.fk_frames` (no FK here), the links' mass
 properties (:func:`robokin.dynamics.link_bodies`), the joint axes in their link frames and which
-joints are prismatic. Imported only through :func:`robokin.collision.accel.dynamics` when the
+joints are prismatic. Imported only through :func:`robokin.accel.dynamics` when the
 accelerator is on; never by ``import robokin``. Tested against the NumPy path to 1e-12
 (tests/test_dynamics_accel.py).
-
-It lives in the collision package beside the other kernels and the accelerator's switch, not at
-``robokin._numba_dynamics``: every module needs a layer in tests/test_layering.py, and
-``robokin.collision.*`` has one (core). It uses nothing of the collision code.
 """
 
 from __future__ import annotations
