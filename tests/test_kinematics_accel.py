@@ -524,3 +524,66 @@ def test_a_batch_never_takes_the_single_call_path() -> None:
     for batch in (Q, Q[:4], Q[:1], Q.reshape(4, 16, 4)):
         fresh.fk(batch)
     assert fresh.__dict__.get("_fk_calls", 0) == 0 and "fk" not in vars(fresh)
+
+
+FLIPPED = """
+[robot]
+name = "flipped"
+[[joint]]
+name = "yaw"
+xyz = [0.05, 0.02, 0.1]
+axis = [0, 0, -1]
+lower = -2.8
+upper = 2.8
+velocity = 1
+[[joint]]
+name = "shoulder"
+xyz = [0.03, 0, 0.2]
+axis = [0, 1, 0]
+lower = -2.0
+upper = 2.0
+velocity = 1
+[[joint]]
+name = "elbow"
+xyz = [0.3, 0, 0.05]
+axis = [0, -1, 0]
+lower = -2.5
+upper = 2.5
+velocity = 1
+[[joint]]
+name = "wrist"
+xyz = [0.25, 0, 0]
+axis = [0, -1, 0]
+lower = -2.2
+upper = 1.9
+velocity = 1
+[tool]
+xyz = [0.1, 0, -0.02]
+"""
+
+
+def test_the_generated_solvers_of_an_arm_with_flipped_axes_are_planar_arm_solve(tmp_path: Path) -> None:
+    """Joints 3 and 4 turning the other way (their signs in the code), joint 1 about -z, limits
+    inside (-pi, pi]: the generated solver and the generated ik entry against PlanarArm.solve."""
+    path = tmp_path / "flipped.toml"
+    path.write_text(FLIPPED)
+    robot = robokin.load(path)
+    arm, chain = robot.planar, robot.chain
+    assert arm is not None and arm._c[1:3] == (-1.0, -1.0) and not chain.wide_range
+    fast = arm.fast_solver(chain)
+    entry = arm.fast_entry(chain, [0.0] * 4, lambda *a, **k: pytest.fail("the entry handed on a plain call"))
+    rng = np.random.default_rng(31)
+    Q = robot.random_configurations(1500, rng)
+    P = np.vstack([robot.fk(Q)[:, :3, 3], rng.uniform(-0.7, 0.7, (500, 3))])
+    W = np.concatenate([robot.pitch(Q), rng.uniform(-math.pi, math.pi, 500)])
+    near = robot.random_configurations(len(W), rng)
+    found = 0
+    for i in range(len(W)):
+        p, w, n = P[i].tolist(), float(W[i]), near[i].tolist()
+        ref = arm.solve(chain, *p, w, n)
+        for got in (fast(*p, w, n), entry(p, w, near=n)):
+            assert (got.best_index, got.reachable, got.reason) == (ref.best_index, ref.reachable, ref.reason), i
+            for (qa, oka, na), (qb, okb, nb) in zip(ref.candidates, got.candidates, strict=True):
+                assert (oka, na) == (okb, nb) and np.abs(np.array(qa) - np.array(qb)).max() < TOL, i
+        found += ref.best is not None
+    assert 500 < found < len(W)

@@ -389,7 +389,8 @@ class PlanarArm:
                 "    D = hypot(dr, dz)",
                 "    if D < 1e-300:",
                 "        D = 1e-300",
-                f"    if (D - {r(hi)} if D - {r(hi)} > {r(lo)} - D else {r(lo)} - D) <= {r(REACH_TOLERANCE)}:",
+                # max(D - hi, lo - D) <= tolerance, as two comparisons
+                f"    if D - {r(hi)} <= {r(REACH_TOLERANCE)} and {r(lo)} - D <= {r(REACH_TOLERANCE)}:",
                 f"        q1 = {_times(s1, '(' + _minus(f'theta + {side}' if side != '0.0' else 'theta', psi0) + ')')}",
                 *wrapped("q1", 0, "        "),
                 "        e1 = q1 - n1",
@@ -412,9 +413,19 @@ class PlanarArm:
                 plus, minus = ("+", "-") if e else ("-", "+")
                 lines += [
                     f"{indent}q2 = a2d {plus} up2",
-                    f"{indent}tilt3 = {_from(a3, 'q2')} - delta {minus} up3",
-                    f"{indent}q3 = {sign[s3]}tilt3",
-                    f"{indent}q4 = {sign[s4]}(beta - q2 - tilt3)",
+                    # q3 = s3 * tilt3 (written in place when s3 = 1), q4 = s4 * (beta - q2 - tilt3)
+                    *(
+                        [
+                            f"{indent}q3 = {_from(a3, 'q2')} - delta {minus} up3",
+                            f"{indent}q4 = {sign[s4]}(beta - q2 - q3)",
+                        ]
+                        if s3 == 1.0
+                        else [
+                            f"{indent}tilt3 = {_from(a3, 'q2')} - delta {minus} up3",
+                            f"{indent}q3 = {sign[s3]}tilt3",
+                            f"{indent}q4 = {sign[s4]}(beta - q2 - tilt3)",
+                        ]
+                    ),
                 ]
                 for j, v in ((1, "q2"), (2, "q3"), (3, "q4")):
                     lines += wrapped(v, j, indent)
