@@ -38,6 +38,9 @@ ROOT = Path(__file__).resolve().parent.parent
 URDF = ROOT / "tests" / "data" / "omx_x.urdf"
 TOOL = "end_effector_link"
 SEED = 20250101
+#: RTB's ik_LM(T, q0=zeros, joint_limits=True) on the machine of issue 18's table (s): what its
+#: absolute IK target (5 µs) was set against
+RTB_IK_REFERENCE = 23e-6
 N_BATCH = 100_000
 ENV_PREFIXES = ("OPENBLAS", "OMP_", "MKL_", "NVPL", "GOTO", "BLIS", "PYTHON")  # printed when set
 
@@ -645,6 +648,13 @@ class Suite:
             "~1e-15 m). RTB 'verified' = success, within limits and |Δp| < 2e-3 m. The tol=1e-12 row restarts "
             "from Eigen's Random (std::rand), which this script does not seed. "
             "ikpy starts from zeros and solves position only (3 equations, 4 joints)."
+        )
+        self.notes.append(
+            "3: the absolute target (≤ 5 µs) was set where RTB's ik_LM(T, q0=zeros, joint_limits=True) took "
+            f"{RTB_IK_REFERENCE * 1e6:.0f} µs (issue 18's table); a shared 2-core host runs at different speeds "
+            f"from one phase to the next (this run: RTB {rt['median'] * 1e6:.1f} µs). Scaled by RTB's time in this "
+            f"run to that machine, robokin's median is {t * RTB_IK_REFERENCE / rt['median'] * 1e6:.1f} µs (an "
+            "estimate, for the phase; the ratio rows are the measurement)."
         )
 
     # ------------------------------------------------------------------ 4. batched IK
