@@ -109,7 +109,8 @@ def wait_for_ready_line(process: subprocess.Popen[str], timeout: float) -> str |
 class Served:
     """``python -m robokin.servers.simulator`` in a child process, ready once it prints its ready line
     (with this process's environment, or ``env``), with ideal servos unless ``sim="servo"`` (the
-    suite's checks to the sub-millimetre need an arm that rests on its goal)."""
+    suite's checks to the sub-millimetre need an arm that rests on its goal), in the simulator scene
+    ``scene`` where one is named (``"pick-place"``: a cube on the table)."""
 
     def __init__(
         self,
@@ -120,12 +121,14 @@ class Served:
         rate: float = 100.0,
         env: dict[str, str] | None = None,
         sim: str = "ideal",
+        scene: str | None = None,
     ) -> None:
         self.log = state_dir / f"serve-ros{version}.log"
         state_dir.mkdir(parents=True, exist_ok=True)
         self._stderr = self.log.open("w")
         command = [sys.executable, "-m", "robokin.servers.simulator", f"--ros{version}", "--robot", robot]
         command += ["--rate", str(rate), "--state-dir", str(state_dir), "--sim", sim]
+        command += [] if scene is None else ["--scene", scene]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=self._stderr, text=True, env=env)
         line = wait_for_ready_line(self.process, READY_TIMEOUT)
         if line is None:

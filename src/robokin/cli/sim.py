@@ -40,6 +40,14 @@ def register(sub: Any) -> None:
         choices=("servo", "ideal"),
         help="the servos' model: 'servo' (default: the robot file's servos; the arm sags) or 'ideal'",
     )
+    r.add_argument(
+        "--scene",
+        dest="serve_scene",
+        metavar="NAME",
+        help="serve the arm in a simulator scene: 'pick-place' (a 36 mm cube on the table for the gripper to "
+        "close on; GripperCommand reports stalled on it). A scene file of obstacles is the global --scene, "
+        "before the command",
+    )
     r.set_defaults(run=cmd_sim_serve)
 
 
@@ -73,11 +81,20 @@ def cmd_sim_reset(args: argparse.Namespace) -> int:
 
 def cmd_sim_serve(args: argparse.Namespace) -> int:
     from robokin.servers.simulator import serve_until_signal
+    from robokin.tasks.scene import SCENES
 
     rate = parse.number(args.rate, "--rate")
     if rate <= 0:
         raise InputError(f"--rate must be a positive number of joint states per second, got {parse.shown(args.rate)}")
-    return serve_until_signal(parse.robot_from(args), args.ros, rate=rate, mode=getattr(args, "serve_sim", None))
+    name: str | None = getattr(args, "serve_scene", None)
+    if name is not None and name not in SCENES:
+        where = " (a scene file of obstacles goes before the command: robokin --scene FILE sim serve)"
+        raise InputError(
+            f"sim serve --scene takes the name of a simulator scene ({', '.join(SCENES)}), got {parse.shown(name)}"
+            + (where if name.strip().lower().endswith(".toml") else "")
+        )
+    mode = getattr(args, "serve_sim", None)
+    return serve_until_signal(parse.robot_from(args), args.ros, rate=rate, mode=mode, scene=name)
 
 
 def cmd_sim_mjcf(args: argparse.Namespace) -> int:

@@ -22,7 +22,7 @@ import numpy as np
 
 from robokin import extras, gripper
 from robokin.backends.mjcf import DEFAULT_TIMESTEP, FINGERS
-from robokin.backends.sim import SimBackend, robot_servos
+from robokin.backends.sim import Scene, SimBackend, robot_servos
 from robokin.backends.state import SimState, save_state
 from robokin.errors import InputError
 from robokin.geometry import Array
@@ -151,6 +151,10 @@ class SimArm:
         their control rate, one cycle late, as a host does, and the arm sags and lags as the
         ``sim`` backend's does; with ``"ideal"`` the PD servos track the trajectory's position and
         velocity at every physics step.
+    scene : Scene, optional
+        A scene builder around the arm, as the ``sim`` backend takes it (e.g.
+        :func:`robokin.tasks.scene.pick_place_mjcf`: a free cube on the table, for the gripper to
+        close on); default: the arm in ``robot.world`` alone.
     """
 
     def __init__(
@@ -162,6 +166,7 @@ class SimArm:
         state_dir: str | Path | None = None,
         timestep: float = DEFAULT_TIMESTEP,
         mode: str | None = None,
+        scene: Scene | None = None,
     ) -> None:
         r = float(rate)
         if not (np.isfinite(r) and 1.0 <= r <= 1000.0):
@@ -169,8 +174,10 @@ class SimArm:
         self.robot = robot
         self.on_state = on_state
         self._started = False
-        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep, mode=mode)
+        self._sim = SimBackend(robot, state_dir=state_dir, timestep=timestep, mode=mode, scene=scene)
         self.mode: str = self._sim.mode
+        #: the scene builder the simulator runs, None for the arm in its world alone
+        self.scene: Scene | None = scene
         self._sim.connect()
         self.steps_per_tick = max(1, round(1.0 / (r * timestep)))
         self.tick = self.steps_per_tick * timestep

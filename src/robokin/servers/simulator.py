@@ -25,6 +25,11 @@ Every command is validated against the robot's limits first; a refused one is re
 stderr, one line each, and nothing moves. The arm starts where the ``sim`` backend left it and is
 saved there when the server stops.
 
+The arm stands in its world (``robot.world``: the table, the obstacles), or in one of the
+simulator scenes robokin's tasks bring, by name (``scene="pick-place"``, ``--scene pick-place``:
+:func:`robokin.tasks.scene.pick_place_mjcf`'s free 36 mm cube on the table, which the fingers
+close on by contact, so that a GripperCommand closing on it ends stalled, short of its goal).
+
 The arm runs the ``sim`` backend's servo model by default (``mode="servo"``, ``--sim servo``: the
 robot file's P-only servos, which sag and lag behind a trajectory as the real ones do) or ideal
 servos (``--sim ideal``: stiff, gravity compensated). The arm controller's default goal tolerance
@@ -47,8 +52,8 @@ from robokin import validate
 from robokin.backends.ros.config import RosConfig, ros_config
 from robokin.backends.ros.messages import JointPathRequest, JointStateMsg, TrajectoryMsg
 from robokin.backends.ros.transport import Publisher, Transport, open_transport
-from robokin.backends.sim import MODES
-from robokin.errors import RobokinError
+from robokin.backends.sim import MODES, Scene
+from robokin.errors import InputError, RobokinError
 from robokin.geometry import Array
 from robokin.loader import load
 from robokin.model import Robot
@@ -57,6 +62,7 @@ from robokin.motion.trajectory import Trajectory, plan_joint_move
 from robokin.servers.serving import serve_until_stopped, until_signal
 from robokin.servers.simarm import DEFAULT_RATE, ArmState, SimArm
 from robokin.servers.trajectory_goals import IDEAL_GOAL_TOLERANCE, SERVO_GOAL_TOLERANCE, Tolerances
+from robokin.tasks.scene import SCENES
 
 #: the simulator's node name
 NODE_NAME = "robokin_sim"
@@ -64,6 +70,15 @@ NODE_NAME = "robokin_sim"
 
 def _stderr(line: str) -> None:
     print(f"robokin sim serve: {line}", file=sys.stderr, flush=True)
+
+
+def scene_named(name: str) -> Scene:
+    """The simulator scene called ``name`` (:data:`robokin.tasks.scene.SCENES`), or InputError, one
+    sentence naming the scenes there are."""
+    scene = SCENES.get(name)
+    if scene is None:
+        raise InputError(f"unknown simulator scene {validate.shown(name)}; the scenes are {', '.join(SCENES)}")
+    return scene
 
 
 class RosServer:
@@ -85,6 +100,9 @@ class RosServer:
         The servos' model (default: the simulator's, the servo model where the robot file has one).
     goal_tolerance : float, optional
         The arm controller's default goal tolerance per joint (rad or m; default by ``mode``).
+    scene : str or Scene, optional
+        A simulator scene around the arm, by name (:func:`scene_named`: ``"pick-place"``, a cube
+        to grip) or as the ``sim`` backend takes it (default: the arm in ``robot.world`` alone).
     **names
         ROS names, as :func:`robokin.backends.ros.config.ros_config` takes them.
     """
@@ -99,8 +117,12 @@ class RosServer:
         log: Callable[[str], None] = _stderr,
         mode: str | None = None,
         goal_tolerance: float | None = None,
+        scene: str | Scene | None = None,
         **names: Any,
     ) -> None:
+        builder = scene_named(scene) if isinstance(scene, str) else scene  # refused before anything opens
+        #: the scene's name, where it has one (:data:`robokin.tasks.scene.SCENES`)
+        self.scene_name: str | None = next((n for n, s in SCENES.items() if s is builder), None)
         self.robot = robot
         self.config: RosConfig = ros_config(robot, version, **names)
         self.rate = rate
@@ -112,7 +134,7 @@ class RosServer:
         self._publisher: Publisher[JointStateMsg] | None = None
         self._transport: Transport | None = None
         self._actions: Any = None
-        self.arm = SimArm(robot, on_state=self._publish, rate=rate, state_dir=state_dir, mode=mode)
+        self.arm = SimArm(robot, on_state=self._publish, rate=rate, state_dir=state_dir, mode=mode, scene=builder)
         servo = self.arm.mode == "servo"
         tol = (SERVO_GOAL_TOLERANCE if servo else IDEAL_GOAL_TOLERANCE) if goal_tolerance is None else goal_tolerance
         self.tolerances = Tolerances.defaults(robot.dof, goal=validate.positive(tol, "goal_tolerance"))
@@ -163,6 +185,10 @@ class RosServer:
         """One line saying what is offered where."""
         c = self.config
         servos = "servo model" if self.arm.mode == "servo" else "ideal servos"
+        if self.scene_name is not None:
+            servos += f", {self.scene_name} scene"
+        elif self.arm.scene is not None:
+            servos += ", a scene of its own"
         parts = [
             f"serving {self.robot.name} ({servos}) as a ROS {c.version} robot: joint states on {c.joint_states} "
             f"at {1.0 / self.arm.tick:g} Hz",
@@ -289,7 +315,7 @@ def serve(
     ready : callable, optional
         Called with the :class:`RosServer` once everything is offered.
     **options
-        ``rate``, ``state_dir``, ``log``, ``mode``, ``goal_tolerance`` and ROS names, as
+        ``rate``, ``state_dir``, ``log``, ``mode``, ``goal_tolerance``, ``scene`` and ROS names, as
         :class:`RosServer` takes them.
     """
     serve_until_stopped(RosServer(robot, version, **options), stop, ready)
@@ -307,7 +333,7 @@ def serve_until_signal(robot: Robot, version: int, **options: Any) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m robokin.servers.simulator --ros1|--ros2 [--robot omx] [--rate HZ] [--state-dir DIR]
-    [--sim servo|ideal]``."""
+    [--sim servo|ideal] [--scene pick-place]``."""
     p = argparse.ArgumentParser(prog="python -m robokin.servers.simulator", description=__doc__.split("\n")[0])
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--ros1", dest="version", action="store_const", const=1, help="serve on ROS 1 (rospy)")
@@ -316,10 +342,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="joint states per second (default: 100)")
     p.add_argument("--state-dir", help="where the simulator keeps the arm between processes")
     p.add_argument("--sim", choices=MODES, help="the servos' model (default: servo where the robot file has one)")
+    p.add_argument("--scene", help=f"a simulator scene around the arm: {', '.join(SCENES)} (default: none)")
     args = p.parse_args(argv)
     try:
+        scene = None if args.scene is None else scene_named(args.scene)
         robot = load(args.robot)
-        return serve_until_signal(robot, args.version, rate=args.rate, state_dir=args.state_dir, mode=args.sim)
+        return serve_until_signal(
+            robot, args.version, rate=args.rate, state_dir=args.state_dir, mode=args.sim, scene=scene
+        )
     except RobokinError as e:
         print(f"robokin: error: {e}", file=sys.stderr)
         return e.exit_code
