@@ -286,7 +286,9 @@ def test_unplugging_the_adapter_mid_move_says_check_the_usb_cable(omx):
     try:
         b = DynamixelBackend(omx, port=emu.port, retries=4)
         b.connect()
-        traj = plan_joint_move(omx, b.read_joints(), FAR)
+        # 3 s: the unplug (the emulator stops answering, then its pty closes) lands well inside the
+        # move even on a loaded machine (the fastest move, 0.93 s, once ended first in CI)
+        traj = plan_joint_move(omx, b.read_joints(), FAR, duration=3.0)
         after_goal_writes(emu, 11, 20, emu.unplug)
         error = attempt(lambda: b.execute(traj))
         closing = attempt(b.close)  # closing after the device went away is harmless
