@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numba  # noqa: F401 - the test extra installs it (as the fast extra does): never skipped
 import numpy as np
 import pytest
 
@@ -26,8 +27,6 @@ from robokin.ik import lm_compiled, numeric, residual
 from robokin.ik.lm_loop_codegen import compiled_source
 from robokin.ik.numeric_result import NumericIKResult
 from robokin.ik.problem import NumericModel
-
-pytest.importorskip("numba")
 
 TOL = 1e-12
 SEED = 20250611
