@@ -256,13 +256,19 @@ def pruned(lines: list[str], outputs: list[Expr]) -> list[str]:
     return kept[::-1]
 
 
-def _entries(outputs: list[Expr]) -> str:
+#: single calls of ``Robot.fk`` and of the closed-form ``Robot.ik`` before their generated code is
+#: compiled (it takes milliseconds: a process that makes a few calls never pays for it)
+WARM_CALLS = 50
+
+
+def source_entries(outputs: list[Expr]) -> str:
+    """The generated expressions ``outputs`` as the items of a tuple or call, comma-separated."""
     return ", ".join(repr(e) if isinstance(e, float) else e for e in outputs)
 
 
 def _kernel(name: str, chain: Chain, body: Builder, outputs: list[Expr]) -> Callable[..., tuple[Any, ...]]:
     head = [f"def {name}(q, cos, sin):"] + [f"    q{i} = q[{i}]" for i in range(chain.dof)]
-    ret = "    return (" + _entries(outputs) + ",)"
+    ret = "    return (" + source_entries(outputs) + ",)"
     return exec_function(name, "\n".join(head + pruned(body.lines, outputs) + [ret]) + "\n")
 
 
@@ -303,7 +309,7 @@ def _single(chain: Chain, body: Builder, outputs: list[Expr]) -> str:
     ]
     lines = ["        " + line for line in pruned(body.lines, outputs)]
     ret = [
-        "            return ndarray((4, 4), f8, buffer(pack(" + _entries(outputs) + ")))",
+        "            return ndarray((4, 4), f8, buffer(pack(" + source_entries(outputs) + ")))",
         "    except (TypeError, ValueError, OverflowError):",
         "        pass",
         "    return general(q)",

@@ -13,7 +13,7 @@ import numpy as np
 
 from robokin import validate
 from robokin.chain import LIMIT_TOLERANCE, MAX_LENGTH, Chain, DHTable
-from robokin.chain_codegen import REDUCE_BEYOND, CompiledChain, evaluate
+from robokin.chain_codegen import REDUCE_BEYOND, WARM_CALLS, CompiledChain, evaluate
 from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
@@ -43,8 +43,6 @@ class Gripper:
 
 
 _F8 = np.dtype(np.float64)
-#: single calls of ``fk`` (and of the closed-form ``ik``) before their generated code is compiled
-WARM_CALLS = 50
 
 #: the heaviest payload :meth:`Robot.with_payload` takes (kg): the largest industrial arms carry about 2.3 t
 MAX_PAYLOAD = 10_000.0
@@ -318,27 +316,24 @@ class Robot:
 
     def _fk_checked(self, q: object) -> Array:
         """:meth:`fk` of anything: checked by :func:`robokin.validate.joint_values`."""
-        v = validate.joint_values(q, self.joint_names)
+        v = self._unwound(validate.joint_values(q, self.joint_names))
         if isinstance(v, list):
-            if any(abs(x) >= REDUCE_BEYOND for x in v):
-                v = self._reduced(v).tolist()
             return np.array(self._fk_kernel(v, math.cos, math.sin)).reshape(4, 4)
         return self._fk_batch(v)
 
     def _fk_batch(self, v: Array) -> Array:
-        """FK of a validated ``(..., n)`` array of finite values: compiled when the accelerator is
-        on (:mod:`robokin.accel`), else the generated kernel on NumPy arrays, whose time counts
-        towards the accelerator's automatic switch."""
+        """FK of a validated ``(..., n)`` array of finite values, :meth:`_unwound`: compiled when the
+        accelerator is on (:mod:`robokin.accel`), else the generated kernel on NumPy arrays, whose
+        time counts towards the accelerator's automatic switch."""
         from robokin import accel
 
         shape = v.shape[:-1] + (4, 4)
         if accel.enabled():
-            if v.size and np.abs(v).max() >= REDUCE_BEYOND:
-                v = self._reduced(v)
             T: Array = accel.kinematics().fk_batch(v.reshape(-1, self.dof), self._fk_data)
             return T.reshape(shape)
         t0 = time.perf_counter()
-        out = self._finite(self._kernels.fk, v, 16).reshape(shape)
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._batch(self._kernels.fk, v, 16).reshape(shape)
         accel.spent(time.perf_counter() - t0)
         return out
 
@@ -363,13 +358,19 @@ class Robot:
         out: Array = np.where(large, np.arctan2(np.sin(a), np.cos(a)), a)
         return out
 
+    def _unwound(self, v: list[float] | Array) -> Any:
+        """Validated joint values as every kinematics path takes them: as they are, or, where some
+        revolute value reaches :data:`~robokin.chain_codegen.REDUCE_BEYOND`, :meth:`_reduced` (a
+        list stays a list), so that all the paths compute the same thing."""
+        if np.abs(v).max(initial=0.0) < REDUCE_BEYOND:
+            return v
+        r = self._reduced(v)
+        return r.tolist() if isinstance(v, list) else r
+
     def _finite(self, kernel: Any, v: Array, width: int, skip: int = 0) -> Array:
-        """:meth:`_batch` on :meth:`_reduced` angles where some are large (every path of the
-        kinematics reduces the same ones, so they all compute the same thing)."""
-        if v.size and np.abs(v).max() >= REDUCE_BEYOND:
-            v = self._reduced(v)
+        """:meth:`_batch` on :meth:`_unwound` values."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return self._batch(kernel, v, width, skip)
+            return self._batch(kernel, self._unwound(v), width, skip)
 
     def fk_frames(self, q: object) -> Array:
         """Every frame ``(..., n + 2, 4, 4)``: the base, each joint's child frame, the tool."""
@@ -388,11 +389,7 @@ class Robot:
     def pitch(self, q: object) -> Array:
         """Tool pitch (rad, +pi/2 = pointing down) of ``(..., n)``; only for closed-form arms."""
         arm = self.require_planar()
-        v = validate.joint_values(q, self.joint_names)
-        if np.abs(v).max(initial=0.0) >= REDUCE_BEYOND:  # as fk reduces them
-            r = self._reduced(v)
-            v = r.tolist() if isinstance(v, list) else r
-        out: Array = np.asarray(arm.pitch(v), dtype=float)
+        out: Array = np.asarray(arm.pitch(self._unwound(validate.joint_values(q, self.joint_names))), dtype=float)
         return out
 
     # ------------------------------------------------------------------ limits

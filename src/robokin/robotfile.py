@@ -290,14 +290,14 @@ def _kinematics_source(fn: str, robot: Robot) -> tuple[str, str]:
     :func:`robokin.chain_codegen.tool_frame`: the code ``robot.fk`` runs on one configuration) and,
     for a closed-form arm, ``{fn}_pitch`` (``pitch0 + sum(sigma_k q_k)`` as ``robot.planar.pitch``
     adds it, before wrapping); and the cache's entry for ``robot`` (:data:`robokin.builtin_fk.Entry`)."""
-    from robokin.chain_codegen import Builder, flat, pruned, tool_frame
+    from robokin.chain_codegen import Builder, flat, pruned, source_entries, tool_frame
 
     chain = robot.chain
     b = Builder()
     outputs = flat(tool_frame(b, chain))
     names = [f"q{i}" for i in range(chain.dof)]
     unpack = f"    {', '.join(names)}{',' if len(names) == 1 else ''} = q" if names else "    del q"
-    entries = ", ".join(repr(e) if isinstance(e, float) else e for e in outputs)
+    entries = source_entries(outputs)
     lines = [
         f"\ndef {fn}_fk(q: Sequence[float]) -> tuple[float, ...]:",
         f'    """T_world_tool of {robot.name} at q, its 16 entries row-major (robokin.chain_codegen.tool_frame)."""',

@@ -32,6 +32,7 @@ import numpy as np
 
 from robokin import validate
 from robokin.chain import Chain
+from robokin.chain_codegen import WARM_CALLS
 from robokin.errors import InputError, UnsupportedError
 from robokin.geometry import Array
 from robokin.ik.analytic import PlanarArm
@@ -43,9 +44,6 @@ if TYPE_CHECKING:
     from robokin.ik.numeric_result import NumericIKBatch, NumericIKResult
     from robokin.ik.pose_closed_form import PoseClosedForm
     from robokin.ik.problem import NumericModel
-
-#: single closed-form calls before the generated solver is compiled
-WARM_CALLS = 50
 
 Solver = Literal["auto", "closed-form", "numeric"]
 SOLVERS: tuple[Solver, ...] = ("auto", "closed-form", "numeric")
