@@ -40,6 +40,7 @@ CORE, BACKENDS, SERVERS, TASKS, VIZ, API, CLI = "core", "backends", "servers", "
 LAYERS: dict[str, str] = {
     # core: geometry, the chain, robot files, IK, the motion gate, errors, paths and locks
     "robokin.geometry": CORE,
+    "robokin.angles": CORE,  # one angle wrapped, plain Python (the closed form and robokin fk)
     "robokin.chain": CORE,
     "robokin.errors": CORE,
     "robokin.extras": CORE,

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from robokin import _robot_cache, builtin_fk, robotfile
+from robokin.angles import wrap
 from robokin.loader import builtin_models, load
 
 STALE = "the cache is out of date: run python -m robokin.robotfile"
@@ -75,7 +76,7 @@ def test_the_pitch_wraps_as_the_closed_form_does():
     for a in values:
         q = [0.0, a, 0.0, 0.0]
         assert kin.pitch(q) == arm.pitch(q), a  # the same arithmetic: equal, not only close
-        assert -math.pi < builtin_fk.wrap(a) <= math.pi
+        assert -math.pi < wrap(a) <= math.pi
 
 
 def parses(monkeypatch: pytest.MonkeyPatch) -> list[str]:

@@ -13,12 +13,13 @@ This module imports no NumPy; ``python -m robokin.robotfile`` writes the cache.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-#: the directory of the built-in robot files (:data:`robokin.loader.ROBOTS_DIR`)
+from robokin.angles import wrap
+
+#: the directory of the built-in robot files (the loader's and the robot-file reader's too)
 ROBOTS_DIR = os.path.join(os.path.dirname(__file__), "robots")
 
 #: what the cache holds per robot file: (joint names, revolute?, (low, high) bounds, tool name,
@@ -39,15 +40,6 @@ def fingerprint(text: str) -> tuple[int, int, int]:
 
     raw = text.encode("utf-8")
     return len(raw), zlib.crc32(raw), zlib.adler32(raw)
-
-
-def wrap(a: float) -> float:
-    """``a`` in (-pi, pi], by the arithmetic of the closed form's pitch (:mod:`robokin.ik.analytic`):
-    a value inside is returned as it is; a remainder that rounds to -pi is pi."""
-    if -math.pi < a <= math.pi:
-        return a
-    r = math.pi - (math.pi - a) % (2.0 * math.pi)
-    return r if r > -math.pi else math.pi
 
 
 class BuiltInKinematics(NamedTuple):

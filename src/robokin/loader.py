@@ -6,6 +6,7 @@ import os
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
+from robokin import builtin_fk
 from robokin.errors import RobotFileError, UnknownRobotError
 from robokin.model import Robot
 
@@ -15,7 +16,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 #: the directory of the built-in robot files (``str(ROBOTS_DIR)``; see :data:`ROBOTS_DIR`)
-_ROBOTS_DIR = os.path.join(os.path.dirname(__file__), "robots")
+_ROBOTS_DIR = builtin_fk.ROBOTS_DIR
 
 
 def __getattr__(name: str) -> Any:

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robokin.builtin_fk import fingerprint
+from robokin.builtin_fk import ROBOTS_DIR, fingerprint
 from robokin.chain import (
     ACCELERATION_RANGE,
     MAX_ANGLE,
@@ -214,8 +214,8 @@ def read_robot_file(path: str) -> Robot:
 
 
 # ---------------------------------------------------------------------------------- built-in files
-#: the directory of the built-in robot files (:data:`robokin.loader.ROBOTS_DIR`)
-BUILT_IN_DIR = os.path.join(os.path.dirname(__file__), "robots")
+#: the directory of the built-in robot files (:data:`robokin.builtin_fk.ROBOTS_DIR`)
+BUILT_IN_DIR = ROBOTS_DIR
 #: the module that holds the built-in files as tomllib parses them (:func:`write_built_in_cache`)
 CACHE_MODULE = os.path.join(os.path.dirname(__file__), "_robot_cache.py")
 

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from robokin.angles import wrap as _wrap
 from robokin.chain import Chain
 from robokin.geometry import Array, wrap_angle
 from robokin.ik.result import IKBatch, IKResult
@@ -83,14 +84,6 @@ def _minus(expr: str, c: float) -> str:
 def _from(c: float, name: str) -> str:
     """The source of ``c - name``, folding c = 0 (``name`` a name: its negation binds first)."""
     return f"-{name}" if c == 0.0 else f"{c!r} - {name}"
-
-
-def _wrap(a: float) -> float:
-    """``a`` in (-pi, pi]; the mod can round to exactly -pi, which becomes pi."""
-    if -math.pi < a <= math.pi:
-        return a
-    r = math.pi - (math.pi - a) % (2.0 * math.pi)
-    return r if r > -math.pi else math.pi
 
 
 def _shift_into(v: float, lower: float, upper: float) -> float:
