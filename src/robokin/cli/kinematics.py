@@ -13,7 +13,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any
 
 from robokin.cli import output, parse
 from robokin.errors import InputError, RobokinError, UnsupportedError
@@ -158,7 +158,7 @@ def print_fk(
     page.print(f"               ({x * 1000:.2f}, {y * 1000:.2f}, {z * 1000:.2f}) mm")
     if pitch is not None:
         page.print(f"tool pitch     {math.degrees(pitch):.3f}° ({pitch:.6f} rad)   (+90° = pointing straight down)")
-    page.matrix(cast(Any, T), f"T_world_{tool_name}")
+    page.matrix(T, f"T_world_{tool_name}")
     for v in violations:
         page.print(f"[yellow]note:[/yellow] {v.describe()} (fk still computed; the arm would refuse this)")
     for note in notes:

@@ -5,7 +5,7 @@ Every number typed goes through :func:`number` (one rule, shared with teach file
 unit flags are checked for the mistakes people make: an angle that only makes sense in degrees
 (``move 0.2 0 0.1 90``: "did you mean --deg?") and a target that is only reachable when read in
 millimetres (``move 200 0 100 90``: "did you mean --mm?"). It imports no NumPy: ``robokin fk``'s
-fast path (:mod:`robokin.cli.fk_fast`) reads its numbers here.
+fast path (:func:`robokin.cli.kinematics.fk_without_numpy`) reads its numbers here.
 """
 
 from __future__ import annotations
